@@ -1,0 +1,1 @@
+"""Sources → stages → sinks: readers, simulation, closed loop, batch, live, evaluation, the CLI."""
