@@ -1,0 +1,169 @@
+"""The paper's walking-direction optimiser (§3.2): eqs. (2)–(6), all candidates in one pass."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planning.angles import fold_to_half_plane, heading_to_paper_deg, paper_deg_to_heading
+from planning.config import PlannerConfig
+from planning.geometry import robot_circle_offsets
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One plan cycle's choice: the scored candidates and the winner."""
+
+    status: str  # "ok" or "blocked" (every candidate breaks d_min, eq. 4 as a hard constraint)
+    index: int  # winner's index into the candidate arrays (-1 when blocked)
+    candidates_deg: NDArray[np.float64]  # paper convention, degrees
+    headings: NDArray[np.float64]  # map frame, radians
+    reach_m: NDArray[np.float64]  # |w_i| scaled: metres per plan cycle
+    scores: NDArray[np.float64]  # eq. (6)
+    feasible: NDArray[np.bool_]  # every look-ahead distance > d_min
+    min_distance_m: NDArray[np.float64]  # smallest eq. (1) distance over the look-ahead
+    toward_goal: NDArray[np.bool_]  # the candidate is u_T itself
+
+    @property
+    def heading(self) -> float:
+        """Chosen map-frame heading (radians)."""
+        return float(self.headings[self.index])
+
+    @property
+    def paper_deg(self) -> float:
+        """Chosen direction in the paper's convention (degrees)."""
+        return float(self.candidates_deg[self.index])
+
+
+def target_direction(
+    position: NDArray[np.float64], target: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Eq. (2): unit vector from the robot to the target."""
+    delta = np.asarray(target, dtype=np.float64) - np.asarray(position, dtype=np.float64)
+    norm = float(np.hypot(delta[0], delta[1]))
+    if norm == 0.0:
+        return np.array([0.0, 0.0])
+    return delta / norm
+
+
+def walking_capability(
+    paper_deg: NDArray[np.float64], config: PlannerConfig
+) -> NDArray[np.float64]:
+    """|w(θ)| in metres per plan cycle (Fig. 6), backward directions mirrored onto forward ones."""
+    table = np.asarray(config.walking_capability, dtype=np.float64)
+    return np.interp(fold_to_half_plane(paper_deg), table[:, 0], table[:, 1])
+
+
+def direction_term(
+    dots: NDArray[np.float64], reach: NDArray[np.float64], kind: str
+) -> NDArray[np.float64]:
+    """Eq. (3). `dot`: 1/(1 + u_i·u_T) (reproduces Table 2); `printed`: 1/(1 + u_i·u_T·|w_i|)."""
+    if kind == "printed":
+        return 1.0 / (1.0 + dots * reach)
+    return 1.0 / (1.0 + dots)
+
+
+def penalty(d: NDArray[np.float64], d_min: float, d_max: float, kind: str) -> NDArray[np.float64]:
+    """Eq. (5): 1 at or below d_min, 0 at or beyond d_max.
+
+    `printed`: ½(1 + tanh(1/(d − d_min))) in between — ≥ 0.99999 everywhere, in effect a step at
+    d_max. `graded`: a linear fall from 1 at d_min to 0 at d_max, the curve of Fig. 8.
+    """
+    if kind == "printed":
+        with np.errstate(divide="ignore", over="ignore"):
+            inside = 0.5 * (1.0 + np.tanh(1.0 / np.maximum(d - d_min, 1e-300)))
+        return np.where(d <= d_min, 1.0, np.where(d < d_max, inside, 0.0))
+    return np.clip((d_max - d) / (d_max - d_min), 0.0, 1.0)
+
+
+def candidate_set(
+    grid_deg: NDArray[np.float64], target_deg: float | None
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The pre-defined directions plus u_T (the paper's n + 1 candidates)."""
+    if target_deg is None:
+        return grid_deg, np.zeros(len(grid_deg), dtype=bool)
+    candidates = np.append(grid_deg, target_deg)
+    toward = np.zeros(len(candidates), dtype=bool)
+    toward[-1] = True
+    return candidates, toward
+
+
+def relevant_obstacles(
+    position: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    reach: float,
+    config: PlannerConfig,
+) -> NDArray[np.float64]:
+    """Obstacles one plan cycle can come within d_max of; the rest add nothing to eq. (6)."""
+    if len(obstacles) == 0:
+        return obstacles
+    body = max(np.hypot(c.x, c.y) + c.r for c in config.robot_circles)
+    speed = np.hypot(obstacles[:, 3], obstacles[:, 4]) if obstacles.shape[1] >= 5 else 0.0
+    gap = np.hypot(obstacles[:, 0] - position[0], obstacles[:, 1] - position[1]) - obstacles[:, 2]
+    return obstacles[gap < reach + body + config.d_max + speed * config.cycle_s]
+
+
+def choose_direction(
+    position: NDArray[np.float64],
+    yaw: float,
+    goal: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    config: PlannerConfig,
+    *,
+    grid_deg: NDArray[np.float64] | None = None,
+    reach_scale: float = 1.0,
+) -> Decision:
+    """Score every candidate direction by eq. (6) and pick the feasible minimum.
+
+    `obstacles` is `(Q, 3)` x, y, r or `(Q, 5)` with velocities vx, vy (m/s), map frame; moving
+    obstacles are predicted over the look-ahead. `grid_deg` overrides the configured candidates.
+    """
+    position = np.asarray(position, dtype=np.float64)
+    grid = np.asarray(config.candidates_deg if grid_deg is None else grid_deg, dtype=np.float64)
+    u_t = target_direction(position, goal)
+    target_deg = None
+    if config.include_target_direction and (u_t[0] != 0.0 or u_t[1] != 0.0):
+        target_deg = float(heading_to_paper_deg(np.arctan2(u_t[1], u_t[0]), yaw))
+    candidates, toward = candidate_set(grid, target_deg)
+    headings = paper_deg_to_heading(candidates, yaw)
+    units = np.exp(1j * headings)  # u_i as complex numbers
+    reach = walking_capability(candidates, config) * reach_scale
+    dots = units.real * u_t[0] + units.imag * u_t[1]
+    scores = direction_term(dots, reach, config.direction_term)
+
+    obstacles = np.asarray(obstacles, dtype=np.float64).reshape(
+        -1, obstacles.shape[-1] if len(obstacles) else 3
+    )
+    near = relevant_obstacles(position, obstacles, float(reach.max()), config)
+    k = len(candidates)
+    if len(near) == 0:
+        min_d = np.full(k, np.inf)
+        feasible = np.ones(k, dtype=bool)
+    else:
+        steps = np.arange(1, config.n_t + 1, dtype=np.float64)  # time-steps r = 1..n_T
+        offsets, radii = robot_circle_offsets(config, yaw)
+        # Robot circle centres at every candidate and time-step: (K, R, P).
+        walked = (reach / config.n_t)[:, None] * steps[None, :] * units[:, None]
+        centres = complex(position[0], position[1]) + walked[:, :, None] + offsets[None, None, :]
+        # Obstacle centres at every time-step (constant velocity): (R, Q).
+        obs_c = near[:, 0] + 1j * near[:, 1]
+        if near.shape[1] >= 5:
+            dt = config.cycle_s / config.n_t
+            obs_c = obs_c[None, :] + (near[:, 3] + 1j * near[:, 4])[None, :] * (steps * dt)[:, None]
+        else:
+            obs_c = np.broadcast_to(obs_c, (config.n_t, len(near)))
+        # Eq. (1) for every (candidate, time-step, robot circle, obstacle).
+        d = np.abs(centres[:, :, :, None] - obs_c[None, :, None, :]) - radii[None, None, :, None]
+        d -= near[:, 2]
+        scores = scores + penalty(d, config.d_min, config.d_max, config.penalty).sum(axis=(1, 2, 3))
+        min_d = d.min(axis=(1, 2, 3))
+        feasible = min_d > config.d_min
+
+    if not feasible.any():
+        index, status = -1, "blocked"
+    else:
+        index = int(np.argmin(np.where(feasible, scores, np.inf)))
+        status = "ok"
+    return Decision(status, index, candidates, headings, reach, scores, feasible, min_d, toward)

@@ -1,0 +1,220 @@
+"""Plan cycles until the target: the paper's optimiser, made safe and freed from local minima.
+
+Where the paper's greedy optimiser (§3.2) makes progress, the navigator does exactly what it
+does. Beyond the paper: eq. (4) is a hard constraint (no candidate that breaks d_min is walked;
+none left → `blocked`); when no progress is made for `stuck_cycles` cycles, a route over the
+circle map hands the optimiser sub-goals, with candidates over the full circle; no progress over
+`circling_cycles` → `circling`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planning.config import PlannerConfig
+from planning.direction import Decision, choose_direction, target_direction
+from planning.geometry import robot_circle_offsets
+from planning.route import plan_route, point_along
+
+WALKING = "walking"
+REACHED = "reached"
+BLOCKED = "blocked"
+CIRCLING = "circling"
+MAX_CYCLES = "max_cycles"
+TERMINAL = (REACHED, BLOCKED, CIRCLING, MAX_CYCLES)
+
+# When no full-length candidate is feasible, shorter cycles are tried before giving up.
+_REACH_SCALES = (1.0, 0.5, 0.25)
+
+
+@dataclass(frozen=True)
+class CyclePlan:
+    """What to walk in one plan cycle (or why not to)."""
+
+    cycle: int
+    status: str  # walking | reached | blocked | circling | max_cycles
+    mode: str  # direct (the paper's optimiser) | route (sub-goals from the route)
+    decision: Decision | None
+    goal: NDArray[np.float64]  # what u_T pointed at: the target or a sub-goal
+    steps: NDArray[np.float64]  # (n, 2) map positions after each walked time-step
+    step_s: float  # duration of one time-step
+    reason: str = ""
+    full_steps: int = 15  # n_T: time-steps of a full cycle
+
+    @property
+    def distance_m(self) -> float:
+        """Length walked in this cycle (metres)."""
+        if len(self.steps) == 0 or self.decision is None:
+            return 0.0
+        return float(len(self.steps) * self.decision.reach_m[self.decision.index] / self.n_t)
+
+    @property
+    def n_t(self) -> int:
+        """Time-steps of a full plan cycle."""
+        return self.full_steps
+
+
+@dataclass
+class Navigator:
+    """Cycle-by-cycle navigator toward a fixed target. Call `step` once per plan cycle."""
+
+    config: PlannerConfig
+    target: NDArray[np.float64]
+    max_cycles: int = 100
+    cycle: int = 0
+    mode: str = "direct"
+    history: list[float] = field(default_factory=list)  # distance to target at each cycle start
+    route: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        self.target = np.asarray(self.target, dtype=np.float64)
+
+    def step(
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        obstacles: NDArray[np.float64],
+        t: float = 0.0,
+    ) -> CyclePlan:
+        """Decide the next plan cycle from the robot's map position and heading."""
+        position = np.asarray(position, dtype=np.float64)
+        obstacles = np.asarray(obstacles, dtype=np.float64).reshape(
+            -1, obstacles.shape[-1] if len(obstacles) else 3
+        )
+        dt = self.config.cycle_s / self.config.n_t
+        empty = np.zeros((0, 2))
+        distance = float(np.hypot(*(self.target - position)))
+        if distance <= self.config.target_tolerance_m:
+            return CyclePlan(self.cycle, REACHED, self.mode, None, self.target, empty, dt)
+        if self.cycle >= self.max_cycles:
+            return CyclePlan(self.cycle, MAX_CYCLES, self.mode, None, self.target, empty, dt)
+        self.history.append(distance)
+        nav = self.config.navigator
+        if self._no_progress(nav.circling_cycles):
+            return CyclePlan(
+                self.cycle,
+                CIRCLING,
+                self.mode,
+                None,
+                self.target,
+                empty,
+                dt,
+                reason=f"no progress of {nav.progress_m} m in {nav.circling_cycles} cycles",
+            )
+        if nav.enabled and self.mode == "direct" and self._no_progress(nav.stuck_cycles):
+            self.mode = "route"
+
+        goal = self.target
+        grid = None
+        if self.mode == "route":
+            goal, reason = self._subgoal(position, yaw, obstacles)
+            if goal is None:
+                return CyclePlan(
+                    self.cycle, BLOCKED, self.mode, None, self.target, empty, dt, reason=reason
+                )
+            grid = self._full_circle()
+        decision = self._decide(position, yaw, goal, obstacles, grid)
+        if decision.status == BLOCKED:
+            return CyclePlan(
+                self.cycle,
+                BLOCKED,
+                self.mode,
+                decision,
+                goal,
+                empty,
+                dt,
+                reason="every candidate direction comes closer than d_min",
+            )
+        steps = self._walk(position, decision, goal)
+        self.cycle += 1
+        return CyclePlan(
+            self.cycle, WALKING, self.mode, decision, goal, steps, dt, full_steps=self.config.n_t
+        )
+
+    def _no_progress(self, cycles: int) -> bool:
+        """True when the best distance of the last `cycles` cycles is no better than before them."""
+        if len(self.history) <= cycles:
+            return False
+        before = min(self.history[:-cycles])
+        return min(self.history[-cycles:]) > before - self.config.navigator.progress_m
+
+    def _full_circle(self) -> NDArray[np.float64]:
+        spacing = self.config.navigator.route_candidates_deg
+        return np.arange(0.0, 360.0, spacing)
+
+    def _decide(
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        goal: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        grid: NDArray[np.float64] | None,
+    ) -> Decision:
+        """The paper's candidates; if all break d_min, the full circle; then shorter cycles."""
+        grids = [grid] if grid is not None else [None]
+        if self.config.navigator.enabled and grid is None:
+            grids.append(self._full_circle())
+        scales = _REACH_SCALES if self.config.navigator.enabled else (1.0,)
+        decision = None
+        for scale in scales:
+            for g in grids:
+                decision = choose_direction(
+                    position, yaw, goal, obstacles, self.config, grid_deg=g, reach_scale=scale
+                )
+                if decision.status == "ok":
+                    return decision
+        assert decision is not None
+        return decision
+
+    def _walk(
+        self, position: NDArray[np.float64], decision: Decision, goal: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Time-step positions along the chosen direction.
+
+        Walking straight at the target, the cycle stops after the first time-step that takes
+        the robot farther from it (this reproduces Table 2's short last cycle).
+        """
+        n_t = self.config.n_t
+        step = decision.reach_m[decision.index] / n_t
+        heading = decision.heading
+        r = np.arange(1, n_t + 1)[:, None]
+        steps = position[None, :] + r * step * np.array([np.cos(heading), np.sin(heading)])[None, :]
+        if decision.toward_goal[decision.index] and goal is self.target:
+            d = np.hypot(*(steps - self.target).T)
+            d_prev = np.concatenate([[np.hypot(*(position - self.target))], d[:-1]])
+            farther = np.nonzero(d > d_prev)[0]
+            if len(farther):
+                steps = steps[: farther[0] + 1]
+        return steps
+
+    def _subgoal(
+        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64] | None, str]:
+        """A point `lookahead_m` along a route to the target that keeps clear of the obstacles."""
+        nav = self.config.navigator
+        offsets, radii = robot_circle_offsets(self.config, yaw)
+        route = None
+        for clearance in (self.config.d_min + nav.route_margin_m, self.config.d_min):
+            route = plan_route(
+                position,
+                self.target,
+                obstacles,
+                offsets,
+                radii,
+                clearance=clearance,
+                resolution=nav.route_resolution_m,
+            )
+            if route is not None:
+                break
+        self.route = route
+        if route is None:
+            return None, "no route to the target keeps d_min from the obstacles"
+        if np.hypot(*(self.target - position)) <= nav.lookahead_m:
+            return self.target, ""
+        return point_along(route, nav.lookahead_m), ""
+
+
+__all__ = ["Navigator", "CyclePlan", "TERMINAL", "target_direction"]

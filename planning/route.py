@@ -1,0 +1,115 @@
+"""A route over the circle map that hands the optimiser sub-goals when it is caught.
+
+The robot keeps its heading, so its footprint (the envelope circles) is a fixed shape: a grid
+cell is free when every robot circle, placed there, keeps `clearance` from every obstacle.
+Shortest 8-connected path by Dijkstra (scipy's csgraph).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+_NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+
+
+def free_space(
+    xs: NDArray[np.float64],
+    ys: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    offsets: NDArray[np.complex128],
+    radii: NDArray[np.float64],
+    clearance: float,
+) -> NDArray[np.bool_]:
+    """`(ny, nx)` mask of robot positions keeping `clearance` (eq. 1) from all obstacles."""
+    cells = xs[None, :] + 1j * ys[:, None]
+    free = np.ones(cells.shape, dtype=bool)
+    for offset, radius in zip(offsets, radii, strict=True):
+        for ox, oy, r in obstacles[:, :3]:
+            free &= np.abs(cells + offset - complex(ox, oy)) - radius - r > clearance
+    return free
+
+
+def shortest_grid_path(
+    free: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int]
+) -> list[tuple[int, int]] | None:
+    """8-connected shortest path between two free cells (row, col), or None."""
+    ny, nx = free.shape
+    index = np.arange(ny * nx).reshape(ny, nx)
+    rows, cols, weights = [], [], []
+    for dr, dc in _NEIGHBOURS:
+        src = free[max(0, -dr) : ny - max(0, dr), max(0, -dc) : nx - max(0, dc)]
+        dst = free[max(0, dr) : ny + min(0, dr) or None, max(0, dc) : nx + min(0, dc) or None]
+        both = src & dst
+        a = index[max(0, -dr) : ny - max(0, dr), max(0, -dc) : nx - max(0, dc)][both]
+        b = index[max(0, dr) : ny + min(0, dr) or None, max(0, dc) : nx + min(0, dc) or None][both]
+        rows.append(a)
+        cols.append(b)
+        weights.append(np.full(len(a), np.hypot(dr, dc)))
+    graph = coo_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(ny * nx, ny * nx),
+    ).tocsr()
+    source = index[start]
+    dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
+    target = index[goal]
+    if not np.isfinite(dist[target]):
+        return None
+    path = [int(target)]
+    while path[-1] != source:
+        path.append(int(pred[path[-1]]))
+    return [divmod(i, nx) for i in reversed(path)]
+
+
+def plan_route(
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    offsets: NDArray[np.complex128],
+    radii: NDArray[np.float64],
+    *,
+    clearance: float,
+    resolution: float,
+    margin: float = 2.5,
+) -> NDArray[np.float64] | None:
+    """Route from `start` to `goal` (map metres) as an `(N, 2)` polyline, or None if none exists."""
+    points = (
+        np.vstack([start[None, :2], goal[None, :2], obstacles[:, :2]])
+        if len(obstacles)
+        else np.vstack([start, goal])
+    )
+    body = float(np.max(np.abs(offsets)) + np.max(radii))
+    lo = points.min(axis=0) - margin - body
+    hi = points.max(axis=0) + margin + body
+    xs = np.arange(lo[0], hi[0] + resolution, resolution)
+    ys = np.arange(lo[1], hi[1] + resolution, resolution)
+    free = (
+        free_space(xs, ys, obstacles, offsets, radii, clearance)
+        if len(obstacles)
+        else np.ones((len(ys), len(xs)), bool)
+    )
+
+    def cell(p: NDArray[np.float64]) -> tuple[int, int]:
+        return int(round((p[1] - lo[1]) / resolution)), int(round((p[0] - lo[0]) / resolution))
+
+    s, g = cell(start), cell(goal)
+    # The robot stands where it stands, and the goal is asked for: both count as free.
+    free[s] = True
+    free[g] = True
+    cells = shortest_grid_path(free, s, g)
+    if cells is None:
+        return None
+    route = np.array([[xs[c], ys[r]] for r, c in cells])
+    route[0], route[-1] = start[:2], goal[:2]
+    return route
+
+
+def point_along(route: NDArray[np.float64], distance: float) -> NDArray[np.float64]:
+    """The point `distance` metres along a polyline (its end if shorter)."""
+    seg = np.hypot(*np.diff(route, axis=0).T)
+    run = np.concatenate([[0.0], np.cumsum(seg)])
+    if distance >= run[-1]:
+        return route[-1].copy()
+    return np.array([np.interp(distance, run, route[:, 0]), np.interp(distance, run, route[:, 1])])
