@@ -1,0 +1,33 @@
+# Velodyne HDL-64E on the KITTI car, 1.73 m above the road. base_link is on the ground straight
+# below the sensor (z = +1.73 m, nothing else), so circle x, y equal the LiDAR frame's x, y.
+name: kitti-hdl64
+mount:
+  xyz: [0.0, 0.0, 1.73]
+  rpy_deg: [0.0, 0.0, 0.0]
+  optical_frame: false
+range: {min_m: 2.5, max_m: 80.0}
+grid:
+  resolution_m: 0.25
+  x_range_m: [-80.0, 80.0]
+  y_range_m: [-80.0, 80.0]
+ground:
+  distance_threshold_m: 0.15
+  hypotheses: 200
+  sample_points: 2048
+  max_tilt_deg: 15.0
+  expected_height_m: 0.0
+  height_tolerance_m: 0.5
+  min_inlier_fraction: 0.05
+  refine_iterations: 2
+  local_window_m: 2.0
+  max_slope_deg: 15.0
+obstacles:
+  min_height_m: 0.25
+  max_height_m: 2.5
+  min_points_per_cell: 2
+  min_cluster_cells: 2
+  connectivity: 8
+circles:
+  fit: taubin
+  max_radius_m: 1.0
+  margin_m: 0.0

@@ -1,0 +1,159 @@
+"""Readers for the sensor files a user has on disk: KITTI .bin, PCD/PLY, depth PNG/TIFF, intrinsics."""
+
+from __future__ import annotations
+
+import json
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from perception.errors import SensorFileError
+from perception.results import Intrinsics
+
+KITTI_COLUMNS = 4  # x, y, z, reflectance (float32 each)
+
+
+def _existing(path: str | Path) -> Path:
+    path = Path(path)
+    if not path.is_file():
+        raise SensorFileError(f"{path}: no such file")
+    return path
+
+
+def read_kitti_bin(path: str | Path) -> np.ndarray:
+    """A KITTI Velodyne scan: `(N, 4)` float32 x, y, z (m, LiDAR frame) and reflectance."""
+    path = _existing(path)
+    size = path.stat().st_size
+    if size % (4 * KITTI_COLUMNS):
+        raise SensorFileError(
+            f"{path}: {size} bytes is not a whole number of 16-byte KITTI points (truncated?)"
+        )
+    return np.fromfile(path, dtype="<f4").reshape(-1, KITTI_COLUMNS).astype(np.float32, copy=False)
+
+
+def read_pcd_shape(path: str | Path) -> tuple[int, int]:
+    """`(height, width)` from a PCD header; height 1 means unorganized."""
+    path = _existing(path)
+    with path.open("rb") as handle:
+        header = handle.read(4096).decode("latin-1")
+    width = re.search(r"^WIDTH\s+(\d+)", header, re.MULTILINE)
+    height = re.search(r"^HEIGHT\s+(\d+)", header, re.MULTILINE)
+    if width is None or height is None:
+        raise SensorFileError(f"{path}: not a PCD file (no WIDTH/HEIGHT in the header)")
+    return int(height.group(1)), int(width.group(1))
+
+
+def read_point_cloud(path: str | Path, *, keep_invalid: bool = False) -> np.ndarray:
+    """Points `(N, 3)` float32 from a PCD (ascii, binary, PCL binary_compressed) or PLY file.
+
+    Organized clouds lose their NaN points unless `keep_invalid=True`, which keeps one row per
+    pixel in row-major order (pixel (u, v) is row v·width + u).
+    """
+    import open3d as o3d
+
+    path = _existing(path)
+    if path.suffix.lower() not in {".pcd", ".ply"}:
+        raise SensorFileError(f"{path}: unsupported point-cloud format (use .pcd or .ply)")
+    if path.suffix.lower() == ".pcd":
+        height, width = read_pcd_shape(path)
+    cloud = o3d.t.io.read_point_cloud(
+        str(path), remove_nan_points=False, remove_infinite_points=False
+    )
+    if "positions" not in cloud.point:
+        raise SensorFileError(f"{path}: no x y z points could be read")
+    points = cloud.point.positions.numpy().astype(np.float32, copy=False)
+    if path.suffix.lower() == ".pcd" and len(points) != height * width:
+        raise SensorFileError(
+            f"{path}: header says {height * width} points, read {len(points)} (truncated?)"
+        )
+    if keep_invalid:
+        return points
+    return points[np.isfinite(points).all(axis=1)]
+
+
+def read_depth_image(
+    path: str | Path,
+    *,
+    depth_scale: float = 1000.0,
+    expected_shape: tuple[int, int] | None = None,
+) -> np.ndarray:
+    """A depth image `(H, W)` float32 in metres; 0, NaN and inf become NaN (invalid).
+
+    Integer images (16-bit PNG/TIFF) are divided by `depth_scale` (units per metre: 1000 for
+    millimetres, 5000 for TUM RGB-D); float images are taken as metres.
+    """
+    import cv2
+
+    path = _existing(path)
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise SensorFileError(f"{path}: not a readable image")
+    if raw.ndim != 2:
+        raise SensorFileError(f"{path}: depth must be single-channel, got shape {raw.shape}")
+    if expected_shape is not None and raw.shape != tuple(expected_shape):
+        raise SensorFileError(
+            f"{path}: depth image is {raw.shape[1]}x{raw.shape[0]}, "
+            f"expected {expected_shape[1]}x{expected_shape[0]}"
+        )
+    if np.issubdtype(raw.dtype, np.integer):
+        depth = raw.astype(np.float32) * np.float32(1.0 / depth_scale)
+    else:
+        depth = raw.astype(np.float32, copy=False)
+    depth[~np.isfinite(depth) | (depth <= 0.0)] = np.nan
+    return depth
+
+
+def intrinsics_from_values(
+    fx: float, fy: float, cx: float, cy: float, *, width: int = 640, height: int = 480
+) -> Intrinsics:
+    """Intrinsics from fx fy cx cy (pixels) and the image size."""
+    return Intrinsics(width=int(width), height=int(height), fx=fx, fy=fy, cx=cx, cy=cy)
+
+
+def read_intrinsics(path: str | Path, *, width: int = 640, height: int = 480) -> Intrinsics:
+    """Intrinsics from an Open3D intrinsic JSON, a PCL/OpenNI grabber XML or a text `fx fy cx cy`.
+
+    The text form may add `width height` as fifth and sixth values; otherwise `width`/`height`.
+    """
+    path = _existing(path)
+    text = path.read_text(errors="replace")
+    try:
+        if path.suffix.lower() == ".json":
+            data = json.loads(text)
+            k = np.asarray(data["intrinsic_matrix"], dtype=float).reshape(3, 3).T  # column-major
+            return Intrinsics(
+                width=int(data.get("width", width)),
+                height=int(data.get("height", height)),
+                fx=float(k[0, 0]),
+                fy=float(k[1, 1]),
+                cx=float(k[0, 2]),
+                cy=float(k[1, 2]),
+            )
+        if path.suffix.lower() == ".xml":
+            body = re.sub(r"<\?xml[^>]*\?>", "", text)
+            root = ET.fromstring(f"<root>{body}</root>")
+            node = next((n for n in (root.find("depth"), root.find("rgb")) if n is not None), root)
+            keys = ("focal_length_x", "focal_length_y", "principal_point_x", "principal_point_y")
+            fx, fy, cx, cy = (float(node.findtext(key)) for key in keys)  # type: ignore[arg-type]
+            return intrinsics_from_values(fx, fy, cx, cy, width=width, height=height)
+        values = [float(v) for v in re.split(r"[\s,]+", text.strip()) if v]
+    except (KeyError, ValueError, TypeError, ET.ParseError) as exc:
+        raise SensorFileError(f"{path}: cannot read intrinsics: {exc}") from None
+    if len(values) not in (4, 6):
+        raise SensorFileError(f"{path}: expected 'fx fy cx cy [width height]', got {len(values)}")
+    if len(values) == 6:
+        width, height = int(values[4]), int(values[5])
+    return intrinsics_from_values(*values[:4], width=width, height=height)
+
+
+def depth_from_organized(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The z field of an organized optical-frame cloud as an `(H, W)` depth image (NaN invalid)."""
+    if len(points) != shape[0] * shape[1]:
+        raise SensorFileError(
+            f"organized cloud has {len(points)} points, not {shape[0]}×{shape[1]}"
+        )
+    depth = points[:, 2].reshape(shape).astype(np.float32, copy=True)
+    depth[~np.isfinite(depth) | (depth <= 0.0)] = np.nan
+    return depth
