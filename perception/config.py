@@ -14,7 +14,7 @@ from perception.errors import PerceptionError
 SENSORS_DIR = Path(__file__).resolve().parent.parent / "datasets" / "sensors"
 PRESETS = ("kinect-v1", "vlp16", "kitti-hdl64")
 
-# base_link-style body axes (x forward, y left, z up) <- camera optical axes (x right, y down, z fwd)
+# body axes (x forward, y left, z up) <- camera optical axes (x right, y down, z forward)
 BODY_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 

@@ -1,4 +1,4 @@
-"""Ground: a vectorised RANSAC plane over the grid's lowest points, then optional terrain following."""
+"""Ground: vectorised RANSAC plane over the grid's lowest points, optional terrain following."""
 
 from __future__ import annotations
 
@@ -79,7 +79,7 @@ def fit_ground_plane(candidates: np.ndarray, config: GroundConfig) -> GroundPlan
 
 
 def grid_candidates(grid: HeightGrid) -> np.ndarray:
-    """`(K, 3)` cell centre x, y and lowest z of every non-empty cell: the ground's lower envelope."""
+    """`(K, 3)` cell centre x, y and lowest z of every non-empty cell (the lower envelope)."""
     xs, ys = grid.cell_centres()
     filled = grid.count > 0
     return np.column_stack([xs[filled], ys[filled], grid.min[filled]])

@@ -1,4 +1,4 @@
-"""Readers for the sensor files a user has on disk: KITTI .bin, PCD/PLY, depth PNG/TIFF, intrinsics."""
+"""Readers for sensor files on disk: KITTI .bin, PCD/PLY, depth PNG/TIFF, camera intrinsics."""
 
 from __future__ import annotations
 

@@ -35,7 +35,7 @@ def _pixel_rays(intrinsics: Intrinsics, rotation_bytes: bytes) -> np.ndarray:
 
 
 def pixel_rays(intrinsics: Intrinsics, rotation: np.ndarray | None = None) -> np.ndarray:
-    """`(3, H·W)` float32 ray per pixel (row-major), scaled to unit z-depth, rotated to base_link."""
+    """`(3, H·W)` float32 ray per pixel (row-major), unit z-depth, rotated into base_link."""
     rot = np.eye(3) if rotation is None else np.ascontiguousarray(rotation, dtype=np.float64)
     return _pixel_rays(intrinsics, rot.tobytes())
 
