@@ -1,0 +1,195 @@
+"""Obstacle tracks across frames: ids, constant-velocity Kalman velocities, a map-frame memory."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from perception.errors import PerceptionError
+
+Visibility = Callable[[NDArray[np.float64]], NDArray[np.bool_]]  # (K, 3) x y r → (K,) in view
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Association gate, filter noise and the memory's rules (SI units)."""
+
+    gate_m: float = 0.6  # largest predicted-to-detected centre distance that associates
+    measurement_sigma_m: float = 0.05  # σ of a detected centre
+    accel_sigma_mps2: float = (
+        0.05  # white-acceleration process noise of the constant-velocity model
+    )
+    initial_speed_sigma_mps: float = 0.5  # velocity σ of a new track
+    max_misses: int = 2  # consecutive frames a track may be in view yet undetected
+    min_speed_mps: float = 0.05  # slower tracks report zero velocity (static obstacles stay put)
+    max_coast_s: float = 20.0  # a moving track unseen this long is forgotten (static ones are kept)
+
+    def __post_init__(self) -> None:
+        for key in ("gate_m", "measurement_sigma_m", "accel_sigma_mps2", "initial_speed_sigma_mps"):
+            if not getattr(self, key) > 0.0:
+                raise PerceptionError(f"tracker: {key} must be > 0, got {getattr(self, key)}")
+        if self.max_misses < 0 or self.min_speed_mps < 0.0 or self.max_coast_s <= 0.0:
+            raise PerceptionError("tracker: max_misses, min_speed_mps ≥ 0 and max_coast_s > 0")
+
+
+@dataclass
+class Track:
+    """One obstacle: id, state [x, y, vx, vy] (map frame) with covariance, radius and history."""
+
+    id: int
+    state: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    radius: float
+    t: float  # s, time of the state
+    hits: int = 1
+    misses: int = 0
+    last_seen: float = 0.0
+    radii: list[float] = field(default_factory=list)
+
+    def speed(self) -> float:
+        """Filtered speed (m/s)."""
+        return float(np.hypot(self.state[2], self.state[3]))
+
+
+def _transition(dt: float, accel_sigma: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    f = np.eye(4)
+    f[0, 2] = f[1, 3] = dt
+    g = np.array([[dt * dt / 2.0, 0.0], [0.0, dt * dt / 2.0], [dt, 0.0], [0.0, dt]])
+    return f, accel_sigma**2 * (g @ g.T)
+
+
+def _associate(
+    predicted: NDArray[np.float64], detected: NDArray[np.float64], gate: float
+) -> list[tuple[int, int]]:
+    # Greedy, nearest pairs first; each track and detection used once; none beyond the gate.
+    if len(predicted) == 0 or len(detected) == 0:
+        return []
+    distance = np.hypot(*(predicted[:, None, :] - detected[None, :, :]).transpose(2, 0, 1))
+    pairs: list[tuple[int, int]] = []
+    used_t, used_d = set(), set()
+    for flat in np.argsort(distance, axis=None):
+        i, j = divmod(int(flat), distance.shape[1])
+        if distance[i, j] > gate:
+            break
+        if i not in used_t and j not in used_d:
+            pairs.append((i, j))
+            used_t.add(i)
+            used_d.add(j)
+    return pairs
+
+
+class Tracker:
+    """Associates map-frame circles across frames; remembers obstacles out of the sensor's view."""
+
+    def __init__(self, config: TrackerConfig | None = None) -> None:
+        self.config = config or TrackerConfig()
+        self.tracks: list[Track] = []
+        self._next_id = 0
+        self._t: float | None = None
+
+    def update(
+        self, circles: NDArray[np.float64], t: float, *, visible: Visibility | None = None
+    ) -> NDArray[np.float64]:
+        """Fold in one frame's map-frame circles `(M, 3)` at time t (s); return `tracked()`.
+
+        `visible` says which remembered circles the sensor should have seen in this frame; a track
+        in view but undetected for more than `max_misses` frames is dropped, one out of view kept.
+        """
+        circles = np.asarray(circles, dtype=np.float64)
+        if circles.size == 0:
+            circles = np.zeros((0, 3))
+        if circles.ndim != 2 or circles.shape[1] < 3 or not np.isfinite(circles[:, :3]).all():
+            raise PerceptionError(f"tracker: circles must be finite (M, 3+), got {circles.shape}")
+        if self._t is not None and t < self._t:
+            raise PerceptionError(f"tracker: time went back from {self._t} s to {t} s")
+        self._t = t
+        cfg = self.config
+        for track in self.tracks:
+            self._predict(track, t)
+        predicted = np.array([tr.state[:2] for tr in self.tracks]).reshape(-1, 2)
+        pairs = _associate(predicted, circles[:, :2], cfg.gate_m)
+        matched_tracks = {i for i, _ in pairs}
+        matched_detections = {j for _, j in pairs}
+        for i, j in pairs:
+            self._correct(self.tracks[i], circles[j, :3], t)
+        unmatched = [i for i in range(len(self.tracks)) if i not in matched_tracks]
+        in_view = np.zeros(len(self.tracks), dtype=bool)
+        if unmatched and visible is not None:
+            in_view[unmatched] = visible(self._circles([self.tracks[i] for i in unmatched]))
+        keep: list[Track] = []
+        for i, track in enumerate(self.tracks):
+            if i in matched_tracks:
+                keep.append(track)
+                continue
+            if in_view[i]:
+                track.misses += 1
+            moving = track.speed() >= cfg.min_speed_mps
+            if track.misses <= cfg.max_misses and not (
+                moving and t - track.last_seen > cfg.max_coast_s
+            ):
+                keep.append(track)
+        for j in range(len(circles)):
+            if j not in matched_detections:
+                keep.append(self._new_track(circles[j, :3], t))
+        self.tracks = keep
+        return self.tracked()
+
+    def _predict(self, track: Track, t: float) -> None:
+        dt = t - track.t
+        if dt <= 0.0:
+            return
+        f, q = _transition(dt, self.config.accel_sigma_mps2)
+        track.state = f @ track.state
+        track.covariance = f @ track.covariance @ f.T + q
+        track.t = t
+
+    def _correct(self, track: Track, circle: NDArray[np.float64], t: float) -> None:
+        h = np.zeros((2, 4))
+        h[0, 0] = h[1, 1] = 1.0
+        s = h @ track.covariance @ h.T + np.eye(2) * self.config.measurement_sigma_m**2
+        gain = track.covariance @ h.T @ np.linalg.inv(s)
+        track.state = track.state + gain @ (circle[:2] - h @ track.state)
+        track.covariance = (np.eye(4) - gain @ h) @ track.covariance
+        track.radii.append(float(circle[2]))
+        track.radius = float(np.median(track.radii[-15:]))
+        track.hits += 1
+        track.misses = 0
+        track.last_seen = t
+
+    def _new_track(self, circle: NDArray[np.float64], t: float) -> Track:
+        cov = np.diag(
+            [self.config.measurement_sigma_m**2] * 2 + [self.config.initial_speed_sigma_mps**2] * 2
+        )
+        track = Track(
+            self._next_id,
+            np.array([circle[0], circle[1], 0.0, 0.0]),
+            cov,
+            float(circle[2]),
+            t,
+            last_seen=t,
+            radii=[float(circle[2])],
+        )
+        self._next_id += 1
+        return track
+
+    def _circles(self, tracks: list[Track]) -> NDArray[np.float64]:
+        return np.array([[*tr.state[:2], tr.radius] for tr in tracks]).reshape(-1, 3)
+
+    def tracked(self) -> NDArray[np.float64]:
+        """Every remembered obstacle `(K, 5)`: x, y, r, vx, vy (map frame); slow ones at v = 0."""
+        if not self.tracks:
+            return np.zeros((0, 5))
+        out = np.array([[*tr.state[:2], tr.radius, *tr.state[2:]] for tr in self.tracks])
+        slow = np.hypot(out[:, 3], out[:, 4]) < self.config.min_speed_mps
+        out[slow, 3:] = 0.0
+        return out
+
+    def ids(self) -> NDArray[np.int64]:
+        """Track ids, in the order of `tracked()`."""
+        return np.array([tr.id for tr in self.tracks], dtype=np.int64)
+
+
+__all__ = ["Track", "Tracker", "TrackerConfig", "Visibility"]
