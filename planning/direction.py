@@ -61,8 +61,8 @@ def direction_term(
 ) -> NDArray[np.float64]:
     """Eq. (3). `dot`: 1/(1 + u_i·u_T) (reproduces Table 2); `printed`: 1/(1 + u_i·u_T·|w_i|)."""
     if kind == "printed":
-        return 1.0 / (1.0 + dots * reach)
-    return 1.0 / (1.0 + dots)
+        return 1.0 / np.maximum(1.0 + dots * reach, 1e-9)
+    return 1.0 / np.maximum(1.0 + dots, 1e-9)
 
 
 def penalty(d: NDArray[np.float64], d_min: float, d_max: float, kind: str) -> NDArray[np.float64]:

@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from planning.angles import heading_to_paper_deg
 from planning.config import PlannerConfig
-from planning.direction import Decision, choose_direction, target_direction
-from planning.geometry import robot_circle_offsets
+from planning.direction import Decision, choose_direction, target_direction, walking_capability
+from planning.geometry import min_clearance, robot_circle_offsets
 from planning.route import plan_route, point_along
 
 WALKING = "walking"
@@ -91,8 +92,36 @@ class Navigator:
             return CyclePlan(self.cycle, REACHED, self.mode, None, self.target, empty, dt)
         if self.cycle >= self.max_cycles:
             return CyclePlan(self.cycle, MAX_CYCLES, self.mode, None, self.target, empty, dt)
-        self.history.append(distance)
+        static = (
+            obstacles[np.hypot(obstacles[:, 3], obstacles[:, 4]) == 0.0]
+            if obstacles.shape[1] >= 5
+            else obstacles
+        )
+        if min_clearance(self.target, yaw, static, self.config) <= self.config.d_min:
+            return CyclePlan(
+                self.cycle,
+                BLOCKED,
+                self.mode,
+                None,
+                self.target,
+                empty,
+                dt,
+                reason="the robot cannot stand at the target: an obstacle is within d_min of it",
+            )
         nav = self.config.navigator
+        if self.mode == "direct":
+            self.history.append(distance)
+            if nav.enabled and self._no_progress(nav.stuck_cycles):
+                self.mode = "route"
+                self.history = []  # progress is now measured along the route
+        route = None
+        if self.mode == "route":
+            route, reason = self._route(position, yaw, obstacles)
+            if route is None:
+                return CyclePlan(
+                    self.cycle, BLOCKED, self.mode, None, self.target, empty, dt, reason=reason
+                )
+            self.history.append(float(np.hypot(*np.diff(route, axis=0).T).sum()))
         if self._no_progress(nav.circling_cycles):
             return CyclePlan(
                 self.cycle,
@@ -104,19 +133,14 @@ class Navigator:
                 dt,
                 reason=f"no progress of {nav.progress_m} m in {nav.circling_cycles} cycles",
             )
-        if nav.enabled and self.mode == "direct" and self._no_progress(nav.stuck_cycles):
-            self.mode = "route"
 
         goal = self.target
-        grid = None
-        if self.mode == "route":
-            goal, reason = self._subgoal(position, yaw, obstacles)
-            if goal is None:
-                return CyclePlan(
-                    self.cycle, BLOCKED, self.mode, None, self.target, empty, dt, reason=reason
-                )
-            grid = self._full_circle()
-        decision = self._decide(position, yaw, goal, obstacles, grid)
+        decision = None
+        if route is not None:
+            goal, decision = self._follow(position, yaw, route, obstacles)
+        if decision is None or decision.status == BLOCKED:
+            grid = self._full_circle() if self.mode == "route" else None
+            decision = self._decide(position, yaw, goal, obstacles, grid)
         if decision.status == BLOCKED:
             return CyclePlan(
                 self.cycle,
@@ -126,7 +150,11 @@ class Navigator:
                 goal,
                 empty,
                 dt,
-                reason="every candidate direction comes closer than d_min",
+                reason=(
+                    "the robot already stands within d_min of an obstacle"
+                    if min_clearance(position, yaw, obstacles, self.config) <= self.config.d_min
+                    else "every candidate direction comes closer than d_min"
+                ),
             )
         steps = self._walk(position, decision, goal)
         self.cycle += 1
@@ -190,15 +218,14 @@ class Navigator:
                 steps = steps[: farther[0] + 1]
         return steps
 
-    def _subgoal(
+    def _route(
         self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64] | None, str]:
-        """A point `lookahead_m` along a route to the target that keeps clear of the obstacles."""
+        """A route to the target keeping d_min (plus a margin where there is room)."""
         nav = self.config.navigator
         offsets, radii = robot_circle_offsets(self.config, yaw)
-        route = None
         for clearance in (self.config.d_min + nav.route_margin_m, self.config.d_min):
-            route = plan_route(
+            self.route = plan_route(
                 position,
                 self.target,
                 obstacles,
@@ -207,14 +234,47 @@ class Navigator:
                 clearance=clearance,
                 resolution=nav.route_resolution_m,
             )
-            if route is not None:
-                break
-        self.route = route
-        if route is None:
-            return None, "no route to the target keeps d_min from the obstacles"
-        if np.hypot(*(self.target - position)) <= nav.lookahead_m:
-            return self.target, ""
-        return point_along(route, nav.lookahead_m), ""
+            if self.route is not None:
+                return self.route, ""
+        return None, "no route to the target keeps d_min from the obstacles"
+
+    def _follow(
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        route: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], Decision | None]:
+        """The farthest route point one straight plan cycle reaches while keeping d_min.
+
+        The cycle walks straight at it (u_T pointed at the sub-goal, its length cut to the
+        sub-goal's distance); eq. (4) is checked over every time-step of that walk.
+        """
+        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
+        reach_max = float(max(m for _, m in self.config.walking_capability))
+        ahead = np.nonzero(run <= reach_max * 1.5)[0][::-1]  # farthest first
+        for k in ahead:
+            goal = route[k]
+            delta = goal - position
+            distance = float(np.hypot(*delta))
+            if distance < 1e-6:
+                continue
+            heading = float(np.arctan2(delta[1], delta[0]))
+            reach = float(walking_capability(heading_to_paper_deg(heading, yaw), self.config))
+            if distance > reach:
+                continue
+            decision = choose_direction(
+                position,
+                yaw,
+                goal,
+                obstacles,
+                self.config,
+                grid_deg=np.zeros(0),
+                reach_scale=distance / reach,
+            )
+            if decision.status == "ok":
+                return goal, decision
+        return point_along(route, self.config.navigator.lookahead_m), None
 
 
 __all__ = ["Navigator", "CyclePlan", "TERMINAL", "target_direction"]
