@@ -342,3 +342,44 @@ class BagWriter:
     def path_plan(self, topic: str, stamp: float, poses: np.ndarray, *, frame_id: str) -> None:
         """Write a nav_msgs/Path."""
         self.write(topic, stamp, path_msg(self.store, stamp, poses, frame_id=frame_id))
+
+
+def write_velodyne_pcap(
+    path: Path | str, packets: Sequence[tuple[float, bytes]], *, port: int = 2368
+) -> None:
+    """A libpcap capture of Velodyne UDP payloads (Ethernet/IPv4/UDP to `port`)."""
+    import struct
+
+    out = [struct.pack("<IHHiIII", 0xA1B2C3D4, 2, 4, 0, 0, 65535, 1)]
+    for stamp, payload in packets:
+        udp = struct.pack(">HHHH", 2368, port, 8 + len(payload), 0) + payload
+        ip = struct.pack(">BBHHHBBH4s4s", 0x45, 0, 20 + len(udp), 0, 0, 64, 17, 0,
+                         bytes([192, 168, 1, 201]), bytes([255, 255, 255, 255]))  # fmt: skip
+        frame = b"\xff" * 6 + b"\x60\x76\x88\x00\x00\x00" + b"\x08\x00" + ip + udp
+        seconds, micros = int(stamp), int(round((stamp - int(stamp)) * 1e6))
+        out.append(struct.pack("<IIII", seconds, micros, len(frame), len(frame)) + frame)
+    Path(path).write_bytes(b"".join(out))
+
+
+def write_frames(
+    path: Path | str, frames: Sequence[Any], *, fmt: BagFormat | None = None,
+    topic: str | None = None, encoding: str = "16UC1",
+) -> Path:  # fmt: skip
+    """Record `Frame`s as PointCloud2 or depth Image + CameraInfo, with /tf_static and /tf."""
+    path = Path(path)
+    with BagWriter(path, fmt=fmt) as bag:
+        static_done = False
+        for frame in frames:
+            if frame.extrinsic is not None and not static_done:
+                bag.tf(frame.stamp, [("base_link", frame.frame_id, frame.extrinsic)], static=True)
+                static_done = True
+            if frame.pose is not None:
+                bag.tf(frame.stamp, [("odom", "base_link", frame.pose)])
+            if frame.points is not None:
+                names = frame.meta.get("fields", DEFAULT_FIELDS)
+                cloud = as_structured(frame.points, names)
+                bag.pointcloud(topic or "/points", frame.stamp, cloud, frame_id=frame.frame_id)
+            else:
+                bag.depth(topic or "/camera/depth/image_raw", frame.stamp, frame.depth,
+                          frame.intrinsics, frame_id=frame.frame_id, encoding=encoding)  # fmt: skip
+    return path

@@ -30,9 +30,10 @@ class VelodynePcapSource(Source):
         """Decoded revolutions (decoding is sequential, so each loader just wraps the result)."""
         first: float | None = None
         try:
-            for index, (stamp, points) in enumerate(vd.read_pcap(str(self.path), self.config)):
+            for index, (pair, points) in enumerate(vd.read_pcap(str(self.path), self.config)):
+                stamp = float(pair.host)
                 first = stamp if first is None else first
-                yield stamp - first, _ready(self.path, index, float(stamp), points)
+                yield stamp - first, _ready(self.path, index, stamp, points)
         except (OSError, ValueError, RuntimeError) as exc:
             raise SourceError(f"{self.path}: cannot read pcap ({exc})") from None
         if first is None:

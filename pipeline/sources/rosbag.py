@@ -164,7 +164,7 @@ class RosbagSource(Source):
                 f"{self.path}: depth topic {topic} has no sensor_msgs/CameraInfo "
                 f"(expected {namespace}/camera_info); {self._listing()}"
             )
-        from perception.types import Intrinsics
+        from perception import Intrinsics
 
         msg = self._first(chosen[0])
         k = np.asarray(getattr(msg, "k", getattr(msg, "K", None)), dtype=float)
