@@ -35,3 +35,52 @@ planner:
     route_margin_m: 0.10 # clearance kept by the route beyond d_min
     lookahead_m: 1.5     # how far along the route the sub-goal is placed
     route_candidates_deg: 15   # candidate spacing over the full circle when routing
+
+# Locomotion, paper sections 2 and 4 (issue 4, docs/LOCOMOTION.md).
+# ESTIMATES: the paper gives only the robot's size (240 kg, about 1 m high, feet spanning
+# 1.3 m x 0.9 m) and the leg's structure (U1P1 + U2P2S2 + U3P3S3), not its dimensions. Every
+# length below is an estimate chosen to be consistent with that size; none is from the paper.
+# Frames: base_link (x forward, y left, z up) at the body centre in the plane of the U1 joints;
+# leg frame L at each U1: x down, z outward along yaw_deg, y = z cross x; foot frame F of eq. (19).
+locomotion:
+  mass_kg: 240.0
+  hip_height_m: 0.75         # U1 centres above the ground while walking (robot ~1 m high)
+  cog_xy_m: [0.0, 0.0]       # CoG projection in base_link
+  # Elongated hexagonal body (1.13 m x 0.56 m between U1 centres); each leg points outward
+  # along yaw_deg, and its neutral foothold sits neutral_radius_m out from U1, which puts the
+  # feet at (+-0.65, +-0.40) and (0, +-0.45): a 1.3 m x 0.9 m span.
+  legs:
+    FRF: {hip_xy: [0.565, -0.253], yaw_deg: -60.0}
+    FLF: {hip_xy: [0.565, 0.253], yaw_deg: 60.0}
+    MRF: {hip_xy: [0.0, -0.280], yaw_deg: -90.0}
+    MLF: {hip_xy: [0.0, 0.280], yaw_deg: 90.0}
+    RRF: {hip_xy: [-0.565, -0.253], yaw_deg: -120.0}
+    RLF: {hip_xy: [-0.565, 0.253], yaw_deg: 120.0}
+  mechanism:                 # identical parallel legs
+    u2_l: [0.0, 0.12, -0.10] # U2, U3 on the body (leg frame L), m
+    u3_l: [0.0, -0.12, -0.10]
+    s2_f: [-0.30, 0.06, 0.0] # S2, S3 on the leg link (foot frame F), m
+    s3_f: [-0.30, -0.06, 0.0]
+    p1: {min: 0.60, max: 0.86}   # prismatic strokes, m
+    p2: {min: 0.30, max: 0.62}
+    p3: {min: 0.30, max: 0.62}
+    max_speed_m_s: 0.60      # ball-screw actuator speed limit
+  workspace:                 # horizontal annulus around each U1, eqs. (10)-(12)
+    omega_min_m: 0.08
+    omega_max_m: 0.26
+    neutral_radius_m: 0.17
+  gait:
+    name: tripod             # WS-I: FRF, MLF, RRF support; WS-II: FLF, MRF, RLF support
+    swing:                   # each leg's swing interval, phases of the gait cycle
+      FRF: [0.5, 1.0]
+      MLF: [0.5, 1.0]
+      RRF: [0.5, 1.0]
+      FLF: [0.0, 0.5]
+      MRF: [0.0, 0.5]
+      RLF: [0.0, 0.5]
+    step_time_s: 1.25        # T_S: one walking stage
+    lift_height_m: 0.10      # swing semi-ellipse height
+    stability_margin_m: 0.05 # delta_S
+    plan_cycle_s: 2.5        # for |w(theta)| per plan cycle (the planner's cycle_s)
+    foothold_reference: neutral   # neutral (no drift) | start (eq. 14 literally)
+    rate_hz: 1000.0          # 1 ms control cycle
