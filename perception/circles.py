@@ -7,75 +7,88 @@ import numpy as np
 from perception.config import CircleConfig
 
 
-def taubin_fit(xy: np.ndarray) -> tuple[float, float, float] | None:
-    """Circle (cx, cy, r) through `(K, 2)` points by Taubin's algebraic fit; None if degenerate.
+def _group_mean(values: np.ndarray, group: np.ndarray, count: np.ndarray) -> np.ndarray:
+    return np.bincount(group, weights=values, minlength=len(count)) / np.maximum(count, 1)
 
-    Works on a partial arc (the near side of a pole), unlike an enclosing circle.
-    Taubin (1991); the Newton iteration on the characteristic polynomial follows Chernov's code.
+
+def taubin_fit_groups(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
+    """Circles `(G, 3)` cx, cy, r fitted to each group of `(K, 2)` points; NaN rows if degenerate.
+
+    Taubin's algebraic fit (1991), all groups at once: the moments are per-group means and
+    Newton's iteration on the characteristic polynomial (as in Chernov's code) runs vectorised.
+    It works on a partial arc (the near side of a pole), unlike an enclosing circle.
     """
-    if len(xy) < 3:
-        return None
-    centre = xy.mean(axis=0)
-    u, v = (xy - centre).T
+    count = np.bincount(group, minlength=n_groups).astype(np.float64)
+    centre_x = _group_mean(xy[:, 0], group, count)
+    centre_y = _group_mean(xy[:, 1], group, count)
+    u = xy[:, 0] - centre_x[group]
+    v = xy[:, 1] - centre_y[group]
     z = u * u + v * v
-    zmean = z.mean()
-    zc = z - zmean
-    suu, svv, suv = (u * u).mean(), (v * v).mean(), (u * v).mean()
-    suz, svz, szz = (u * zc).mean(), (v * zc).mean(), (zc * zc).mean()
+    zmean = _group_mean(z, group, count)
+    zc = z - zmean[group]
+    suu, svv, suv = (_group_mean(w, group, count) for w in (u * u, v * v, u * v))
+    suz, svz, szz = (_group_mean(w, group, count) for w in (u * zc, v * zc, zc * zc))
     cov_xy = suu * svv - suv * suv
-    var_z = szz
     a3 = 4.0 * zmean
     a2 = -3.0 * zmean * zmean - szz
-    a1 = var_z * zmean + 4.0 * cov_xy * zmean - suz * suz - svz * svz
-    a0 = suz * (suz * svv - svz * suv) + svz * (svz * suu - suz * suv) - var_z * cov_xy
-    a22, a33 = a2 + a2, a3 + a3 + a3
-    root = 0.0
-    for _ in range(50):  # Newton from 0 converges to the smallest positive root
-        poly = a0 + root * (a1 + root * (a2 + root * a3))
-        deriv = a1 + root * (a22 + root * a33)
-        if deriv == 0:
-            return None
-        step = root - poly / deriv
-        if not np.isfinite(step):
-            return None
-        if abs(step - root) < 1e-12 * max(1.0, abs(step)):
-            root = step
-            break
-        root = step
-    det = root * root - root * zmean + cov_xy
-    if abs(det) < 1e-18:
-        return None
-    cu = (suz * (svv - root) - svz * suv) / det / 2.0
-    cv = (svz * (suu - root) - suz * suv) / det / 2.0
-    r = float(np.sqrt(cu * cu + cv * cv + zmean))
-    if not np.isfinite(r):
-        return None
-    return float(cu + centre[0]), float(cv + centre[1]), r
+    a1 = szz * zmean + 4.0 * cov_xy * zmean - suz * suz - svz * svz
+    a0 = suz * (suz * svv - svz * suv) + svz * (svz * suu - suz * suv) - szz * cov_xy
+    root = np.zeros(n_groups)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for _ in range(30):  # Newton from 0 converges to the smallest positive root
+            poly = a0 + root * (a1 + root * (a2 + root * a3))
+            deriv = a1 + root * (2.0 * a2 + root * 3.0 * a3)
+            root = root - poly / deriv
+        det = root * root - root * zmean + cov_xy
+        cu = (suz * (svv - root) - svz * suv) / det / 2.0
+        cv = (svz * (suu - root) - suz * suv) / det / 2.0
+        r = np.sqrt(cu * cu + cv * cv + zmean)
+    out = np.column_stack([cu + centre_x, cv + centre_y, r])
+    out[(count < 3) | ~np.isfinite(out).all(axis=1)] = np.nan
+    return out
 
 
-def enclosing_circle(xy: np.ndarray, *, iterations: int = 64) -> tuple[float, float, float]:
-    """An enclosing circle (cx, cy, r) of `(K, 2)` points: Bădoiu–Clarkson centre, exact cover."""
-    centre = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
-    for k in range(iterations):
-        far = xy[np.argmax(((xy - centre) ** 2).sum(axis=1))]
-        centre = centre + (far - centre) / (k + 2)
-    r = float(np.sqrt(((xy - centre) ** 2).sum(axis=1).max()))
-    return float(centre[0]), float(centre[1]), r
+def taubin_fit(xy: np.ndarray) -> tuple[float, float, float] | None:
+    """Circle (cx, cy, r) through `(K, 2)` points by Taubin's fit; None if degenerate."""
+    fit = taubin_fit_groups(np.asarray(xy, dtype=np.float64), np.zeros(len(xy), np.int64), 1)[0]
+    return None if np.isnan(fit).any() else (float(fit[0]), float(fit[1]), float(fit[2]))
 
 
-def fit_compact(xy: np.ndarray, config: CircleConfig) -> tuple[float, float, float]:
-    """One circle for a compact cluster: the arc fit when stable, else the enclosing circle."""
-    cx, cy, r_enc = enclosing_circle(xy)
-    if config.fit == "taubin" and len(xy) >= 4:
-        fit = taubin_fit(xy)
-        if fit is not None and r_enc * 0.5 <= fit[2] <= config.max_arc_radius_ratio * r_enc:
-            if fit[2] <= config.max_radius_m or r_enc > config.max_radius_m:
-                cx, cy, r_enc = fit
-    return cx, cy, r_enc
+def bounding_circles(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
+    """`(G, 3)` circles centred on each group's bounding box, with its half-diagonal as radius."""
+    lo = np.full((n_groups, 2), np.inf)
+    hi = np.full((n_groups, 2), -np.inf)
+    np.minimum.at(lo, group, xy)
+    np.maximum.at(hi, group, xy)
+    with np.errstate(invalid="ignore"):
+        centre = 0.5 * (lo + hi)
+    return np.column_stack([centre, 0.5 * np.hypot(*(hi - lo).T)])
+
+
+def fit_compact_groups(xy: np.ndarray, group: np.ndarray, n_groups: int, config: CircleConfig):
+    """One circle per compact group: the arc fit where stable, else the bounding-box circle.
+
+    The arc fit is unstable when the points are nearly straight (radius far beyond the
+    group's extent) or when it would exceed `max_radius_m`. Radii here are not yet grown to
+    cover the points: `cover_radius` does that.
+    """
+    box = bounding_circles(xy, group, n_groups)
+    if config.fit != "taubin":
+        return box
+    fit = taubin_fit_groups(xy, group, n_groups)
+    count = np.bincount(group, minlength=n_groups)
+    with np.errstate(invalid="ignore"):
+        stable = (
+            (count >= 4)
+            & (fit[:, 2] >= 0.5 * box[:, 2])
+            & (fit[:, 2] <= config.max_arc_radius_ratio * np.maximum(box[:, 2], 1e-6))
+            & (fit[:, 2] <= config.max_radius_m)
+        )
+    return np.where(stable[:, None], fit, box)
 
 
 def chain_circles(xy: np.ndarray, pad: float, config: CircleConfig) -> np.ndarray:
-    """`(M, 3)` circles of radius ≤ max_radius_m (plus `pad`) tiling an elongated cluster.
+    """`(M, 3)` circles of radius ≤ max_radius_m (`pad` included) tiling an elongated cluster.
 
     The cluster is cut into tiles along its principal axes; each tile's points get the circle
     centred on their bounding box, whose radius is their farthest distance (+ `pad`).
@@ -94,21 +107,17 @@ def chain_circles(xy: np.ndarray, pad: float, config: CircleConfig) -> np.ndarra
     step = extent / tiles
     idx = np.minimum(((uv - uv.min(axis=0)) / np.maximum(step, 1e-9)).astype(int), tiles - 1)
     key = idx[:, 0] * tiles[1] + idx[:, 1]
-    out = []
-    for k in np.unique(key):
-        part = uv[key == k]
-        mid = 0.5 * (part.min(axis=0) + part.max(axis=0))
-        r = float(np.sqrt(((part - mid) ** 2).sum(axis=1).max())) + pad
-        world = centre + mid @ vt
-        out.append((world[0], world[1], r))
-    return np.asarray(out, dtype=np.float64).reshape(-1, 3)
+    _, tile = np.unique(key, return_inverse=True)
+    box = bounding_circles(uv, tile, int(tile.max()) + 1)
+    radius = np.zeros(len(box))
+    np.maximum.at(radius, tile, np.hypot(*(uv - box[tile, :2]).T))
+    world = centre + box[:, :2] @ vt
+    return np.column_stack([world, radius + pad])
 
 
-def cover_radius(
-    circles: np.ndarray, owner: np.ndarray, xy: np.ndarray, *, minimum: np.ndarray | None = None
-) -> np.ndarray:
+def cover_radius(circles: np.ndarray, owner: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Radii grown so that circle `owner[k]` covers point `xy[k]` (all circles at once)."""
-    d = np.sqrt(((xy - circles[owner, :2]) ** 2).sum(axis=1))
-    radius = circles[:, 2].copy() if minimum is None else np.maximum(circles[:, 2], minimum)
+    d = np.hypot(xy[:, 0] - circles[owner, 0], xy[:, 1] - circles[owner, 1])
+    radius = circles[:, 2].copy()
     np.maximum.at(radius, owner, d)
     return radius

@@ -103,6 +103,10 @@ def detect(
     timing["points"] = (mark - start) * 1e3
 
     cells = cell_index(x, y, config.grid)
+    inside = cells >= 0
+    if not inside.all():  # points off the grid are "other" (label 0) from here on
+        keep_in = np.flatnonzero(inside)
+        x, y, z, index, cells = x[keep_in], y[keep_in], z[keep_in], index[keep_in], cells[keep_in]
     grid = build_grid(z, cells, config.grid)
     timing["grid"] = (clock() - mark) * 1e3
     mark = clock()
@@ -112,7 +116,7 @@ def detect(
         return Detection(circles, ground, status, labels, grid, timing, msg)
 
     no_circles = np.zeros((0, 3))
-    if not (cells >= 0).any():
+    if len(cells) == 0:
         return finish("empty", no_circles, None, "no valid point inside the range and grid")
     ground = fit_ground_plane(grid_candidates(grid), config.ground)
     timing["ground"] = (clock() - mark) * 1e3
@@ -120,40 +124,27 @@ def detect(
     if ground is None:
         return finish("no_ground", no_circles, None, "no plane within the tilt/height limits")
 
-    surface = ground_height_map(grid, ground, config.ground).ravel()
-    inside = cells >= 0
-    safe = np.where(inside, cells, 0)
-    # Height above the local ground (m), corrected for the plane's slope inside the cell.
+    # Height above the local ground (m): the cell's ground z, tilted with the plane inside it,
+    # folded into one per-cell offset so the per-point work is three multiply-adds.
     a, b, c = ground.normal
-    nx, ny = grid.shape
-    res = config.grid.resolution_m
-    xc = grid.x_min + (safe // ny + 0.5) * res
-    yc = grid.y_min + (safe % ny + 0.5) * res
-    height = z - surface[safe] + ((a * (x - xc) + b * (y - yc)) / c).astype(np.float32)
-    height[~inside] = np.nan
-    with np.errstate(invalid="ignore"):
-        is_ground = np.abs(height) <= config.ground.distance_threshold_m
-    band, obstacle = obstacle_cells(cells, height, grid.shape, config.obstacles)
-    clusters = cluster_cells(obstacle, config.obstacles)
-    keep = np.zeros(int(clusters.labels.max()) + 1, dtype=bool)
-    keep[clusters.kept] = True
-    point_cluster = np.where(band, clusters.labels.ravel()[safe], 0)
-    is_obstacle = band & keep[point_cluster]
+    gx, gy = -a / c, -b / c  # ground slope dz/dx, dz/dy
+    xs, ys = grid.cell_centres()
+    surface = ground_height_map(grid, ground, config.ground)
+    offset = (surface - gx * xs - gy * ys).astype(np.float32).ravel()
+    height = z - offset[cells] - np.float32(gx) * x - np.float32(gy) * y
+    is_ground = np.abs(height) <= np.float32(config.ground.distance_threshold_m)
+    stats = obstacle_cells(cells, height, x, y, grid.shape, config.obstacles)
+    clusters = cluster_cells(stats.mask, config.obstacles)
+    kept_cells = clusters.kept_cells
+    obs = np.flatnonzero(stats.band & kept_cells.ravel()[cells])
+    obs_cells = cells[obs]
     timing["obstacles"] = (clock() - mark) * 1e3
     mark = clock()
 
-    sel = np.flatnonzero(is_obstacle)
-    circles = envelope(
-        clusters,
-        grid,
-        np.column_stack([x[sel], y[sel]]).astype(np.float64),
-        cells[sel],
-        point_cluster[sel],
-        config.circles,
-    )
+    circles = envelope(clusters, grid, stats, (x[obs], y[obs]), obs_cells, config.circles)
     timing["circles"] = (clock() - mark) * 1e3
     labels[index[is_ground]] = LABEL_GROUND
-    labels[index[is_obstacle]] = LABEL_OBSTACLE
+    labels[index[obs]] = LABEL_OBSTACLE
     obstacle_grid = HeightGrid(
         resolution=grid.resolution,
         x_min=grid.x_min,
@@ -162,7 +153,7 @@ def detect(
         min=grid.min,
         max=grid.max,
         count=grid.count,
-        obstacle=keep[clusters.labels] & (clusters.labels > 0),
+        obstacle=kept_cells,
     )
     grid = obstacle_grid
     return finish("ok", circles, ground, "")

@@ -16,13 +16,13 @@ def grid_shape(config: GridConfig) -> tuple[int, int]:
 
 
 def cell_index(x: np.ndarray, y: np.ndarray, config: GridConfig) -> np.ndarray:
-    """Flat cell index `ix·ny + iy` per point (int64), −1 outside the grid."""
+    """Flat cell index `ix·ny + iy` per point (int32), −1 outside the grid."""
     nx, ny = grid_shape(config)
     inv = np.float32(1.0 / config.resolution_m)
-    ix = np.floor((x - np.float32(config.x_range_m[0])) * inv)
-    iy = np.floor((y - np.float32(config.y_range_m[0])) * inv)
-    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-    flat = ix.astype(np.int64) * ny + iy.astype(np.int64)
+    fx = (x - np.float32(config.x_range_m[0])) * inv
+    fy = (y - np.float32(config.y_range_m[0])) * inv
+    inside = (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)  # NaN is outside
+    flat = fx.astype(np.int32) * np.int32(ny) + fy.astype(np.int32)
     flat[~inside] = -1
     return flat
 
@@ -32,8 +32,7 @@ def build_grid(z: np.ndarray, cells: np.ndarray, config: GridConfig) -> HeightGr
     nx, ny = grid_shape(config)
     size = nx * ny
     keep = cells >= 0
-    c = cells[keep]
-    zk = z[keep]
+    c, zk = (cells, z) if keep.all() else (cells[keep], z[keep])
     count = np.bincount(c, minlength=size)
     total = np.bincount(c, weights=zk, minlength=size)
     lo = np.full(size, np.inf, dtype=np.float32)

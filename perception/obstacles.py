@@ -7,11 +7,22 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from perception.circles import chain_circles, cover_radius, enclosing_circle, fit_compact
+from perception.circles import bounding_circles, chain_circles, cover_radius, fit_compact_groups
 from perception.config import CircleConfig, ObstacleConfig
 from perception.results import HeightGrid
 
 _STRUCTURE = {4: ndimage.generate_binary_structure(2, 1), 8: np.ones((3, 3), dtype=bool)}
+
+
+@dataclass(frozen=True)
+class ObstacleCells:
+    """Obstacle-band statistics per cell: point count and x, y sums (m), and the obstacle mask."""
+
+    band: np.ndarray
+    count: np.ndarray
+    sum_x: np.ndarray
+    sum_y: np.ndarray
+    mask: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -21,14 +32,31 @@ class Clusters:
     labels: np.ndarray
     kept: np.ndarray
 
+    @property
+    def kept_cells(self) -> np.ndarray:
+        """Boolean `(nx, ny)` mask of cells in kept clusters."""
+        keep = np.zeros(int(self.labels.max()) + 1, dtype=bool)
+        keep[self.kept] = True
+        return keep[self.labels] & (self.labels > 0)
+
 
 def obstacle_cells(
-    cells: np.ndarray, height: np.ndarray, shape: tuple[int, int], config: ObstacleConfig
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per point: inside the obstacle height band; per cell `(nx, ny)`: enough such points."""
-    band = (height > config.min_height_m) & (height <= config.max_height_m) & (cells >= 0)
-    count = np.bincount(cells[band], minlength=shape[0] * shape[1])
-    return band, (count >= config.min_points_per_cell).reshape(shape)
+    cells: np.ndarray,
+    height: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    shape: tuple[int, int],
+    config: ObstacleConfig,
+) -> ObstacleCells:
+    """Points inside the obstacle height band (m above ground) and cells with enough of them."""
+    band = (height > np.float32(config.min_height_m)) & (height <= np.float32(config.max_height_m))
+    c = cells[band]
+    size = shape[0] * shape[1]
+    count = np.bincount(c, minlength=size)
+    sum_x = np.bincount(c, weights=x[band], minlength=size)
+    sum_y = np.bincount(c, weights=y[band], minlength=size)
+    mask = (count >= config.min_points_per_cell).reshape(shape)
+    return ObstacleCells(band=band, count=count, sum_x=sum_x, sum_y=sum_y, mask=mask)
 
 
 def cluster_cells(mask: np.ndarray, config: ObstacleConfig) -> Clusters:
@@ -43,63 +71,66 @@ def cluster_cells(mask: np.ndarray, config: ObstacleConfig) -> Clusters:
 def envelope(
     clusters: Clusters,
     grid: HeightGrid,
-    point_xy: np.ndarray,
+    stats: ObstacleCells,
+    point_xy: tuple[np.ndarray, np.ndarray],
     point_cell: np.ndarray,
-    point_cluster: np.ndarray,
     config: CircleConfig,
 ) -> np.ndarray:
-    """`(M, 3)` circles x, y, r (m) covering every cluster's obstacle points in the ground plane.
+    """`(M, 3)` circles x, y, r (m) covering every kept cluster's obstacle points.
 
-    `point_xy` are the obstacle-band points of kept clusters, `point_cell` their flat cell
-    index and `point_cluster` their cluster id.
+    `point_xy` and `point_cell` are the obstacle points of kept clusters and their cells.
     A cluster that fits within `max_radius_m` gets one circle fitted to its per-cell point
-    means; a larger one a chain of circles over its cell centres.
+    means (all such clusters at once), grown to cover its points; a larger one gets a chain
+    of circles over its cell centres, padded by half a cell diagonal.
     """
-    n_labels = int(clusters.labels.max()) + 1
     if len(clusters.kept) == 0:
         return np.zeros((0, 3))
-    flat = clusters.labels.ravel()
-    cell_ids = np.flatnonzero(flat)
+    n_labels = int(clusters.labels.max()) + 1
     nx, ny = grid.shape
     res = grid.resolution
-    cell_x = grid.x_min + (cell_ids // ny + 0.5) * res
-    cell_y = grid.y_min + (cell_ids % ny + 0.5) * res
+    keep = np.zeros(n_labels, dtype=bool)
+    keep[clusters.kept] = True
+    flat = clusters.labels.ravel()
+    cell_ids = np.flatnonzero(keep[flat] & (flat > 0))
+    group = flat[cell_ids]
+    centres = np.column_stack(
+        [grid.x_min + (cell_ids // ny + 0.5) * res, grid.y_min + (cell_ids % ny + 0.5) * res]
+    )
     # Per-cell mean of the obstacle points (the surface the sensor saw), for the arc fit.
-    cell_of_point = point_cell
-    size = nx * ny
-    count = np.bincount(cell_of_point, minlength=size)[cell_ids]
-    mean_x = np.bincount(cell_of_point, weights=point_xy[:, 0], minlength=size)[cell_ids]
-    mean_y = np.bincount(cell_of_point, weights=point_xy[:, 1], minlength=size)[cell_ids]
-    has = count > 0
-    mean_x = np.where(has, mean_x / np.maximum(count, 1), cell_x)
-    mean_y = np.where(has, mean_y / np.maximum(count, 1), cell_y)
-    order = np.argsort(flat[cell_ids], kind="stable")
-    ids_sorted = flat[cell_ids][order]
-    starts = np.searchsorted(ids_sorted, clusters.kept)
-    ends = np.searchsorted(ids_sorted, clusters.kept, side="right")
+    count = stats.count[cell_ids]
+    sums = np.column_stack([stats.sum_x[cell_ids], stats.sum_y[cell_ids]])
+    means = np.where((count > 0)[:, None], sums / np.maximum(count, 1)[:, None], centres)
     pad = res * np.sqrt(0.5)  # half a cell diagonal: cell centre to its farthest corner (m)
-    compact: list[tuple[float, float, float]] = []
-    compact_ids: list[int] = []
-    chains: list[np.ndarray] = []
-    for cid, lo, hi in zip(clusters.kept, starts, ends, strict=True):
-        sel = order[lo:hi]
-        means = np.column_stack([mean_x[sel], mean_y[sel]])
-        _, _, r_enc = enclosing_circle(means, iterations=16)
-        if r_enc + pad > config.max_radius_m and len(sel) > 1:
-            centres = np.column_stack([cell_x[sel], cell_y[sel]])
-            chains.append(chain_circles(centres, pad, config))
-        else:
-            compact.append(fit_compact(means, config))
-            compact_ids.append(int(cid))
-    out = [np.asarray(compact, dtype=np.float64).reshape(-1, 3)]
-    if compact:
-        circles = out[0]
+    box = bounding_circles(means, group, n_labels)
+    cells_per = np.bincount(group, minlength=n_labels)
+    elongated = keep & (box[:, 2] + pad > config.max_radius_m) & (cells_per > 1)
+    compact = keep & ~elongated
+    parts = [np.zeros((0, 3))]
+    if compact.any():
         slot = np.full(n_labels, -1, dtype=np.int64)
-        slot[np.asarray(compact_ids)] = np.arange(len(compact_ids))
-        owner = slot[point_cluster]
+        slot[compact] = np.arange(int(compact.sum()))
+        owner = slot[group]
         mine = owner >= 0
-        circles[:, 2] = cover_radius(circles, owner[mine], point_xy[mine])
-    out.extend(chains)
-    result = np.concatenate(out, axis=0)
+        circles = fit_compact_groups(means[mine], owner[mine], int(compact.sum()), config)
+        circles[:, 2] = cover_radius(circles, owner[mine], means[mine])
+        # Only points in cells reaching beyond their circle can grow it: check just those.
+        cell_owner = np.full(nx * ny, -1, dtype=np.int64)
+        cell_owner[cell_ids[mine]] = owner[mine]
+        near = np.abs(centres[mine] - circles[owner[mine], :2]) + res / 2
+        outside = np.hypot(near[:, 0], near[:, 1]) > circles[owner[mine], 2]
+        cell_owner[cell_ids[mine][~outside]] = -1
+        pts_owner = cell_owner[point_cell]
+        check = np.flatnonzero(pts_owner >= 0)
+        xy = np.column_stack([point_xy[0][check], point_xy[1][check]]).astype(np.float64)
+        circles[:, 2] = cover_radius(circles, pts_owner[check], xy)
+        parts.append(circles)
+    if elongated.any():
+        order = np.argsort(group, kind="stable")
+        ids = np.flatnonzero(elongated)
+        starts = np.searchsorted(group[order], ids)
+        ends = np.searchsorted(group[order], ids, side="right")
+        for lo, hi in zip(starts, ends, strict=True):
+            parts.append(chain_circles(centres[order[lo:hi]], pad, config))
+    result = np.concatenate(parts, axis=0)
     result[:, 2] += config.margin_m
     return result

@@ -48,6 +48,7 @@ class Track:
     misses: int = 0
     last_seen: float = 0.0
     radii: list[float] = field(default_factory=list)
+    whole: bool = False  # has had a measurement of the whole obstacle (not clipped by the view)
 
     def speed(self) -> float:
         """Filtered speed (m/s)."""
@@ -91,12 +92,19 @@ class Tracker:
         self._t: float | None = None
 
     def update(
-        self, circles: NDArray[np.float64], t: float, *, visible: Visibility | None = None
+        self,
+        circles: NDArray[np.float64],
+        t: float,
+        *,
+        visible: Visibility | None = None,
+        partial: NDArray[np.bool_] | None = None,
     ) -> NDArray[np.float64]:
         """Fold in one frame's map-frame circles `(M, 3)` at time t (s); return `tracked()`.
 
         `visible` says which remembered circles the sensor should have seen in this frame; a track
         in view but undetected for more than `max_misses` frames is dropped, one out of view kept.
+        `partial` marks circles clipped by the edge of the view: they start tracks and keep them
+        alive, but never move a track that has been seen whole (a clipped arc fits off-centre).
         """
         circles = np.asarray(circles, dtype=np.float64)
         if circles.size == 0:
@@ -113,8 +121,13 @@ class Tracker:
         pairs = _associate(predicted, circles[:, :2], cfg.gate_m)
         matched_tracks = {i for i, _ in pairs}
         matched_detections = {j for _, j in pairs}
+        clipped = np.zeros(len(circles), dtype=bool) if partial is None else np.asarray(partial)
+        if clipped.shape != (len(circles),):
+            raise PerceptionError(
+                f"tracker: partial mask {clipped.shape} for {len(circles)} circles"
+            )
         for i, j in pairs:
-            self._correct(self.tracks[i], circles[j, :3], t)
+            self._correct(self.tracks[i], circles[j, :3], t, partial=bool(clipped[j]))
         unmatched = [i for i in range(len(self.tracks)) if i not in matched_tracks]
         in_view = np.zeros(len(self.tracks), dtype=bool)
         if unmatched and visible is not None:
@@ -133,7 +146,7 @@ class Tracker:
                 keep.append(track)
         for j in range(len(circles)):
             if j not in matched_detections:
-                keep.append(self._new_track(circles[j, :3], t))
+                keep.append(self._new_track(circles[j, :3], t, partial=bool(clipped[j])))
         self.tracks = keep
         return self.tracked()
 
@@ -146,7 +159,25 @@ class Tracker:
         track.covariance = f @ track.covariance @ f.T + q
         track.t = t
 
-    def _correct(self, track: Track, circle: NDArray[np.float64], t: float) -> None:
+    def _correct(
+        self, track: Track, circle: NDArray[np.float64], t: float, *, partial: bool
+    ) -> None:
+        track.misses = 0
+        track.last_seen = t
+        if partial:
+            if not track.whole:  # only clipped views so far: follow the latest, no velocity
+                track.state[:2] = circle[:2]
+                track.radius = max(track.radius, float(circle[2]))
+            return
+        if not track.whole:  # first whole view: restart the filter from it
+            track.whole = True
+            track.radii = []
+            track.state = np.array([circle[0], circle[1], 0.0, 0.0])
+            track.covariance = self._initial_covariance()
+            track.radii.append(float(circle[2]))
+            track.radius = float(circle[2])
+            track.hits += 1
+            return
         h = np.zeros((2, 4))
         h[0, 0] = h[1, 1] = 1.0
         s = h @ track.covariance @ h.T + np.eye(2) * self.config.measurement_sigma_m**2
@@ -156,21 +187,23 @@ class Tracker:
         track.radii.append(float(circle[2]))
         track.radius = float(np.median(track.radii[-15:]))
         track.hits += 1
-        track.misses = 0
-        track.last_seen = t
 
-    def _new_track(self, circle: NDArray[np.float64], t: float) -> Track:
-        cov = np.diag(
-            [self.config.measurement_sigma_m**2] * 2 + [self.config.initial_speed_sigma_mps**2] * 2
-        )
+    def _initial_covariance(self) -> NDArray[np.float64]:
+        cfg = self.config
+        return np.diag([cfg.measurement_sigma_m**2] * 2 + [cfg.initial_speed_sigma_mps**2] * 2)
+
+    def _new_track(self, circle: NDArray[np.float64], t: float, *, partial: bool) -> Track:
+        state = np.array([circle[0], circle[1], 0.0, 0.0])
+        radius = float(circle[2])
         track = Track(
             self._next_id,
-            np.array([circle[0], circle[1], 0.0, 0.0]),
-            cov,
-            float(circle[2]),
+            state,
+            self._initial_covariance(),
+            radius,
             t,
             last_seen=t,
-            radii=[float(circle[2])],
+            radii=[radius],
+            whole=not partial,
         )
         self._next_id += 1
         return track
