@@ -1,4 +1,4 @@
-"""The closed loop: sense → plan a cycle → walk it → repeat, with clearance checked against truth."""
+"""The closed loop: sense, plan a cycle, walk it, repeat; clearance checked against the truth."""
 
 from __future__ import annotations
 

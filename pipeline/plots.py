@@ -29,7 +29,7 @@ def plot_trajectory(
     detected: NDArray[np.float64] | None = None,
     reference: NDArray[np.float64] | None = None,
 ) -> None:
-    """Obstacles as red circles, the robot's two circles at each cycle in blue, the path in black."""
+    """Obstacles in red, the robot's two circles at each cycle in blue, the path in black."""
     fig, ax = plt.subplots(figsize=(6, 8))
     for x, y, r in obstacles[:, :3]:
         ax.add_patch(Circle((x, y), r, color="tab:red", alpha=0.35, lw=0))

@@ -37,7 +37,13 @@ def random_field(
         r = float(rng.uniform(*radius))
         c = np.array([[x, y, r]])
         margin = robot.planner.d_max
-        if min(min_clearance(start, yaw, c, robot.planner), min_clearance(target, yaw, c, robot.planner)) <= margin:
+        if (
+            min(
+                min_clearance(start, yaw, c, robot.planner),
+                min_clearance(target, yaw, c, robot.planner),
+            )
+            <= margin
+        ):
             continue
         circles.append(Cylinder(x=round(x, 3), y=round(y, 3), r=round(r, 3)))
     return Scenario(

@@ -28,13 +28,13 @@ class Decision:
 
     @property
     def heading(self) -> float:
-        """Chosen map-frame heading (radians)."""
-        return float(self.headings[self.index])
+        """Chosen map-frame heading (radians); NaN when blocked."""
+        return float(self.headings[self.index]) if self.index >= 0 else float("nan")
 
     @property
     def paper_deg(self) -> float:
-        """Chosen direction in the paper's convention (degrees)."""
-        return float(self.candidates_deg[self.index])
+        """Chosen direction in the paper's convention (degrees); NaN when blocked."""
+        return float(self.candidates_deg[self.index]) if self.index >= 0 else float("nan")
 
 
 def target_direction(

@@ -1,0 +1,80 @@
+"""`octonav demo` and `octonav dump-config` through the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import yaml
+from typer.testing import CliRunner
+
+from pipeline.cli import app
+
+runner = CliRunner()
+
+
+def test_demo_writes_summary_plan_and_figure(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    result = runner.invoke(app, ["demo", "--perception", "ideal", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    for key in (
+        "scenario",
+        "status",
+        "reached",
+        "collided",
+        "min_clearance_m",
+        "cycles",
+        "path",
+        "timing_ms",
+    ):
+        assert key in summary
+    assert summary["scenario"] == "experiment1"
+    assert summary["status"] == "reached" and summary["reached"] and not summary["collided"]
+    assert len(summary["path"]) == summary["cycles"] + 1 == 14
+    lines = [json.loads(line) for line in (out / "plan.jsonl").read_text().splitlines()]
+    assert len(lines) == summary["cycles"]
+    first = lines[0]
+    assert first["direction_paper_deg"] == 135.0
+    assert first["direction_base_link_deg"] == 45.0
+    assert len(first["candidates"]) == 14 and all("score" in c for c in first["candidates"])
+    assert len(first["predicted_path"]) == 15
+    assert (out / "trajectory.png").stat().st_size > 10_000
+    assert "reached" in result.output
+
+
+def test_demo_reports_a_bad_scenario_without_traceback(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\ntarget: [0, 5]\nobstacles:\n  - {x: 1.0, y: two, r: 0.2}\n")
+    result = runner.invoke(app, ["demo", "--scenario", str(bad), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert "obstacles.0" in result.output
+    assert "Traceback" not in result.output
+
+
+def test_demo_start_inside_obstacle_is_a_status(tmp_path: Path) -> None:
+    path = tmp_path / "inside.yaml"
+    path.write_text("name: inside\ntarget: [0, 5]\nobstacles:\n  - {x: 0.1, y: 0.2, r: 0.3}\n")
+    out = tmp_path / "o"
+    result = runner.invoke(
+        app, ["demo", "--scenario", str(path), "--perception", "ideal", "--out", str(out)]
+    )
+    assert result.exit_code == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "blocked"
+    assert "already stands" in summary["reason"]
+    assert summary["cycles"] == 0
+
+
+def test_dump_config_prints_the_effective_config() -> None:
+    result = runner.invoke(app, ["dump-config"])
+    assert result.exit_code == 0, result.output
+    config = yaml.safe_load(result.output)
+    assert config["planner"]["d_min"] == 0.05
+    assert config["planner"]["navigator"]["enabled"] is True
+
+
+def test_version() -> None:
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert result.output.startswith("octonav ")

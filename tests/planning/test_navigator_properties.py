@@ -1,0 +1,87 @@
+"""Invariants of the navigator over random obstacle fields (hypothesis)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pipeline.closed_loop import run_closed_loop
+from pipeline.random_worlds import random_field
+from pipeline.robot_config import load_robot
+from pipeline.scenario import Cylinder, Scenario
+from planning import Navigator, min_clearance
+
+ROBOT = load_robot()
+D_MIN = ROBOT.planner.d_min
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1))
+def test_walk_never_comes_closer_than_d_min(seed: int) -> None:
+    scenario = random_field(np.random.default_rng(seed), ROBOT)
+    result = run_closed_loop(scenario, ROBOT)
+    # Sampled at every time-step of every cycle, against the true circles.
+    assert result.min_clearance_m > D_MIN
+    if result.reached:
+        end = result.path[-1]
+        assert np.hypot(*(end - np.array(scenario.target))) <= ROBOT.planner.target_tolerance_m
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    radius=st.floats(0.2, 0.5),
+    gap=st.floats(0.06, 0.3),
+    count=st.integers(10, 18),
+)
+def test_boxed_in_robot_reports_blocked(radius: float, gap: float, count: int) -> None:
+    # A closed ring of obstacles around the robot, `gap` beyond its envelope: no way out.
+    body = 0.325 + 0.45
+    s = np.sin(np.pi / count)
+    r = max(radius, (body + gap) * s / (1 - s) + 0.01)  # neighbours overlap: the ring is closed
+    ring_r = body + gap + r
+    angles = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
+    obstacles = [
+        Cylinder(x=float(ring_r * np.cos(a)), y=float(ring_r * np.sin(a)), r=float(r))
+        for a in angles
+    ]
+    scenario = Scenario(name="boxed", target=(0.0, 6.0), obstacles=obstacles, max_cycles=30)
+    start_clear = min_clearance(np.zeros(2), scenario.yaw, scenario.circles_at(0.0), ROBOT.planner)
+    result = run_closed_loop(scenario, ROBOT)
+    assert result.status == "blocked"
+    assert result.min_clearance_m >= min(start_clear, D_MIN)  # it never moved closer
+    assert not result.collided
+
+
+def test_navigator_solves_random_worlds_and_beats_the_faithful_optimiser() -> None:
+    rng = np.random.default_rng(20261213)
+    faithful = ROBOT.model_copy(
+        update={
+            "planner": ROBOT.planner.model_copy(
+                update={"navigator": ROBOT.planner.navigator.model_copy(update={"enabled": False})}
+            )
+        }
+    )
+    worlds = [random_field(rng, ROBOT) for _ in range(40)]
+    nav = [run_closed_loop(w, ROBOT) for w in worlds]
+    alone = [run_closed_loop(w, faithful) for w in worlds]
+    nav_rate = np.mean([r.reached for r in nav])
+    alone_rate = np.mean([r.reached for r in alone])
+    assert nav_rate >= 0.9
+    assert alone_rate < nav_rate
+    assert min(r.min_clearance_m for r in nav) > D_MIN
+    assert all(r.status in ("reached", "circling", "blocked", "max_cycles") for r in alone)
+
+
+def test_target_inside_an_obstacle_is_blocked_with_a_reason() -> None:
+    nav = Navigator(ROBOT.planner, np.array([0.0, 5.0]))
+    plan = nav.step(np.zeros(2), np.pi / 2, np.array([[0.0, 5.0, 0.3]]))
+    assert plan.status == "blocked"
+    assert "target" in plan.reason
+
+
+def test_start_inside_an_obstacle_is_blocked_with_a_reason() -> None:
+    nav = Navigator(ROBOT.planner, np.array([0.0, 5.0]))
+    plan = nav.step(np.zeros(2), np.pi / 2, np.array([[0.2, 0.1, 0.3]]))
+    assert plan.status == "blocked"
+    assert "already stands" in plan.reason
