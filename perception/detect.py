@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -12,20 +13,15 @@ from perception.grid import build_grid, cell_index
 from perception.ground import fit_ground_plane, grid_candidates, ground_height_map
 from perception.obstacles import cluster_cells, envelope, obstacle_cells
 from perception.points import check_extrinsic, pixel_rays
-from perception.results import (
-    LABEL_GROUND,
-    LABEL_OBSTACLE,
-    Detection,
-    GroundPlane,
-    HeightGrid,
-    Intrinsics,
-)
+from perception.results import LABEL_GROUND, LABEL_OBSTACLE, Detection, GroundPlane, Intrinsics
+
+Xyz = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def _depth_points(
     depth: np.ndarray, intrinsics: Intrinsics | None, matrix: np.ndarray, config: PerceptionConfig
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-    # Valid in-range pixels → x, y, z (base_link, float32) and their flat pixel index.
+) -> Xyz:
+    # One base_link point per pixel (float32, NaN where the depth is invalid or out of range).
     if intrinsics is None:
         raise PerceptionError("a depth image needs intrinsics (fx, fy, cx, cy)")
     if depth.shape != (intrinsics.height, intrinsics.width):
@@ -33,41 +29,45 @@ def _depth_points(
             f"depth image is {depth.shape[1]}x{depth.shape[0]}, "
             f"intrinsics say {intrinsics.width}x{intrinsics.height}"
         )
-    flat = depth.reshape(-1)
-    if flat.dtype != np.float32:
-        flat = flat.astype(np.float32)
+    d = depth.reshape(-1).astype(np.float32, copy=False)
     with np.errstate(invalid="ignore"):
-        valid = (flat >= config.range.min_m) & (flat <= config.range.max_m)  # NaN/inf fail
-    index = np.flatnonzero(valid)
-    d = flat[index]
+        valid = (d >= config.range.min_m) & (d <= config.range.max_m)  # NaN/inf fail
+    d = np.where(valid, d, np.float32(np.nan))
     rays = pixel_rays(intrinsics, matrix[:3, :3])
     t = matrix[:3, 3].astype(np.float32)
-    x = rays[0, index] * d + t[0]
-    y = rays[1, index] * d + t[1]
-    z = rays[2, index] * d + t[2]
-    return x, y, z, index, flat.size
+    return rays[0] * d + t[0], rays[1] * d + t[1], rays[2] * d + t[2]
 
 
-def _cloud_points(
-    points: np.ndarray, matrix: np.ndarray, config: PerceptionConfig
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-    # Finite in-range points (range measured in the sensor frame) → base_link x, y, z.
-    if points.ndim != 2 or points.shape[1] < 3:
+def _cloud_points(points: np.ndarray, matrix: np.ndarray, config: PerceptionConfig) -> Xyz:
+    # One base_link point per input point; range (m) is measured in the sensor frame.
+    if points.shape[1] < 3:
         raise PerceptionError(f"a point cloud must be (N, 3+), got shape {points.shape}")
-    p = points[:, :3]
-    if p.dtype != np.float32:
-        p = p.astype(np.float32)
-    r2 = np.einsum("ij,ij->i", p, p)
+    p = points[:, :3].astype(np.float32, copy=False)
+    px, py, pz = p[:, 0], p[:, 1], p[:, 2]
+    r2 = px * px + py * py + pz * pz
     with np.errstate(invalid="ignore"):
-        valid = (r2 >= config.range.min_m**2) & (r2 <= config.range.max_m**2)
-    index = np.flatnonzero(valid)
-    q = p[index]
+        valid = (r2 >= np.float32(config.range.min_m**2)) & (
+            r2 <= np.float32(config.range.max_m**2)
+        )
     rot = matrix[:3, :3].astype(np.float32)
     t = matrix[:3, 3].astype(np.float32)
-    x = q @ rot[0] + t[0]
-    y = q @ rot[1] + t[1]
-    z = q @ rot[2] + t[2]
-    return x, y, z, index, len(points)
+    out = []
+    for k in range(3):
+        row = rot[k, 0] * px + rot[k, 1] * py + rot[k, 2] * pz + t[k]
+        out.append(np.where(valid, row, np.float32(np.nan)))
+    return out[0], out[1], out[2]
+
+
+def _points(
+    data: np.ndarray, intrinsics: Intrinsics | None, matrix: np.ndarray, config: PerceptionConfig
+) -> Xyz:
+    if data.size == 0:
+        return tuple(np.zeros(0, np.float32) for _ in range(3))  # type: ignore[return-value]
+    if data.ndim == 2 and intrinsics is None and 3 <= data.shape[1] <= 16:
+        return _cloud_points(data, matrix, config)
+    if data.ndim == 2:
+        return _depth_points(data, intrinsics, matrix, config)
+    raise PerceptionError(f"data must be (N, 3+) points or an (H, W) depth image, got {data.shape}")
 
 
 def detect(
@@ -82,6 +82,7 @@ def detect(
     `data` is an `(N, 3+)` point array in the sensor frame or an `(H, W)` depth image in
     metres (with `intrinsics`). `extrinsic` (4×4 base_link ← sensor) overrides the config's
     mount. No usable point gives status "empty", no ground plane "no_ground"; neither raises.
+    Every array below has one entry per input point (pixel), invalid ones NaN: no gathers.
     """
     clock = time.perf_counter
     start = clock()
@@ -90,23 +91,12 @@ def detect(
     if not np.issubdtype(data.dtype, np.number):
         raise PerceptionError(f"data must be numeric, got dtype {data.dtype}")
     matrix = config.extrinsic if extrinsic is None else check_extrinsic(extrinsic)
-    if data.ndim == 2 and data.shape[1] in (3, 4, 5, 6) and intrinsics is None:
-        x, y, z, index, n_input = _cloud_points(data, matrix, config)
-    elif data.ndim == 2:
-        x, y, z, index, n_input = _depth_points(data, intrinsics, matrix, config)
-    else:
-        raise PerceptionError(
-            f"data must be (N, 3+) points or an (H, W) depth image, got {data.shape}"
-        )
-    labels = np.zeros(n_input, dtype=np.uint8)
+    x, y, z = _points(data, intrinsics, matrix, config)
+    labels = np.zeros(len(x), dtype=np.uint8)
     mark = clock()
     timing["points"] = (mark - start) * 1e3
 
     cells = cell_index(x, y, config.grid)
-    inside = cells >= 0
-    if not inside.all():  # points off the grid are "other" (label 0) from here on
-        keep_in = np.flatnonzero(inside)
-        x, y, z, index, cells = x[keep_in], y[keep_in], z[keep_in], index[keep_in], cells[keep_in]
     grid = build_grid(z, cells, config.grid)
     timing["grid"] = (clock() - mark) * 1e3
     mark = clock()
@@ -116,7 +106,7 @@ def detect(
         return Detection(circles, ground, status, labels, grid, timing, msg)
 
     no_circles = np.zeros((0, 3))
-    if len(cells) == 0:
+    if not grid.count.any():
         return finish("empty", no_circles, None, "no valid point inside the range and grid")
     ground = fit_ground_plane(grid_candidates(grid), config.ground)
     timing["ground"] = (clock() - mark) * 1e3
@@ -130,30 +120,21 @@ def detect(
     gx, gy = -a / c, -b / c  # ground slope dz/dx, dz/dy
     xs, ys = grid.cell_centres()
     surface = ground_height_map(grid, ground, config.ground)
-    offset = (surface - gx * xs - gy * ys).astype(np.float32).ravel()
+    offset = np.append((surface - gx * xs - gy * ys).ravel(), np.nan).astype(np.float32)
     height = z - offset[cells] - np.float32(gx) * x - np.float32(gy) * y
-    is_ground = np.abs(height) <= np.float32(config.ground.distance_threshold_m)
-    stats = obstacle_cells(cells, height, x, y, grid.shape, config.obstacles)
+    with np.errstate(invalid="ignore"):
+        is_ground = np.abs(height) <= np.float32(config.ground.distance_threshold_m)
+        stats = obstacle_cells(cells, height, grid.shape, config.obstacles)
     clusters = cluster_cells(stats.mask, config.obstacles)
     kept_cells = clusters.kept_cells
-    obs = np.flatnonzero(stats.band & kept_cells.ravel()[cells])
-    obs_cells = cells[obs]
+    is_obstacle = stats.band & np.append(kept_cells.ravel(), False)[cells]
+    obs = np.flatnonzero(is_obstacle)
     timing["obstacles"] = (clock() - mark) * 1e3
     mark = clock()
 
-    circles = envelope(clusters, grid, stats, (x[obs], y[obs]), obs_cells, config.circles)
+    circles = envelope(clusters, grid, stats, (x[obs], y[obs]), cells[obs], config.circles)
     timing["circles"] = (clock() - mark) * 1e3
-    labels[index[is_ground]] = LABEL_GROUND
-    labels[index[obs]] = LABEL_OBSTACLE
-    obstacle_grid = HeightGrid(
-        resolution=grid.resolution,
-        x_min=grid.x_min,
-        y_min=grid.y_min,
-        mean=grid.mean,
-        min=grid.min,
-        max=grid.max,
-        count=grid.count,
-        obstacle=kept_cells,
-    )
-    grid = obstacle_grid
+    labels[is_ground] = LABEL_GROUND
+    labels[obs] = LABEL_OBSTACLE
+    grid = replace(grid, obstacle=kept_cells)
     return finish("ok", circles, ground, "")

@@ -16,29 +16,31 @@ def grid_shape(config: GridConfig) -> tuple[int, int]:
 
 
 def cell_index(x: np.ndarray, y: np.ndarray, config: GridConfig) -> np.ndarray:
-    """Flat cell index `ix·ny + iy` per point (int32), −1 outside the grid."""
+    """Flat cell index `ix·ny + iy` per point (intp); `nx·ny` (a spare bin) off the grid or NaN."""
     nx, ny = grid_shape(config)
     inv = np.float32(1.0 / config.resolution_m)
-    fx = (x - np.float32(config.x_range_m[0])) * inv
+    fx = (x - np.float32(config.x_range_m[0])) * inv  # cell coordinates (cells, float32)
     fy = (y - np.float32(config.y_range_m[0])) * inv
-    inside = (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)  # NaN is outside
-    flat = fx.astype(np.int32) * np.int32(ny) + fy.astype(np.int32)
-    flat[~inside] = -1
+    with np.errstate(invalid="ignore"):
+        inside = (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)  # NaN is outside
+        flat = np.floor(fx) * np.float32(ny) + np.floor(fy)  # exact below 2**24 cells
+    np.copyto(flat, np.float32(nx * ny), where=~inside)
+    flat = flat.astype(np.intp)
     return flat
 
 
 def build_grid(z: np.ndarray, cells: np.ndarray, config: GridConfig) -> HeightGrid:
-    """Per-cell count, mean, min and max of z (m) for points with `cells >= 0`; empty cells NaN."""
+    """Per-cell count, mean, min and max of z (m); cells from `cell_index`; empty cells NaN."""
     nx, ny = grid_shape(config)
     size = nx * ny
-    keep = cells >= 0
-    c, zk = (cells, z) if keep.all() else (cells[keep], z[keep])
-    count = np.bincount(c, minlength=size)
-    total = np.bincount(c, weights=zk, minlength=size)
-    lo = np.full(size, np.inf, dtype=np.float32)
-    hi = np.full(size, -np.inf, dtype=np.float32)
-    np.minimum.at(lo, c, zk)
-    np.maximum.at(hi, c, zk)
+    count = np.bincount(cells, minlength=size + 1)[:size]
+    total = np.bincount(cells, weights=z, minlength=size + 1)[:size]
+    lo = np.full(size + 1, np.inf, dtype=np.float32)
+    hi = np.full(size + 1, -np.inf, dtype=np.float32)
+    with np.errstate(invalid="ignore"):  # NaN points all fall in the spare bin
+        np.minimum.at(lo, cells, z)
+        np.maximum.at(hi, cells, z)
+    lo, hi = lo[:size], hi[:size]
     empty = count == 0
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = (total / count).astype(np.float32)

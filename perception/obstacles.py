@@ -16,12 +16,10 @@ _STRUCTURE = {4: ndimage.generate_binary_structure(2, 1), 8: np.ones((3, 3), dty
 
 @dataclass(frozen=True)
 class ObstacleCells:
-    """Obstacle-band statistics per cell: point count and x, y sums (m), and the obstacle mask."""
+    """Obstacle-band points (per point) and cells (count per cell, and the obstacle mask)."""
 
     band: np.ndarray
     count: np.ndarray
-    sum_x: np.ndarray
-    sum_y: np.ndarray
     mask: np.ndarray
 
 
@@ -41,22 +39,15 @@ class Clusters:
 
 
 def obstacle_cells(
-    cells: np.ndarray,
-    height: np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-    shape: tuple[int, int],
-    config: ObstacleConfig,
+    cells: np.ndarray, height: np.ndarray, shape: tuple[int, int], config: ObstacleConfig
 ) -> ObstacleCells:
     """Points inside the obstacle height band (m above ground) and cells with enough of them."""
     band = (height > np.float32(config.min_height_m)) & (height <= np.float32(config.max_height_m))
-    c = cells[band]
     size = shape[0] * shape[1]
-    count = np.bincount(c, minlength=size)
-    sum_x = np.bincount(c, weights=x[band], minlength=size)
-    sum_y = np.bincount(c, weights=y[band], minlength=size)
+    c = np.where(band, cells, size)  # out-of-band points go to the spare bin
+    count = np.bincount(c, minlength=size + 1)[:size]
     mask = (count >= config.min_points_per_cell).reshape(shape)
-    return ObstacleCells(band=band, count=count, sum_x=sum_x, sum_y=sum_y, mask=mask)
+    return ObstacleCells(band=band, count=count, mask=mask)
 
 
 def cluster_cells(mask: np.ndarray, config: ObstacleConfig) -> Clusters:
@@ -98,7 +89,9 @@ def envelope(
     )
     # Per-cell mean of the obstacle points (the surface the sensor saw), for the arc fit.
     count = stats.count[cell_ids]
-    sums = np.column_stack([stats.sum_x[cell_ids], stats.sum_y[cell_ids]])
+    sums = np.column_stack(
+        [np.bincount(point_cell, weights=w, minlength=nx * ny)[cell_ids] for w in point_xy]
+    )
     means = np.where((count > 0)[:, None], sums / np.maximum(count, 1)[:, None], centres)
     pad = res * np.sqrt(0.5)  # half a cell diagonal: cell centre to its farthest corner (m)
     box = bounding_circles(means, group, n_labels)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +25,7 @@ class TrackerConfig:
     initial_speed_sigma_mps: float = 0.5  # velocity σ of a new track
     max_misses: int = 2  # consecutive frames a track may be in view yet undetected
     min_speed_mps: float = 0.05  # slower tracks report zero velocity (static obstacles stay put)
+    partial_sigma_factor: float = 3.0  # σ of a clipped view, in units of a whole view's
     max_coast_s: float = 20.0  # a moving track unseen this long is forgotten (static ones are kept)
 
     def __post_init__(self) -> None:
@@ -47,7 +48,7 @@ class Track:
     hits: int = 1
     misses: int = 0
     last_seen: float = 0.0
-    radii: list[float] = field(default_factory=list)
+    radius_weight: float = 0.0  # Σ 1/σ² of the whole views averaged into `radius`
     whole: bool = False  # has had a measurement of the whole obstacle (not clipped by the view)
 
     def speed(self) -> float:
@@ -98,13 +99,17 @@ class Tracker:
         *,
         visible: Visibility | None = None,
         partial: NDArray[np.bool_] | None = None,
+        sigma: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """Fold in one frame's map-frame circles `(M, 3)` at time t (s); return `tracked()`.
 
         `visible` says which remembered circles the sensor should have seen in this frame; a track
         in view but undetected for more than `max_misses` frames is dropped, one out of view kept.
         `partial` marks circles clipped by the edge of the view: they start tracks and keep them
-        alive, but never move a track that has been seen whole (a clipped arc fits off-centre).
+        alive, and move (with a larger σ) only tracks never seen whole: a clipped arc fits
+        off-centre.
+        `sigma` (M,) is each circle's measurement σ (m), e.g. growing with range; default
+        `measurement_sigma_m`. Radii are averaged with weights 1/σ².
         """
         circles = np.asarray(circles, dtype=np.float64)
         if circles.size == 0:
@@ -126,8 +131,11 @@ class Tracker:
             raise PerceptionError(
                 f"tracker: partial mask {clipped.shape} for {len(circles)} circles"
             )
+        sig = np.full(len(circles), cfg.measurement_sigma_m) if sigma is None else np.asarray(sigma)
+        if sig.shape != (len(circles),) or not (sig > 0.0).all():
+            raise PerceptionError(f"tracker: sigma must be (M,) > 0, got {sig.shape}")
         for i, j in pairs:
-            self._correct(self.tracks[i], circles[j, :3], t, partial=bool(clipped[j]))
+            self._correct(self.tracks[i], circles[j, :3], t, partial=bool(clipped[j]), sigma=sig[j])
         unmatched = [i for i in range(len(self.tracks)) if i not in matched_tracks]
         in_view = np.zeros(len(self.tracks), dtype=bool)
         if unmatched and visible is not None:
@@ -146,7 +154,7 @@ class Tracker:
                 keep.append(track)
         for j in range(len(circles)):
             if j not in matched_detections:
-                keep.append(self._new_track(circles[j, :3], t, partial=bool(clipped[j])))
+                keep.append(self._new_track(circles[j, :3], t, bool(clipped[j]), sig[j]))
         self.tracks = keep
         return self.tracked()
 
@@ -155,54 +163,64 @@ class Tracker:
         if dt <= 0.0:
             return
         f, q = _transition(dt, self.config.accel_sigma_mps2)
+        position = track.state[:2].copy()
         track.state = f @ track.state
+        if np.hypot(*position - track.state[:2]) < self.config.min_speed_mps * dt:
+            track.state[:2] = position  # a static obstacle does not creep with the velocity noise
         track.covariance = f @ track.covariance @ f.T + q
         track.t = t
 
     def _correct(
-        self, track: Track, circle: NDArray[np.float64], t: float, *, partial: bool
+        self, track: Track, circle: NDArray[np.float64], t: float, *, partial: bool, sigma: float
     ) -> None:
         track.misses = 0
         track.last_seen = t
         if partial:
-            if not track.whole:  # only clipped views so far: follow the latest, no velocity
-                track.state[:2] = circle[:2]
-                track.radius = max(track.radius, float(circle[2]))
-            return
-        if not track.whole:  # first whole view: restart the filter from it
+            if track.whole:  # a clipped arc fits off-centre: it only keeps a whole track alive
+                return
+            sigma *= self.config.partial_sigma_factor
+            track.radius = max(track.radius, float(circle[2]))
+        elif not track.whole:  # first whole view: restart position and radius, keep the velocity
             track.whole = True
-            track.radii = []
-            track.state = np.array([circle[0], circle[1], 0.0, 0.0])
-            track.covariance = self._initial_covariance()
-            track.radii.append(float(circle[2]))
-            track.radius = float(circle[2])
             track.hits += 1
+            track.state[:2] = circle[:2]
+            track.covariance[:2, :] = 0.0
+            track.covariance[:, :2] = 0.0
+            track.covariance[:2, :2] = np.eye(2) * sigma**2
+            track.radius, track.radius_weight = float(circle[2]), sigma**-2
             return
+        else:
+            track.hits += 1
         h = np.zeros((2, 4))
         h[0, 0] = h[1, 1] = 1.0
-        s = h @ track.covariance @ h.T + np.eye(2) * self.config.measurement_sigma_m**2
+        s = h @ track.covariance @ h.T + np.eye(2) * sigma**2
         gain = track.covariance @ h.T @ np.linalg.inv(s)
         track.state = track.state + gain @ (circle[:2] - h @ track.state)
         track.covariance = (np.eye(4) - gain @ h) @ track.covariance
-        track.radii.append(float(circle[2]))
-        track.radius = float(np.median(track.radii[-15:]))
-        track.hits += 1
+        if partial:
+            return
+        weight = sigma**-2
+        track.radius = (track.radius * track.radius_weight + circle[2] * weight) / (
+            track.radius_weight + weight
+        )
+        track.radius_weight += weight
 
-    def _initial_covariance(self) -> NDArray[np.float64]:
-        cfg = self.config
-        return np.diag([cfg.measurement_sigma_m**2] * 2 + [cfg.initial_speed_sigma_mps**2] * 2)
+    def _initial_covariance(self, sigma: float) -> NDArray[np.float64]:
+        return np.diag([sigma**2] * 2 + [self.config.initial_speed_sigma_mps**2] * 2)
 
-    def _new_track(self, circle: NDArray[np.float64], t: float, *, partial: bool) -> Track:
+    def _new_track(
+        self, circle: NDArray[np.float64], t: float, partial: bool, sigma: float
+    ) -> Track:
         state = np.array([circle[0], circle[1], 0.0, 0.0])
-        radius = float(circle[2])
+        weight = 0.0 if partial else sigma**-2
         track = Track(
             self._next_id,
             state,
-            self._initial_covariance(),
-            radius,
+            self._initial_covariance(sigma),
+            float(circle[2]),
             t,
             last_seen=t,
-            radii=[radius],
+            radius_weight=weight,
             whole=not partial,
         )
         self._next_id += 1
