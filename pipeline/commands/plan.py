@@ -1,0 +1,209 @@
+"""`octonav plan`: perception, the planner and the tripod gait over a recording → results folder."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import typer
+
+from pipeline.commands.detect import (
+    CALIBRATION,
+    CONFIG,
+    DEPTH_SCALE,
+    END,
+    EXPECTED,
+    INPUT_HELP,
+    INTRINSICS,
+    N_FRAMES,
+    SKIP,
+    START,
+    TOPIC,
+    fail,
+    load_perception,
+    progress,
+    source_options,
+)
+from pipeline.results import (
+    DONE,
+    RunFolder,
+    annotated_bag_name,
+    print_table,
+    save_config,
+    timing_summary,
+    timing_table,
+    write_annotated_bag,
+    write_jsonl,
+)
+from pipeline.sources import open_source
+from pipeline.sources.rosbag import RosbagSource
+
+
+def run_plan(
+    input: Path, out: Path, *, target: tuple[float, float] | None, frame: str = "odom",
+    robot: str = "octopus3", config: str | None = None, options: dict[str, Any] | None = None,
+    bag: bool = True, figures: bool = True, show: bool = True, name: str | None = None,
+) -> dict[str, Any]:  # fmt: skip
+    """Process one recording into a results folder under `out`; returns its summary."""
+    from pipeline.processing import Pipeline, detection_record
+    from pipeline.robot_config import load_robot
+
+    began = time.perf_counter()
+    with open_source(input, **(options or {})) as source:
+        cfg = load_perception(config, source)
+        robot_cfg = load_robot(robot)
+        pipeline = Pipeline(robot_cfg, cfg, target, frame)
+        detections, plans, light, samples = [], [], [], {}
+        joints_t, joints_q, names, last = [], [], None, None
+        first_stamp: float | None = None
+        with (
+            RunFolder(out, name=name) as run,
+            progress(None, f"plan {input.name}", enabled=show) as step,
+        ):
+            for item in source:
+                result = pipeline.process(item)
+                first_stamp = item.stamp if first_stamp is None else first_stamp
+                detections.append(detection_record(item, result.detection))
+                for stage, ms in result.detection.timing_ms.items():
+                    samples.setdefault(f"perception.{stage}", []).append(ms)
+                for stage, ms in result.timing_ms.items():
+                    samples.setdefault(stage, []).append(ms)
+                if result.plan is not None:
+                    plans.append(Pipeline.plan_record(result))
+                if result.motion is not None:
+                    joints_t.append(item.stamp - first_stamp + result.motion.times)
+                    joints_q.append(result.motion.joints)
+                    names = result.motion.joint_names
+                keep = None if isinstance(source, RosbagSource) else item
+                light.append(SimpleNamespace(frame=keep or SimpleNamespace(stamp=item.stamp,
+                                             frame_id=item.frame_id, points=None),
+                                             obstacles_map=result.obstacles_map,
+                                             pose=result.pose, plan=result.plan))  # fmt: skip
+                last = result
+                step()
+            if last is None:
+                raise EXPECTED[0](f"{input}: no frame could be read ({'; '.join(source.errors)})")
+            write_jsonl(run.file("obstacles.jsonl"), detections)
+            write_jsonl(run.file("plan.jsonl"), plans)
+            if names is not None:
+                from pipeline.joints_output import write_joints_csv
+
+                write_joints_csv(run.file("joints.csv"), np.concatenate(joints_t),
+                                 np.concatenate(joints_q), names)  # fmt: skip
+            if figures:
+                plot_path(run.file("path.png"), light, target)
+                plot_grid(run.file("height_grid.png"), last.detection.grid)
+            bag_file = None
+            if bag:
+                bag_name, fmt = annotated_bag_name(source)
+                bag_file = run.file(bag_name)
+                write_annotated_bag(bag_file, fmt, source, light, frame=frame)
+            summary = timing_summary(samples)
+            (run.file("timing.json")).write_text(json.dumps(summary, indent=1))
+            save_config(run.file("config.yaml"), input=str(input), target=target, frame=frame,
+                        source=source.describe(), options=_plain(options or {}),
+                        perception=cfg, robot=robot_cfg)  # fmt: skip
+            seconds = time.perf_counter() - began
+            stamps = [d["stamp"] for d in detections]
+            report = {
+                "input": str(input), "status": "ok", "frames": len(detections),
+                "seconds": seconds, "recording_s": stamps[-1] - stamps[0] if stamps else 0.0,
+                "skipped_frames": source.errors, "plan_cycles": len(plans),
+                "final_status": plans[-1]["status"] if plans else None,
+                "results": str(run.final), "annotated_bag": bag_file and bag_file.name,
+            }  # fmt: skip
+            run.file(DONE).write_text(json.dumps(report, indent=1))
+    if show:
+        print_table(timing_table(summary, title=f"{input.name}: per-stage timing (ms)"))
+    return report
+
+
+def _plain(options: dict[str, Any]) -> dict[str, Any]:
+    return {k: str(v) if isinstance(v, Path) else v for k, v in options.items()}
+
+
+def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None) -> None:
+    """The robot's poses, each plan cycle's predicted path and the last obstacles (Fig. 18)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for x, y, r in results[-1].obstacles_map[:, :3]:
+        ax.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.4))
+    poses = np.array([r.pose[:2] for r in results])
+    ax.plot(poses[:, 0], poses[:, 1], "k.-", label="robot")
+    for r in results:
+        if r.plan is not None and len(r.plan.steps):
+            line = np.vstack([r.pose[:2], r.plan.steps])
+            ax.plot(line[:, 0], line[:, 1], "-", color="tab:blue", alpha=0.7)
+    if target is not None:
+        ax.plot(*target, "g*", markersize=14, label="target")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(loc="best")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_grid(path: Path, grid: Any) -> None:
+    """The last frame's height grid (mean height per cell), obstacle cells outlined."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 5))
+    extent = (grid.x_min, grid.x_min + grid.mean.shape[0] * grid.resolution,
+              grid.y_min, grid.y_min + grid.mean.shape[1] * grid.resolution)  # fmt: skip
+    image = ax.imshow(np.asarray(grid.mean).T, origin="lower", extent=extent, cmap="viridis")
+    fig.colorbar(image, ax=ax, label="mean height (m)")
+    ax.set_xlabel("x (m, base_link)")
+    ax.set_ylabel("y (m)")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plan(
+    input: Path = typer.Argument(..., help=INPUT_HELP),
+    target: tuple[float, float] = typer.Option(..., "--target", help="Target X Y (m)."),
+    frame: str = typer.Option("odom", "--frame", help="Frame of the target: map or odom."),
+    out: Path = typer.Option(Path("results"), "--out", help="Results folder (a run inside)."),
+    robot: str = typer.Option("octopus3", "--robot", help="Robot config name or YAML."),
+    config: str | None = CONFIG,
+    topic: str | None = TOPIC,
+    n_frames: int | None = N_FRAMES,
+    skip: int = SKIP,
+    start: float | None = START,
+    end: float | None = END,
+    intrinsics: str | None = INTRINSICS,
+    depth_scale: float | None = DEPTH_SCALE,
+    calibration: Path | None = CALIBRATION,
+    no_bag: bool = typer.Option(False, "--no-bag", help="Skip the annotated bag."),
+) -> None:
+    """Plan over a recording: obstacles.jsonl, plan.jsonl, joints.csv, figures, timing,
+    the config used and an annotated bag, in OUT/<timestamp>/ (OUT/latest links it)."""
+    from perception import PerceptionError
+    from pipeline.config import ConfigError
+
+    if frame not in ("map", "odom"):
+        raise fail(ValueError(f"--frame must be map or odom, not {frame!r}"))
+    try:
+        options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
+                                 calibration)  # fmt: skip
+        report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
+                          options=options, bag=not no_bag)  # fmt: skip
+    except (*EXPECTED, PerceptionError, ConfigError) as exc:
+        raise fail(exc) from None
+    typer.echo(json.dumps({k: v for k, v in report.items() if k != "skipped_frames"}))
+
+
+def register(app: typer.Typer) -> None:
+    """Add `plan` to the CLI."""
+    app.command("plan")(plan)
