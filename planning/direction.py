@@ -114,19 +114,24 @@ def choose_direction(
     *,
     grid_deg: NDArray[np.float64] | None = None,
     reach_scale: float = 1.0,
+    include_goal: bool | None = None,
 ) -> Decision:
     """Score every candidate direction by eq. (6) and pick the feasible minimum.
 
     `obstacles` is `(Q, 3)` x, y, r or `(Q, 5)` with velocities vx, vy (m/s), map frame; moving
-    obstacles are predicted over the look-ahead. `grid_deg` overrides the configured candidates.
+    obstacles are predicted over the look-ahead. `grid_deg` overrides the configured candidates,
+    `include_goal` the configured `include_target_direction`.
     """
     position = np.asarray(position, dtype=np.float64)
     grid = np.asarray(config.candidates_deg if grid_deg is None else grid_deg, dtype=np.float64)
     u_t = target_direction(position, goal)
     target_deg = None
-    if config.include_target_direction and (u_t[0] != 0.0 or u_t[1] != 0.0):
+    with_goal = config.include_target_direction if include_goal is None else include_goal
+    if with_goal and (u_t[0] != 0.0 or u_t[1] != 0.0):
         target_deg = float(heading_to_paper_deg(np.arctan2(u_t[1], u_t[0]), yaw))
     candidates, toward = candidate_set(grid, target_deg)
+    if len(candidates) == 0:
+        raise ValueError("no candidate directions: give grid_deg or include the goal direction")
     headings = paper_deg_to_heading(candidates, yaw)
     units = np.exp(1j * headings)  # u_i as complex numbers
     reach = walking_capability(candidates, config) * reach_scale

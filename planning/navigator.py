@@ -270,6 +270,7 @@ class Navigator:
                 obstacles,
                 self.config,
                 grid_deg=np.zeros(0),
+                include_goal=True,
                 reach_scale=distance / reach,
             )
             if decision.status == "ok":
