@@ -52,6 +52,9 @@ class RobotModel:
     rate_hz: float
     foothold_reference: str
 
+    def __repr__(self) -> str:
+        return f"RobotModel({self.config.gait.name} gait, {len(self.leg_names)} legs)"
+
     @classmethod
     def from_config(cls, cfg: LocomotionConfig) -> RobotModel:
         """Build the model from a validated `locomotion:` section."""

@@ -66,7 +66,7 @@ locomotion:
     p3: {min: 0.30, max: 0.62}
     max_speed_m_s: 0.60      # ball-screw actuator speed limit
   workspace:                 # horizontal annulus around each U1, eqs. (10)-(12)
-    omega_min_m: 0.08
+    omega_min_m: 0.06
     omega_max_m: 0.26
     neutral_radius_m: 0.17
   gait:

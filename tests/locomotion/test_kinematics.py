@@ -1,0 +1,64 @@
+"""Leg kinematics, eqs. (19)-(25): IK then FK round trip, eq. (19) itself, stroke errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from locomotion import RobotModel, UnreachableError, forward_kinematics, inverse_kinematics
+from locomotion.kinematics import check_strokes, leg_angles, leg_rotation
+
+
+def _random_feet(model: RobotModel, n: int, seed: int) -> np.ndarray:
+    """Feasible feet (n, 6, 3) in leg frames: anywhere in the annulus, swing height 0..lift."""
+    rng = np.random.default_rng(seed)
+    radius = np.sqrt(rng.uniform(model.omega_min_m**2, model.omega_max_m**2, (n, 6)))
+    angle = rng.uniform(-np.pi, np.pi, (n, 6))
+    feet_b = np.empty((n, 6, 3))
+    feet_b[..., 0] = model.hips[:, 0] + radius * np.cos(angle)
+    feet_b[..., 1] = model.hips[:, 1] + radius * np.sin(angle)
+    feet_b[..., 2] = -model.hip_height_m + rng.uniform(0.0, model.lift_height_m, (n, 6))
+    return model.feet_in_leg_frames(feet_b)
+
+
+def test_ik_then_fk_round_trip_every_leg(model: RobotModel) -> None:
+    feet_l = _random_feet(model, 2000, seed=1)
+    lengths = inverse_kinematics(model, feet_l)
+    check_strokes(model, lengths, np.arange(len(lengths)) * 1e-3)  # all feasible
+    back = forward_kinematics(model, lengths)
+    assert np.abs(back - feet_l).max() < 1e-6
+    assert np.abs(back - feet_l).max(axis=(0, 2)).shape == (6,)  # every leg checked
+
+
+def test_eq19_transform_reproduces_the_foot(model: RobotModel) -> None:
+    feet_l = _random_feet(model, 50, seed=2)
+    p_i, alpha, beta = leg_angles(feet_l)
+    rot = leg_rotation(alpha, beta)
+    # Eq. (19)'s translation column is p_i (cos a cos b, sin b, -sin a cos b).
+    translation = p_i[..., None] * np.stack(
+        [np.cos(alpha) * np.cos(beta), np.sin(beta), -np.sin(alpha) * np.cos(beta)], axis=-1
+    )
+    assert np.allclose(translation, feet_l, atol=1e-12)
+    assert np.allclose(rot @ np.swapaxes(rot, -1, -2), np.eye(3), atol=1e-12)
+
+
+def test_leg_frames_round_trip(model: RobotModel) -> None:
+    feet_b = np.random.default_rng(3).normal(size=(10, 6, 3))
+    assert np.allclose(model.feet_from_leg_frames(model.feet_in_leg_frames(feet_b)), feet_b)
+
+
+def test_unreachable_foot_names_leg_and_time(model: RobotModel) -> None:
+    feet_l = _random_feet(model, 5, seed=4)
+    feet_l[3, 4] = [1.5, 0.0, 0.0]  # RRF, 1.5 m below its U1: beyond p1's stroke
+    lengths = inverse_kinematics(model, feet_l)
+    times = np.arange(5) * 1e-3
+    with pytest.raises(UnreachableError, match=r"leg RRF at t=0\.003 s: p1"):
+        check_strokes(model, lengths, times)
+
+
+def test_neutral_stance_inside_strokes(model: RobotModel) -> None:
+    feet_b = np.column_stack([model.neutral_feet, np.full(6, -model.hip_height_m)])
+    lengths = inverse_kinematics(model, model.feet_in_leg_frames(feet_b))
+    assert np.all(lengths > model.strokes[:, 0]) and np.all(lengths < model.strokes[:, 1])
+    # Mirror symmetry: left and right legs have equal lengths (p2 and p3 swap).
+    assert np.allclose(lengths[0, 0], lengths[1, 0]) and np.isclose(lengths[0, 1], lengths[1, 2])
