@@ -65,24 +65,42 @@ def bounding_circles(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.nda
     return np.column_stack([centre, 0.5 * np.hypot(*(hi - lo).T)])
 
 
-def fit_compact_groups(xy: np.ndarray, group: np.ndarray, n_groups: int, config: CircleConfig):
+def _minor_spread(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
+    # RMS distance (m) of each group's points from its best straight line (PCA minor axis).
+    count = np.bincount(group, minlength=n_groups).astype(np.float64)
+    mx, my = _group_mean(xy[:, 0], group, count), _group_mean(xy[:, 1], group, count)
+    u, v = xy[:, 0] - mx[group], xy[:, 1] - my[group]
+    suu, svv, suv = (_group_mean(w, group, count) for w in (u * u, v * v, u * v))
+    minor = 0.5 * (suu + svv) - np.sqrt(0.25 * (suu - svv) ** 2 + suv * suv)
+    return np.sqrt(np.maximum(minor, 0.0))
+
+
+def fit_compact_groups(
+    xy: np.ndarray, group: np.ndarray, n_groups: int, config: CircleConfig, *, noise_m: float
+) -> np.ndarray:
     """One circle per compact group: the arc fit where stable, else the bounding-box circle.
 
-    The arc fit is unstable when the points are nearly straight (radius far beyond the
-    group's extent) or when it would exceed `max_radius_m`. Radii here are not yet grown to
-    cover the points: `cover_radius` does that.
+    The arc fit is used only where the points form an arc: they stray from their best line
+    by more than `noise_m`, and from the fitted circle by less than half as much. It is
+    rejected when its radius is far beyond the group's extent or beyond `max_radius_m`.
+    Radii are not yet grown to cover the points.
     """
     box = bounding_circles(xy, group, n_groups)
     if config.fit != "taubin":
         return box
     fit = taubin_fit_groups(xy, group, n_groups)
     count = np.bincount(group, minlength=n_groups)
+    spread = _minor_spread(xy, group, n_groups)
+    residual = np.hypot(xy[:, 0] - fit[group, 0], xy[:, 1] - fit[group, 1]) - fit[group, 2]
+    rms = np.sqrt(_group_mean(residual * residual, group, count.astype(np.float64)))
     with np.errstate(invalid="ignore"):
         stable = (
             (count >= 4)
             & (fit[:, 2] >= 0.5 * box[:, 2])
             & (fit[:, 2] <= config.max_arc_radius_ratio * np.maximum(box[:, 2], 1e-6))
             & (fit[:, 2] <= config.max_radius_m)
+            & (spread >= noise_m)
+            & (rms <= 0.5 * spread)
         )
     return np.where(stable[:, None], fit, box)
 

@@ -135,8 +135,11 @@ class CircleConfig(_Frozen):
     fit: Literal["taubin", "enclosing"] = "taubin"
     max_radius_m: float = Field(0.6, gt=0.0, description="larger clusters become chains")
     margin_m: float = Field(0.0, ge=0.0, description="added to every radius (m)")
+    subcells: int = Field(
+        1, ge=1, le=8, description="arc samples per cell side (LiDAR grids: 4; dense depth: 1)"
+    )
     max_arc_radius_ratio: float = Field(
-        2.0, gt=1.0, description="arc fit rejected beyond ratio × enclosing radius"
+        1.5, gt=1.0, description="arc fit rejected beyond ratio × bounding radius"
     )
 
 

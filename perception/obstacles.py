@@ -104,8 +104,17 @@ def envelope(
         slot[compact] = np.arange(int(compact.sum()))
         owner = slot[group]
         mine = owner >= 0
-        circles = fit_compact_groups(means[mine], owner[mine], int(compact.sum()), config)
-        circles[:, 2] = cover_radius(circles, owner[mine], means[mine])
+        if config.subcells > 1:
+            fit_xy, fit_cell = _subcell_means(point_xy, point_cell, cell_ids, grid, config.subcells)
+            fit_owner = owner[fit_cell]
+        else:
+            fit_xy, fit_owner = means[mine], owner[mine]
+        sel = fit_owner >= 0
+        noise = 0.25 * res / config.subcells
+        circles = fit_compact_groups(
+            fit_xy[sel], fit_owner[sel], int(compact.sum()), config, noise_m=noise
+        )
+        circles[:, 2] = cover_radius(circles, fit_owner[sel], fit_xy[sel])
         # Only points in cells reaching beyond their circle can grow it: check just those.
         cell_owner = np.full(nx * ny, -1, dtype=np.int64)
         cell_owner[cell_ids[mine]] = owner[mine]
@@ -127,3 +136,29 @@ def envelope(
     result = np.concatenate(parts, axis=0)
     result[:, 2] += config.margin_m
     return result
+
+
+def _subcell_means(
+    point_xy: tuple[np.ndarray, np.ndarray],
+    point_cell: np.ndarray,
+    cell_ids: np.ndarray,
+    grid: HeightGrid,
+    subcells: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    # Mean x, y (m) of the points in each occupied sub-cell (subcells × subcells per cell),
+    # and the index into `cell_ids` of the cell holding it: finer arc samples for a coarse grid.
+    _, ny = grid.shape
+    compact_id = np.full(grid.shape[0] * ny, -1, dtype=np.intp)
+    compact_id[cell_ids] = np.arange(len(cell_ids))
+    scale = subcells / grid.resolution
+    fx = (point_xy[0] - grid.x_min) * scale
+    fy = (point_xy[1] - grid.y_min) * scale
+    sub = (fx.astype(np.intp) % subcells) * subcells + fy.astype(np.intp) % subcells
+    key = compact_id[point_cell] * subcells * subcells + sub
+    size = len(cell_ids) * subcells * subcells
+    count = np.bincount(key, minlength=size)
+    filled = np.flatnonzero(count)
+    mean = np.column_stack(
+        [np.bincount(key, weights=w, minlength=size)[filled] / count[filled] for w in point_xy]
+    )
+    return mean, filled // (subcells * subcells)

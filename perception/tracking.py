@@ -24,8 +24,8 @@ class TrackerConfig:
     )
     initial_speed_sigma_mps: float = 0.5  # velocity σ of a new track
     max_misses: int = 2  # consecutive frames a track may be in view yet undetected
-    min_speed_mps: float = 0.05  # slower tracks report zero velocity (static obstacles stay put)
-    partial_sigma_factor: float = 3.0  # σ of a clipped view, in units of a whole view's
+    min_speed_mps: float = 0.08  # slower tracks count as static: zero velocity, they stay put
+    speed_sigmas: float = 2.0  # ... as do tracks whose speed is within this many σ of zero
     max_coast_s: float = 20.0  # a moving track unseen this long is forgotten (static ones are kept)
 
     def __post_init__(self) -> None:
@@ -54,6 +54,11 @@ class Track:
     def speed(self) -> float:
         """Filtered speed (m/s)."""
         return float(np.hypot(self.state[2], self.state[3]))
+
+    def moving(self, config: TrackerConfig) -> bool:
+        """Faster than `min_speed_mps` and than `speed_sigmas` × the velocity's σ."""
+        sigma = float(np.sqrt(max(0.0, (self.covariance[2, 2] + self.covariance[3, 3]) / 2.0)))
+        return self.speed() >= max(config.min_speed_mps, config.speed_sigmas * sigma)
 
 
 def _transition(dt: float, accel_sigma: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -106,7 +111,7 @@ class Tracker:
         `visible` says which remembered circles the sensor should have seen in this frame; a track
         in view but undetected for more than `max_misses` frames is dropped, one out of view kept.
         `partial` marks circles clipped by the edge of the view: they start tracks and keep them
-        alive, and move (with a larger σ) only tracks never seen whole: a clipped arc fits
+        alive, and place only tracks never seen whole, without velocity: a clipped arc fits
         off-centre.
         `sigma` (M,) is each circle's measurement σ (m), e.g. growing with range; default
         `measurement_sigma_m`. Radii are averaged with weights 1/σ².
@@ -147,7 +152,7 @@ class Tracker:
                 continue
             if in_view[i]:
                 track.misses += 1
-            moving = track.speed() >= cfg.min_speed_mps
+            moving = track.moving(cfg)
             if track.misses <= cfg.max_misses and not (
                 moving and t - track.last_seen > cfg.max_coast_s
             ):
@@ -163,9 +168,10 @@ class Tracker:
         if dt <= 0.0:
             return
         f, q = _transition(dt, self.config.accel_sigma_mps2)
+        moving = track.moving(self.config)
         position = track.state[:2].copy()
         track.state = f @ track.state
-        if np.hypot(*position - track.state[:2]) < self.config.min_speed_mps * dt:
+        if not moving:
             track.state[:2] = position  # a static obstacle does not creep with the velocity noise
         track.covariance = f @ track.covariance @ f.T + q
         track.t = t
@@ -175,12 +181,12 @@ class Tracker:
     ) -> None:
         track.misses = 0
         track.last_seen = t
-        if partial:
-            if track.whole:  # a clipped arc fits off-centre: it only keeps a whole track alive
-                return
-            sigma *= self.config.partial_sigma_factor
-            track.radius = max(track.radius, float(circle[2]))
-        elif not track.whole:  # first whole view: restart position and radius, keep the velocity
+        if partial:  # a clipped arc fits off-centre and its bias drifts as the view changes:
+            if not track.whole:  # it places a track never seen whole, but gives no velocity
+                track.state[:2] = circle[:2]
+                track.radius = max(track.radius, float(circle[2]))
+            return
+        if not track.whole:  # first whole view: restart position and radius, keep the velocity
             track.whole = True
             track.hits += 1
             track.state[:2] = circle[:2]
@@ -189,16 +195,13 @@ class Tracker:
             track.covariance[:2, :2] = np.eye(2) * sigma**2
             track.radius, track.radius_weight = float(circle[2]), sigma**-2
             return
-        else:
-            track.hits += 1
+        track.hits += 1
         h = np.zeros((2, 4))
         h[0, 0] = h[1, 1] = 1.0
         s = h @ track.covariance @ h.T + np.eye(2) * sigma**2
         gain = track.covariance @ h.T @ np.linalg.inv(s)
         track.state = track.state + gain @ (circle[:2] - h @ track.state)
         track.covariance = (np.eye(4) - gain @ h) @ track.covariance
-        if partial:
-            return
         weight = sigma**-2
         track.radius = (track.radius * track.radius_weight + circle[2] * weight) / (
             track.radius_weight + weight
@@ -234,8 +237,8 @@ class Tracker:
         if not self.tracks:
             return np.zeros((0, 5))
         out = np.array([[*tr.state[:2], tr.radius, *tr.state[2:]] for tr in self.tracks])
-        slow = np.hypot(out[:, 3], out[:, 4]) < self.config.min_speed_mps
-        out[slow, 3:] = 0.0
+        static = np.array([not tr.moving(self.config) for tr in self.tracks])
+        out[static, 3:] = 0.0
         return out
 
     def ids(self) -> NDArray[np.int64]:

@@ -32,3 +32,4 @@ circles:
   fit: taubin
   max_radius_m: 0.5
   margin_m: 0.0
+  subcells: 1

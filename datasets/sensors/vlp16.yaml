@@ -31,3 +31,4 @@ circles:
   fit: taubin
   max_radius_m: 0.6
   margin_m: 0.0
+  subcells: 4
