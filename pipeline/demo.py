@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 
 from pipeline.closed_loop import Sensing, Walker, WalkResult, run_closed_loop
+from pipeline.gait_walker import GaitWalker
+from pipeline.joints_output import plot_joints, write_joints_csv
 from pipeline.plots import plot_trajectory
 from pipeline.robot_config import RobotConfig
 from pipeline.scenario import PerceptionMode, Scenario
@@ -41,12 +43,30 @@ def run_demo(
     perception: PerceptionMode | None = None,
     walker: Walker | None = None,
 ) -> DemoRun:
-    """Walk the scenario and write summary.json, plan.jsonl and trajectory.png into `out_dir`."""
+    """Walk the scenario; write summary.json, plan.jsonl, trajectory.png, joints.csv/png.
+
+    Without a `walker`, a robot with a locomotion section walks by tripod gait steps.
+    """
     mode = perception or scenario.perception
+    gait = None
+    if walker is None and robot.locomotion is not None:
+        gait = GaitWalker.for_robot(robot)
+        walker = gait
     result = run_closed_loop(
         scenario, robot, sensing=make_sensing(scenario, mode, robot), walker=walker
     )
     extra: dict[str, Any] = {"perception_mode": mode}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if gait is not None:
+        times, joints = gait.joint_table()
+        extra["gait_steps"] = gait.gait_steps
+        margin = gait.min_stability_margin_m
+        extra["min_stability_margin_m"] = round(margin, 4) if np.isfinite(margin) else None
+        if len(times):
+            names = gait.model.joint_names
+            write_joints_csv(out_dir / "joints.csv", times, joints, names)
+            title = f"{scenario.name}: the 18 prismatic joint lengths (Fig. 19)"
+            plot_joints(out_dir / "joints.png", times, joints, names, title=title)
     content = write_walk(result, out_dir, yaw=scenario.yaw, extra=extra)
     reference = np.array(scenario.reference_path) if scenario.reference_path else None
     detected = None

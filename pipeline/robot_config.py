@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from pydantic import BaseModel, ConfigDict
 
+from locomotion.config import LocomotionConfig
 from pipeline.config import load_model, resolve_named
 from planning.config import PlannerConfig
 
@@ -20,7 +20,7 @@ class RobotConfig(BaseModel):
 
     name: str
     planner: PlannerConfig
-    locomotion: dict[str, Any] | None = None
+    locomotion: LocomotionConfig | None = None
 
 
 def load_robot(name_or_path: str | Path = DEFAULT_ROBOT) -> RobotConfig:

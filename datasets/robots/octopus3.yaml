@@ -20,7 +20,7 @@ planner:
   d_min: 0.05            # eq. (4): minimum acceptable distance to an obstacle
   d_max: 0.20            # eq. (5): beyond this the penalty is zero
   n_t: 15                # look-ahead time-steps per plan cycle
-  cycle_s: 2.5           # one plan cycle (0.75 m forward at the design speed 0.3 m/s)
+  cycle_s: 3.75          # one plan cycle as the gait walks it: 0.75 m forward in 3 tripod steps of 1.25 s
   candidates_deg: [0, 15, 30, 45, 60, 75, 90, 105, 120, 135, 150, 165, 180]   # + u_T
   include_target_direction: true
   penalty: graded        # graded (reproduces Table 2) | printed (eq. 5 as printed)

@@ -78,3 +78,25 @@ def test_version() -> None:
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
     assert result.output.startswith("octonav ")
+
+
+def test_demo_walks_by_gait_steps_and_still_reproduces_table2(tmp_path: Path) -> None:
+    import numpy as np
+
+    from pipeline.scenario import load_scenario
+
+    out = tmp_path / "demo"
+    result = runner.invoke(app, ["demo", "--perception", "ideal", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    table2 = np.array(load_scenario("experiment1").reference_path)
+    errors = np.hypot(*(np.array(summary["path"][1:]) - table2).T)
+    assert float(np.sqrt(np.mean(errors**2))) <= 0.005 and float(errors.max()) <= 0.010
+    assert summary["gait_steps"] >= 2 * summary["cycles"]
+    assert summary["min_stability_margin_m"] >= 0.05  # delta_S
+    header = (out / "joints.csv").open().readline().strip().split(",")
+    assert header[0] == "time_s" and header[1:4] == ["FRF_p1", "FRF_p2", "FRF_p3"]
+    assert len(header) == 19
+    table = np.loadtxt(out / "joints.csv", delimiter=",", skiprows=1, max_rows=5000)
+    assert np.allclose(np.diff(table[:, 0]), 0.001, atol=1e-6)  # the 1 ms control rate
+    assert (out / "joints.png").stat().st_size > 10_000
