@@ -1,0 +1,121 @@
+"""`octonav plan`: results folders, joints, figures, annotated bags in the input's format."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from typer.testing import CliRunner
+
+from pipeline.bagio import pose_matrix, write_frames
+from pipeline.cli import app
+from pipeline.sources import Frame
+from pipeline.sources.msgtypes import typestore_for
+
+runner = CliRunner()
+VLP16_BAG = "velodyne_vlp16_rosbag2/1673400471837873222"
+OUTPUTS = {"obstacles.jsonl", "plan.jsonl", "config.yaml", "timing.json", "done.json",
+           "path.png", "height_grid.png"}  # fmt: skip
+
+
+def pole_bag(path: Path, fmt: str, frames: int = 30) -> Path:
+    """3 s at 10 Hz: flat ground 0.6 m below the sensor, one 0.3 m pole at (2.5, 0.4)."""
+    rng = np.random.default_rng(0)
+    g = rng.uniform(-8, 8, (12000, 2))
+    g = g[np.hypot(*g.T) > 1.0]
+    ground = np.c_[g, -0.6 + rng.normal(0, 0.01, len(g))]
+    a, h = rng.uniform(0, 2 * np.pi, 1500), rng.uniform(-0.6, 0.6, 1500)
+    scan = np.vstack([ground, np.c_[2.5 + 0.3 * np.cos(a), 0.4 + 0.3 * np.sin(a), h]])
+    items = [Frame(stamp=10 + 0.1 * i, source="sim", topic="/points", frame_id="lidar",
+                   points=scan.astype(np.float32), extrinsic=pose_matrix(0, 0, 0, z=0.6),
+                   pose=pose_matrix(0, 0, 0)) for i in range(frames)]  # fmt: skip
+    return write_frames(path, items, fmt=fmt)  # type: ignore[arg-type]
+
+
+def read_bag(path: Path, ros1: bool) -> dict[str, list[object]]:
+    msgs: dict[str, list[object]] = {}
+    with AnyReader([path], default_typestore=typestore_for(ros1=ros1)) as reader:
+        for conn, _, raw in reader.messages():
+            msgs.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    return msgs
+
+
+def plan(args: list[str]) -> dict[str, object]:
+    result = runner.invoke(app, ["plan", *args])
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def test_real_vlp16_bag(shared_data: Path, tmp_path: Path) -> None:
+    report = plan([str(shared_data / VLP16_BAG), "--target", "3", "0", "--out", str(tmp_path)])
+    run = tmp_path / "latest"
+    assert report["frames"] == 4 and run.resolve() == Path(str(report["results"]))
+    assert OUTPUTS <= {p.name for p in run.iterdir()}
+    assert len((run / "obstacles.jsonl").read_text().splitlines()) == 4
+    assert json.loads((run / "plan.jsonl").read_text().splitlines()[0])["status"] in {
+        "walking", "blocked"}  # fmt: skip
+    msgs = read_bag(run / "annotated", ros1=False)  # sqlite3, like the input
+    assert len(msgs["/velodyne_packets"]) == 4 and len(msgs["/octonav/obstacles"]) == 4
+    assert "config.yaml" in {p.name for p in run.iterdir()}
+    assert "vlp16" in (run / "config.yaml").read_text()
+
+
+def test_synthetic_ros1_walks_and_writes_joints(tmp_path: Path) -> None:
+    bag = pole_bag(tmp_path / "rec.bag", "ros1", frames=40)
+    report = plan([str(bag), "--target", "5", "0", "--out", str(tmp_path / "out")])
+    run = Path(str(report["results"]))
+    cycles = [json.loads(x) for x in (run / "plan.jsonl").read_text().splitlines()]
+    from pipeline.robot_config import load_robot
+
+    expected = 1 + int(3.9 // load_robot().planner.cycle_s)  # one plan per cycle of frame time
+    assert [c["status"] for c in cycles] == ["walking"] * expected
+    assert cycles[0]["obstacles"][0][:2] == pytest.approx([2.5, 0.4], abs=0.05)
+    assert len(cycles[0]["path"]) == 15 and cycles[0]["gait_steps"] >= 1
+    with (run / "joints.csv").open() as handle:
+        rows = list(csv.reader(handle))
+    assert len(rows[0]) == 19 and rows[0][1] == "FRF_p1" and len(rows) > 1000
+    msgs = read_bag(run / "annotated.bag", ros1=True)
+    assert len(msgs["/points"]) == 40 and len(msgs["/octonav/plan"]) == expected
+    marker = msgs["/octonav/obstacles"][0].markers[1]
+    assert (marker.pose.position.x, marker.header.frame_id) == (
+        pytest.approx(2.5, abs=0.05),
+        "odom",
+    )
+    timing = json.loads((run / "timing.json").read_text())
+    assert {"perception", "planning", "locomotion", "total"} <= set(timing)
+    assert set(timing["total"]) == {"median_ms", "mean_ms", "p95_ms", "count"}
+
+
+def test_synthetic_mcap_annotated_bag_reads_with_mcap(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    bag = pole_bag(tmp_path / "rec", "mcap", frames=5)
+    report = plan([str(bag), "--target", "5", "0", "--frame", "map", "--out", str(tmp_path / "o")])
+    (mcap_file,) = (Path(str(report["results"])) / "annotated").glob("*.mcap")
+    with mcap_file.open("rb") as handle:
+        topics = [channel.topic for _, channel, _ in make_reader(handle).iter_messages()]
+    assert topics.count("/points") == 5 and topics.count("/octonav/obstacles") == 5
+    assert topics.count("/octonav/plan") == 1 and topics.count("/tf_static") == 1
+
+
+def test_rerun_makes_a_new_run_and_moves_latest(tmp_path: Path) -> None:
+    bag = pole_bag(tmp_path / "rec.bag", "ros1", frames=3)
+    first = plan([str(bag), "--target", "5", "0", "--out", str(tmp_path / "o"), "--no-bag"])
+    second = plan([str(bag), "--target", "5", "0", "--out", str(tmp_path / "o"), "--no-bag"])
+    assert first["results"] != second["results"]
+    assert (tmp_path / "o" / "latest").resolve() == Path(str(second["results"]))
+    assert not list((tmp_path / "o").glob(".*.part"))
+
+
+def test_plan_errors(shared_data: Path, tmp_path: Path) -> None:
+    result = runner.invoke(app, ["plan", str(shared_data / "ouster" / "512x10_raw.bag"),
+                                 "--target", "1", "0", "--out", str(tmp_path)])  # fmt: skip
+    assert result.exit_code == 2 and "not supported" in result.output
+    assert not any(tmp_path.iterdir())  # no half results folder
+    bag = pole_bag(tmp_path / "rec.bag", "ros1", frames=1)
+    result = runner.invoke(app, ["plan", str(bag), "--target", "1", "0", "--frame", "world"])
+    assert result.exit_code == 2 and "--frame must be map or odom" in result.output
