@@ -48,15 +48,31 @@ def leg_angles(feet_l: Array) -> tuple[Array, Array, Array]:
 
 
 def inverse_kinematics(model: RobotModel, feet_l: Array) -> Array:
-    """Feet (..., 6, 3) in their leg frames -> prismatic lengths (..., 6, 3): p_i, p_j, p_k."""
-    p_i, alpha, beta = leg_angles(feet_l)
-    rot = leg_rotation(alpha, beta)  # L <- F, eq. (19)
-    # S-joints on the leg link: L_S = L_F T . F_S = foot + R . F_S (eq. 25 read for S2, S3).
-    s2 = feet_l + np.einsum("...ij,j->...i", rot, model.s2_f)
-    s3 = feet_l + np.einsum("...ij,j->...i", rot, model.s3_f)
-    p_j = np.linalg.norm(s2 - model.u2_l, axis=-1)  # eq. (23), m
-    p_k = np.linalg.norm(s3 - model.u3_l, axis=-1)  # eq. (24), m
-    return np.stack([p_i, p_j, p_k], axis=-1)
+    """Feet (..., 6, 3) in their leg frames -> prismatic lengths (..., 6, 3): p_i, p_j, p_k.
+
+    The S-joints sit on the leg link: L_S = L_F T . F_S (eq. 19, read into eq. 25 for S2 and S3).
+    R(alpha, beta)'s columns follow from the foot itself, with no trigonometry:
+    e1 = foot / p_i, e2 = (-cos a sin b, cos b, sin a sin b), e3 = (sin a, 0, cos a), where
+    cos a = x / rho, sin a = -z / rho, sin b = y / p_i, cos b = rho / p_i, rho = sqrt(x^2 + z^2).
+    """
+    x, y, z = (np.ascontiguousarray(feet_l[..., i]) for i in range(3))
+    rho = np.sqrt(x * x + z * z)
+    p_i = np.sqrt(rho * rho + y * y)  # eq. (20), m
+    e1 = (x / p_i, y / p_i, z / p_i)
+    ca, sa = x / rho, -z / rho
+    sb, cb = e1[1], rho / p_i
+    e2 = (-ca * sb, cb, sa * sb)
+    e3 = (sa, 0.0, ca)
+    out = np.empty(feet_l.shape)
+    out[..., 0] = p_i
+    for col, s_f, u_l in ((1, model.s2_f, model.u2_l), (2, model.s3_f, model.u3_l)):
+        a, b, c = s_f
+        sq = 0.0
+        for k, foot_k in enumerate((x, y, z)):
+            arm = foot_k + a * e1[k] + b * e2[k] + c * e3[k] - u_l[k]
+            sq = sq + arm * arm
+        out[..., col] = np.sqrt(sq)  # eqs. (23), (24), m
+    return out
 
 
 def forward_kinematics(

@@ -100,7 +100,10 @@ class RobotModel:
 
     def feet_in_leg_frames(self, feet_b: Array) -> Array:
         """Feet (..., 6, 3) in base_link -> (..., 6, 3) in their leg frames L."""
-        return np.einsum("lji,...lj->...li", self.leg_frames, feet_b - self.hips)
+        rel = np.moveaxis(feet_b - self.hips, -2, 0)  # (6, ..., 3)
+        shape = rel.shape
+        local = np.matmul(rel.reshape(6, -1, 3), self.leg_frames)  # rows times base<-L = L coords
+        return np.moveaxis(local.reshape(shape), 0, -2)
 
     def feet_from_leg_frames(self, feet_l: Array) -> Array:
         """Feet (..., 6, 3) in their leg frames -> base_link."""

@@ -14,7 +14,7 @@ from locomotion.footholds import plan_footholds
 from locomotion.gait import GaitState
 from locomotion.kinematics import check_speeds, check_strokes, inverse_kinematics
 from locomotion.model import RobotModel
-from locomotion.stability import stability_margin, support_polygon
+from locomotion.stability import edge_lines, stability_margin, support_polygon
 from locomotion.swing import cycloid, semi_ellipse
 
 Array = NDArray[np.float64]
@@ -112,20 +112,21 @@ def sample_step(model: RobotModel, plan: StepPlan, duration_s: float, t0: float)
     n = max(1, round(duration_s * model.rate_hz))
     frac = np.arange(n) / n
     body = cycloid(frac)[:, None] * plan.displacement  # (T, 2), m
-    feet = np.zeros((n, 6, 3))
+    feet = np.empty((n, 6, 3))
     feet[:, :, :2] = plan.start_feet_xy  # support feet stay put on the ground
-    swing = ~plan.support
-    if swing.any():
-        landing = plan.end_feet_xy[swing] + plan.displacement  # in the step-start ground frame
-        feet[:, swing] = semi_ellipse(plan.start_feet_xy[swing], landing, model.lift_height_m, frac)
+    feet[:, :, 2] = 0.0
+    for leg in np.flatnonzero(~plan.support):
+        landing = plan.end_feet_xy[leg] + plan.displacement  # in the step-start ground frame
+        start = plan.start_feet_xy[leg][None]
+        feet[:, leg] = semi_ellipse(start, landing[None], model.lift_height_m, frac)[:, 0]
     times = t0 + frac * duration_s
-    feet_b = feet.copy()
+    feet_b = feet - np.array([0.0, 0.0, model.hip_height_m])
     feet_b[..., :2] -= body[:, None, :]
-    feet_b[..., 2] -= model.hip_height_m
     joints = inverse_kinematics(model, model.feet_in_leg_frames(feet_b))
     check_strokes(model, joints, times)
-    polygon = support_polygon(plan.start_feet_xy[plan.support])
-    margin = float(stability_margin(polygon, model.cog_xy + body).min())
+    # Eq. (9) at every sample: distance of the CoG to each support edge is affine in body xy.
+    normals, offsets = edge_lines(support_polygon(plan.start_feet_xy[plan.support]))
+    margin = float(((model.cog_xy + body) @ normals.T + offsets).min())
     return StepMotion(frac * duration_s, body, feet, joints, margin)
 
 
@@ -182,9 +183,9 @@ def walk_cycle(
     pieces_feet.append(feet_end[None])
     pieces_joints.append(_end_joints(model, final_feet))
     pieces_support.append(np.ones((1, 6), dtype=bool))
+    check_strokes(model, pieces_joints[-1], pieces_t[-1])  # the steps were checked as sampled
     times = np.concatenate(pieces_t)
     joints = np.concatenate(pieces_joints)
-    check_strokes(model, joints, times)
     check_speeds(model, joints, times)
     if not margins:
         support = model.gait.stages[state.stage % len(model.gait.stages)].support
