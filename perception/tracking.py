@@ -26,6 +26,7 @@ class TrackerConfig:
     max_misses: int = 2  # consecutive frames a track may be in view yet undetected
     min_speed_mps: float = 0.08  # slower tracks count as static: zero velocity, they stay put
     speed_sigmas: float = 2.0  # ... as do tracks whose speed is within this many σ of zero
+    clipped_ageing_mps: float = 0.15  # a kept clipped view's σ grows this fast (m/s)
     max_coast_s: float = 20.0  # a moving track unseen this long is forgotten (static ones are kept)
 
     def __post_init__(self) -> None:
@@ -50,6 +51,7 @@ class Track:
     last_seen: float = 0.0
     radius_weight: float = 0.0  # Σ 1/σ² of the whole views averaged into `radius`
     whole: bool = False  # has had a measurement of the whole obstacle (not clipped by the view)
+    clipped_sigma: float = np.inf  # σ (m) of the clipped view that places a never-whole track
 
     def speed(self) -> float:
         """Filtered speed (m/s)."""
@@ -180,11 +182,15 @@ class Tracker:
         self, track: Track, circle: NDArray[np.float64], t: float, *, partial: bool, sigma: float
     ) -> None:
         track.misses = 0
-        track.last_seen = t
         if partial:  # a clipped arc fits off-centre and its bias drifts as the view changes:
-            if not track.whole:  # it places a track never seen whole, but gives no velocity
+            # It places a track never seen whole (the least clipped view, ageing at the coast
+            # speed), but gives no velocity.
+            aged = track.clipped_sigma + self.config.clipped_ageing_mps * (t - track.last_seen)
+            if not track.whole and sigma <= aged:
                 track.state[:2] = circle[:2]
-                track.radius = max(track.radius, float(circle[2]))
+                track.radius = float(circle[2])
+                track.clipped_sigma = sigma
+            track.last_seen = t
             return
         if not track.whole:  # first whole view: restart position and radius, keep the velocity
             track.whole = True
