@@ -57,7 +57,7 @@ def main() -> None:
         "walk_cycle (1 step: plan + IK + checks)": median_s(
             lambda: walk_cycle(model, state, 0.0, step_m), number=number, repeat=repeat
         ),
-        "walk_cycle (0.75 m at 45 deg)": median_s(
+        "walk_cycle (0.525 m at 45 deg)": median_s(
             lambda: walk_cycle(model, state, math.radians(45.0), 0.525),
             number=max(1, number // 2),
             repeat=repeat,
@@ -71,7 +71,7 @@ def main() -> None:
     for column in ("stage", "median (ms)", "walked (s)", "x real time"):
         table.add_column(column, justify="right" if column != "stage" else "left")
     results: dict[str, dict[str, float]] = {}
-    walked = {"walk_cycle (0.75 m at 45 deg)": float(motion_45.times[-1])}
+    walked = {"walk_cycle (0.525 m at 45 deg)": float(motion_45.times[-1])}
     for name, seconds in rows.items():
         real = walked.get(name, step_s)
         results[name] = {
