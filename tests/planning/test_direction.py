@@ -108,7 +108,7 @@ def test_moving_obstacle_is_predicted_over_the_look_ahead() -> None:
     # A static obstacle ahead-right is harmless; the same one crossing the path is not.
     position, yaw, goal = np.zeros(2), np.pi / 2, np.array([0.0, 6.0])
     static = np.array([[2.0, 1.8, 0.3, 0.0, 0.0]])
-    moving = np.array([[2.0, 1.8, 0.3, -0.8, 0.0]])  # 2 m toward the path per cycle
+    moving = np.array([[2.0, 1.8, 0.3, -2.0 / CFG.cycle_s, 0.0]])  # 2 m toward the path per cycle
     assert choose_direction(position, yaw, goal, static, CFG).paper_deg == pytest.approx(90.0)
     decision = choose_direction(position, yaw, goal, moving, CFG)
     assert not decision.feasible[decision.toward_goal].any()
