@@ -97,6 +97,9 @@ class GroundConfig(_Frozen):
     """RANSAC ground plane and the local ground-height refinement."""
 
     distance_threshold_m: float = Field(0.08, gt=0.0, description="plane inlier band (m)")
+    obstacle_cell_threshold_m: float | None = Field(
+        None, gt=0.0, description="tighter ground band in obstacle cells (wall bases); null = same"
+    )
     hypotheses: int = Field(200, ge=1, description="RANSAC planes scored at once")
     sample_points: int = Field(2048, ge=16, description="points scored per hypothesis")
     max_tilt_deg: float = Field(25.0, gt=0.0, le=90.0, description="normal vs base_link +z")
@@ -110,6 +113,9 @@ class GroundConfig(_Frozen):
         0.0, ge=0.0, description="terrain-following window (m); 0 = a single plane"
     )
     max_slope_deg: float = Field(20.0, gt=0.0, lt=90.0, description="terrain slope allowed")
+    follow_cell_minimum: bool = Field(
+        False, description="terrain following: ground-like cells take their own lowest z"
+    )
     seed: int = 0
 
 

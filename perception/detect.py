@@ -70,6 +70,16 @@ def _points(
     raise PerceptionError(f"data must be (N, 3+) points or an (H, W) depth image, got {data.shape}")
 
 
+def _ground_band(mask: np.ndarray, cells: np.ndarray, config: PerceptionConfig) -> np.ndarray:
+    # Ground band (m) per point: tighter in obstacle cells, where a wall's base would pass.
+    band = np.float32(config.ground.distance_threshold_m)
+    tight = config.ground.obstacle_cell_threshold_m
+    if tight is None or tight >= band:
+        return band
+    per_cell = np.where(mask.ravel(), np.float32(tight), band).astype(np.float32)
+    return np.append(per_cell, band)[cells]
+
+
 def detect(
     data: np.ndarray,
     config: PerceptionConfig,
@@ -123,8 +133,8 @@ def detect(
     offset = np.append((surface - gx * xs - gy * ys).ravel(), np.nan).astype(np.float32)
     height = z - offset[cells] - np.float32(gx) * x - np.float32(gy) * y
     with np.errstate(invalid="ignore"):
-        is_ground = np.abs(height) <= np.float32(config.ground.distance_threshold_m)
         stats = obstacle_cells(cells, height, grid.shape, config.obstacles)
+        is_ground = np.abs(height) <= _ground_band(stats.mask, cells, config)
     clusters = cluster_cells(stats.mask, config.obstacles)
     kept_cells = clusters.kept_cells
     is_obstacle = stats.band & np.append(kept_cells.ravel(), False)[cells]

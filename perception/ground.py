@@ -117,4 +117,9 @@ def ground_height_map(grid: HeightGrid, plane: GroundPlane, config: GroundConfig
         with np.errstate(invalid="ignore", divide="ignore"):
             local = base + total / weight
         estimate = np.where(weight > 0, local, base).astype(np.float32)
+    if config.follow_cell_minimum:
+        # A cell whose lowest point sits on the smoothed surface is ground at that height:
+        # kerbs and sidewalk edges stay sharp instead of being averaged away.
+        own = filled & (np.abs(lowest - estimate) < config.distance_threshold_m)
+        estimate = np.where(own, lowest, estimate).astype(np.float32)
     return estimate

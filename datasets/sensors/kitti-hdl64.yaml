@@ -7,11 +7,12 @@ mount:
   optical_frame: false
 range: {min_m: 2.5, max_m: 80.0}
 grid:
-  resolution_m: 0.25
+  resolution_m: 0.5
   x_range_m: [-80.0, 80.0]
   y_range_m: [-80.0, 80.0]
 ground:
   distance_threshold_m: 0.15
+  obstacle_cell_threshold_m: 0.05
   hypotheses: 200
   sample_points: 2048
   max_tilt_deg: 15.0
@@ -21,6 +22,7 @@ ground:
   refine_iterations: 2
   local_window_m: 2.0
   max_slope_deg: 15.0
+  follow_cell_minimum: true
 obstacles:
   min_height_m: 0.25
   max_height_m: 2.5
