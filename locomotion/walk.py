@@ -167,6 +167,12 @@ def walk_cycle(
             if peak <= model.max_speed_m_s:
                 break
             duration = math.ceil(duration * peak / model.max_speed_m_s * 1.02 * 100) / 100
+        else:  # still too fast after stretching: name the joint and the time
+            check_speeds(
+                model,
+                np.concatenate([step.joints, end]),
+                np.append(t0 + step.times, t0 + duration),
+            )
         pieces_t.append(t0 + step.times)
         pieces_body.append(origin + step.body_xy)
         feet = step.feet.copy()
@@ -186,7 +192,6 @@ def walk_cycle(
     check_strokes(model, pieces_joints[-1], pieces_t[-1])  # the steps were checked as sampled
     times = np.concatenate(pieces_t)
     joints = np.concatenate(pieces_joints)
-    check_speeds(model, joints, times)
     if not margins:
         support = model.gait.stages[state.stage % len(model.gait.stages)].support
         polygon = support_polygon(state.feet_xy[support])
