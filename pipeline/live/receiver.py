@@ -1,0 +1,139 @@
+"""Velodyne datagrams → complete scans: validation, StreamDecoder assembly, a receiver thread."""
+
+from __future__ import annotations
+
+import logging
+import socket
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import velodyne_decoder as vd
+
+from pipeline.live.handoff import LatestSlot
+
+log = logging.getLogger(__name__)
+
+PACKET_BYTES = 1206
+BLOCK_FLAG = b"\xff\xee"
+BLOCK_OFFSETS = tuple(range(0, 1200, 100))
+MAX_DATAGRAM = 65535
+
+
+@dataclass(frozen=True)
+class Scan:
+    """One assembled revolution with the arrival times of its packets (monotonic seconds)."""
+
+    index: int
+    stamp: float  # host wall-clock time (s) the decoder gives the scan
+    points: np.ndarray  # (N, 8) x y z intensity time column ring return_type, sensor frame
+    first_packet: float
+    last_packet: float
+    completed: float
+    packets: int
+
+
+def malformation(data: bytes) -> str | None:
+    """Why `data` is not a Velodyne data packet, or None if it looks like one."""
+    if len(data) != PACKET_BYTES:
+        kind = "truncated" if len(data) < PACKET_BYTES else "oversized"
+        return f"{kind} datagram of {len(data)} bytes (a data packet has {PACKET_BYTES})"
+    for offset in BLOCK_OFFSETS:
+        if data[offset : offset + 2] != BLOCK_FLAG:
+            return f"data block at byte {offset} lacks the 0xFFEE flag"
+    return None
+
+
+class ScanAssembler:
+    """Feeds valid packets to velodyne_decoder's StreamDecoder; counts what it rejects."""
+
+    def __init__(self, config: vd.Config, *, gap_s: float) -> None:
+        self.config = config
+        self.gap_s = gap_s
+        self.decoder = vd.StreamDecoder(config)
+        self.malformed = 0
+        self.packets = 0
+        self.scans = 0
+        self.partials_dropped = 0
+        self.last_reason = ""
+        self._first: float | None = None
+        self._last: float | None = None
+        self._count = 0
+
+    def feed(self, data: bytes, wall: float, now: float) -> Scan | None:
+        """Take one datagram received at `wall` (epoch s) / `now` (monotonic s)."""
+        reason = malformation(data)
+        if reason is not None:
+            return self._reject(reason)
+        if self._last is not None and now - self._last > self.gap_s:
+            self._restart()  # stale half-revolution from before an outage: never mixed in
+        try:
+            result = self.decoder.decode(wall, data)
+        except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
+            return self._reject(f"packet does not decode: {exc}")
+        self.packets += 1
+        scan = None
+        if result is not None and self._first is not None and self._last is not None:
+            pair, points = result
+            scan = Scan(
+                index=self.scans, stamp=float(pair.host), points=np.asarray(points, np.float32),
+                first_packet=self._first, last_packet=self._last, completed=time.monotonic(),
+                packets=self._count,
+            )  # fmt: skip
+            self.scans += 1
+            self._first, self._count = now, 0
+        if self._first is None:
+            self._first = now
+        self._last = now
+        self._count += 1
+        return scan
+
+    def _reject(self, reason: str) -> None:
+        self.malformed += 1
+        self.last_reason = reason
+        if self.malformed <= 10 or self.malformed % 1000 == 0:
+            log.warning("malformed datagram #%d: %s", self.malformed, reason)
+        return None
+
+    def _restart(self) -> None:
+        self.decoder = vd.StreamDecoder(self.config)
+        if self._count:
+            self.partials_dropped += 1
+        self._first, self._last, self._count = None, None, 0
+
+
+class Receiver(threading.Thread):
+    """Reads datagrams from a bound socket, assembles scans, offers each to a `LatestSlot`."""
+
+    def __init__(
+        self, sock: socket.socket, assembler: ScanAssembler, slot: LatestSlot[Scan],
+        stop: threading.Event,
+    ) -> None:  # fmt: skip
+        super().__init__(name="octonav-live-receiver", daemon=True)
+        self.sock = sock
+        self.assembler = assembler
+        self.slot = slot
+        self.stop = stop
+        self.datagrams = 0
+        self.last_complete: float | None = None
+        self.error: BaseException | None = None
+
+    def run(self) -> None:
+        """Receive until `stop` is set (the socket's timeout bounds each wait)."""
+        try:
+            while not self.stop.is_set():
+                try:
+                    data = self.sock.recv(MAX_DATAGRAM)
+                except TimeoutError:
+                    continue
+                now, wall = time.monotonic(), time.time()
+                self.datagrams += 1
+                scan = self.assembler.feed(data, wall, now)
+                if scan is not None:
+                    self.last_complete = scan.completed
+                    self.slot.put(scan)
+        except BaseException as exc:  # handed to the processing thread, which re-raises
+            if not self.stop.is_set():
+                self.error = exc
+                log.error("receiver stopped: %s", exc)
