@@ -113,6 +113,10 @@ class GroundConfig(_Frozen):
         0.0, ge=0.0, description="terrain-following window (m); 0 = a single plane"
     )
     max_slope_deg: float = Field(20.0, gt=0.0, lt=90.0, description="terrain slope allowed")
+    local_planes: bool = Field(
+        False, description="terrain following: a least-squares plane per cell (LiDAR)"
+    )
+    fit_band_m: float = Field(0.2, gt=0.0, description="points within this fit the cell planes")
     follow_cell_minimum: bool = Field(
         False, description="terrain following: ground-like cells take their own lowest z"
     )

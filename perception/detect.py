@@ -14,6 +14,7 @@ from perception.ground import fit_ground_plane, grid_candidates, ground_height_m
 from perception.obstacles import cluster_cells, envelope, obstacle_cells
 from perception.points import check_extrinsic, pixel_rays
 from perception.results import LABEL_GROUND, LABEL_OBSTACLE, Detection, GroundPlane, Intrinsics
+from perception.terrain import local_plane_heights
 
 Xyz = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -132,6 +133,10 @@ def detect(
     surface = ground_height_map(grid, ground, config.ground)
     offset = np.append((surface - gx * xs - gy * ys).ravel(), np.nan).astype(np.float32)
     height = z - offset[cells] - np.float32(gx) * x - np.float32(gy) * y
+    if config.ground.local_planes:
+        height = local_plane_heights(
+            x, y, height, cells, grid, band_m=config.ground.fit_band_m
+        )
     with np.errstate(invalid="ignore"):
         stats = obstacle_cells(cells, height, grid.shape, config.obstacles)
         is_ground = np.abs(height) <= _ground_band(stats.mask, cells, config)

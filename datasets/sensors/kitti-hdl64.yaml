@@ -11,8 +11,8 @@ grid:
   x_range_m: [-80.0, 80.0]
   y_range_m: [-80.0, 80.0]
 ground:
-  distance_threshold_m: 0.15
-  obstacle_cell_threshold_m: 0.05
+  distance_threshold_m: 0.06
+  obstacle_cell_threshold_m: 0.03
   hypotheses: 200
   sample_points: 2048
   max_tilt_deg: 15.0
@@ -23,6 +23,8 @@ ground:
   local_window_m: 2.0
   max_slope_deg: 15.0
   follow_cell_minimum: true
+  local_planes: true
+  fit_band_m: 0.13
 obstacles:
   min_height_m: 0.25
   max_height_m: 2.5
