@@ -13,7 +13,7 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 from scipy.spatial.transform import Rotation
 
-from pipeline.sources.msgtypes import build, header, stamp_msg, typestore_for
+from pipeline.sources.msgtypes import build, defaults_of, header, stamp_msg, typestore_for
 
 BagFormat = Literal["ros1", "sqlite3", "mcap"]
 POINTFIELD_TYPES: dict[str, int] = {
@@ -33,7 +33,11 @@ def guess_format(path: Path | str) -> BagFormat:
 
 
 def _xyzw(matrix: np.ndarray) -> np.ndarray:
-    return Rotation.from_matrix(np.asarray(matrix, dtype=float)[:3, :3]).as_quat()
+    m = np.asarray(matrix, dtype=float)
+    if m[2, 2] == 1.0 and m[0, 2] == m[1, 2] == 0.0:  # a rotation about z only: closed form
+        half = 0.5 * np.arctan2(m[1, 0], m[0, 0])
+        return np.array([0.0, 0.0, np.sin(half), np.cos(half)])
+    return Rotation.from_matrix(m[:3, :3]).as_quat()
 
 
 def pose_msg(store: Any, matrix: np.ndarray) -> Any:
@@ -200,24 +204,24 @@ def marker_array_msg(
     store: Any, stamp: float, circles: np.ndarray, *, frame_id: str, height: float = 0.5
 ) -> Any:
     """visualization_msgs/MarkerArray: a DELETEALL, then one cylinder per circle `(x, y, r)`."""
-    markers = [build(store, "visualization_msgs/msg/Marker", header=header(store, stamp, frame_id),
-                     ns="obstacles", action=3)]  # fmt: skip
-    color = build(store, "std_msgs/msg/ColorRGBA", r=1.0, g=0.3, b=0.1, a=0.8)
-    for index, (x, y, r) in enumerate(np.asarray(circles, dtype=float).reshape(-1, 3)[:, :3]):
-        markers.append(
-            build(
-                store,
-                "visualization_msgs/msg/Marker",
-                header=header(store, stamp, frame_id),
-                ns="obstacles",
-                id=index,
-                type=3,
-                action=0,
-                pose=pose_msg(store, pose_matrix(x, y, 0.0, height / 2)),
-                scale=build(store, "geometry_msgs/msg/Vector3", x=2 * r, y=2 * r, z=height),
-                color=color,
-            )
-        )
+    kind, types = "visualization_msgs/msg/Marker", store.types
+    common = {"header": header(store, stamp, frame_id), "ns": "obstacles"}
+    markers = [build(store, kind, action=3, **common)]
+    common["color"] = build(store, "std_msgs/msg/ColorRGBA", r=1.0, g=0.3, b=0.1, a=0.8)
+    common["type"], common["action"] = 3, 0
+    up = types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
+    point, pose, vector = (
+        types[f"geometry_msgs/msg/{name}"] for name in ("Point", "Pose", "Vector3")
+    )
+    defaults = defaults_of(store, kind)
+    fresh = [name for name, value in defaults.items() if isinstance(value, list | np.ndarray)]
+    rows = np.asarray(circles, dtype=float).reshape(len(circles), -1)[:, :3]
+    for index, (x, y, r) in enumerate(rows.tolist()):
+        fields = {**defaults, **common, **{name: defaults[name].copy() for name in fresh}}
+        fields["id"] = index
+        fields["pose"] = pose(position=point(x=x, y=y, z=height / 2), orientation=up)
+        fields["scale"] = vector(x=2 * r, y=2 * r, z=height)
+        markers.append(types[kind](**fields))
     return build(store, "visualization_msgs/msg/MarkerArray", markers=markers)
 
 

@@ -65,19 +65,40 @@ def _default(store: Typestore, node: tuple[Any, Any]) -> Any:
     return [_default(store, inner) for _ in range(length if kind == 3 else 0)]
 
 
+DEFAULTS_CACHE: dict[tuple[int, str], dict[str, Any]] = {}
+
+
+def defaults_of(store: Typestore, msgtype: str) -> dict[str, Any]:
+    """Default field values of `msgtype` (cached; nested default messages are shared)."""
+    key = (id(store), msgtype)
+    if key not in DEFAULTS_CACHE:
+        _, fields = store.fielddefs[msgtype]
+        DEFAULTS_CACHE[key] = {name: _default(store, node) for name, node in fields}
+    return DEFAULTS_CACHE[key]
+
+
 def build(store: Typestore, msgtype: str, **values: Any) -> Any:
     """A message of `msgtype` with the given fields (case-insensitive names), others defaulted."""
-    _, fields = store.fielddefs[msgtype]
-    names = {name.lower(): name for name, _ in fields}
-    kwargs: dict[str, Any] = {}
+    defaults = defaults_of(store, msgtype)
+    kwargs = dict(defaults)
     for key, value in values.items():
-        if key.lower() not in names:
+        name = key if key in defaults else _lower(store, msgtype).get(key.lower())
+        if name is None:
             raise KeyError(f"{msgtype} has no field {key!r}")
-        kwargs[names[key.lower()]] = value
-    for name, node in fields:
-        if name not in kwargs:
-            kwargs[name] = _default(store, node)
+        kwargs[name] = value
+    for name, value in kwargs.items():
+        if isinstance(value, np.ndarray | list) and value is defaults[name]:
+            kwargs[name] = value.copy()
     return store.types[msgtype](**kwargs)
+
+
+@cache
+def _lower_cached(store_id: int, msgtype: str, names: tuple[str, ...]) -> dict[str, str]:
+    return {name.lower(): name for name in names}
+
+
+def _lower(store: Typestore, msgtype: str) -> dict[str, str]:
+    return _lower_cached(id(store), msgtype, tuple(defaults_of(store, msgtype)))
 
 
 def stamp_msg(store: Typestore, stamp: float) -> Any:

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
+import velodyne_decoder as vd
 from rosbags.highlevel import AnyReader
 
 from pipeline.sources.base import Frame, FrameError, Loader, Source, SourceError
@@ -56,7 +57,8 @@ class RosbagSource(Source):
         self.tf = TransformBuffer()
         self.connection: Any = None
         self.info: Any = None
-        self._velodyne = decoder_config(model=velodyne_model, calibration=velodyne_calibration)
+        config = decoder_config(model=velodyne_model, calibration=velodyne_calibration)
+        self._velodyne = vd.ScanDecoder(config)
 
     @property
     def ros1(self) -> bool:

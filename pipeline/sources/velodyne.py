@@ -28,8 +28,11 @@ def decoder_config(
     return vd.Config(**kwargs)
 
 
-def decode_velodyne_scan(msg: Any, config: vd.Config, *, where: str) -> np.ndarray:
-    """`(N, 8)` float32 points of one VelodyneScan (columns as `COLUMNS`)."""
+def decode_velodyne_scan(msg: Any, config: vd.Config | vd.ScanDecoder, *, where: str) -> np.ndarray:
+    """`(N, 8)` float32 points of one VelodyneScan (columns as `COLUMNS`).
+
+    Pass a `vd.ScanDecoder` to reuse it across scans (it keeps no state between them).
+    """
     packets = []
     for packet in msg.packets:
         data = bytes(packet.data)
@@ -39,7 +42,8 @@ def decode_velodyne_scan(msg: Any, config: vd.Config, *, where: str) -> np.ndarr
     if not packets:
         raise FrameError(f"{where}: VelodyneScan holds no packets")
     try:
-        _, points = vd.ScanDecoder(config).decode(vd.PacketVector(packets))
+        decoder = config if isinstance(config, vd.ScanDecoder) else vd.ScanDecoder(config)
+        _, points = decoder.decode(vd.PacketVector(packets))
     except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
         raise FrameError(f"{where}: Velodyne packets do not decode: {exc}") from exc
     return np.ascontiguousarray(points, dtype=np.float32)

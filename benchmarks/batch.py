@@ -1,0 +1,114 @@
+"""Batch speed: a recorded VLP-16 bag through `octonav plan` as a multiple of real time on one
+core, and the speed-up of `octonav batch` from one to two Dask workers.
+
+The recording replays the real VLP-16 packets of ../shared/data (4 revolutions, cycled and
+re-stamped at 10 Hz) as a ROS2 sqlite3 bag of VelodyneScan, so each frame is decoded, detected,
+planned and walked like a real one. Run: `python benchmarks/batch.py [--quick]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from pipeline.bagio import BagWriter  # noqa: E402
+from pipeline.commands.batch import run_batch  # noqa: E402
+from pipeline.commands.plan import run_plan  # noqa: E402
+from pipeline.sources.rosbag import RosbagSource  # noqa: E402
+
+REAL_BAG = REPO.parent / "shared" / "data" / "velodyne_vlp16_rosbag2" / "1673400471837873222"
+TARGET = (4.0, 0.0)
+
+
+def real_revolutions() -> list[list[bytes]]:
+    """The packets of each revolution in the real bag."""
+    with RosbagSource(REAL_BAG) as source:
+        assert source.reader is not None
+        return [[bytes(p.data) for p in source.reader.deserialize(raw, c.msgtype).packets]
+                for c, _, raw in source.raw_messages()]  # fmt: skip
+
+
+def make_recording(path: Path, seconds: float) -> Path:
+    """A 10 Hz VelodyneScan bag of `seconds`, cycling the real revolutions."""
+    revolutions = real_revolutions()
+    with BagWriter(path, fmt="sqlite3") as bag:
+        for i in range(int(round(seconds * 10))):
+            stamp = 1000.0 + 0.1 * i
+            packets = revolutions[i % len(revolutions)]
+            step = 0.1 / len(packets)
+            timed = [(stamp + k * step, data) for k, data in enumerate(packets)]
+            bag.velodyne_scan("/velodyne_packets", stamp, timed, frame_id="velodyne")
+    return path
+
+
+def one_core(bag: Path, out: Path, repeats: int) -> dict[str, float]:
+    """`run_plan` pinned to one CPU; median over `repeats`."""
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(before)})
+    try:
+        runs = [run_plan(bag, out, target=TARGET, show=False) for _ in range(repeats)]
+    finally:
+        os.sched_setaffinity(0, before)
+    seconds = sorted(r["seconds"] for r in runs)[len(runs) // 2]
+    recording = runs[0]["recording_s"] + 0.1  # frames × period
+    return {"frames": runs[0]["frames"], "recording_s": recording, "seconds": seconds,
+            "x_real_time": recording / seconds}  # fmt: skip
+
+
+def dask_speedup(bags: list[Path], out: Path) -> dict[str, float]:
+    """Wall time of the same batch on one and on two local workers."""
+    walls = {}
+    for workers in (1, 2):
+        settings = {"force": True, "plan": {"target": TARGET}}
+        began = time.perf_counter()
+        report = run_batch(
+            bags, out / f"w{workers}", settings=settings, workers=workers, show=False
+        )
+        walls[workers] = time.perf_counter() - began
+        assert all(r["status"] == "ok" for r in report["recordings"]), report
+    return {"recordings": len(bags), "wall_1_worker_s": walls[1], "wall_2_workers_s": walls[2],
+            "speedup": walls[1] / walls[2]}  # fmt: skip
+
+
+def main() -> None:
+    """Build the recordings, time them, print a table and write benchmarks/results/batch.json."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="5 s recordings, fewer repeats")
+    args = parser.parse_args()
+    seconds, repeats, copies = (5.0, 1, 4) if args.quick else (30.0, 3, 4)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        bag = make_recording(root / "vlp16", seconds)
+        single = one_core(bag, root / "single", repeats)
+        bags = [make_recording(root / f"copy{i}", seconds) for i in range(copies)]
+        dask = dask_speedup(bags, root / "dask")
+    result = {"quick": args.quick, "cpus": os.cpu_count(), "one_core": single, "dask": dask}
+    table = Table(title="octonav batch: VLP-16 VelodyneScan bag → plan (decode, detect, plan, "
+                  "gait, annotated bag)")  # fmt: skip
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    table.add_row("frames / recording", f"{single['frames']} / {single['recording_s']:.1f} s")
+    table.add_row("one core: processing time", f"{single['seconds']:.2f} s")
+    table.add_row("one core: × real time", f"{single['x_real_time']:.1f}×")
+    table.add_row(f"Dask, {copies} recordings, 1 worker", f"{dask['wall_1_worker_s']:.2f} s")
+    table.add_row(f"Dask, {copies} recordings, 2 workers", f"{dask['wall_2_workers_s']:.2f} s")
+    table.add_row("speed-up 1 → 2 workers", f"{dask['speedup']:.2f}×")
+    Console().print(table)
+    out = REPO / "benchmarks" / "results" / "batch.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
