@@ -53,6 +53,11 @@ def test_pointcloud_round_trip(tmp_path: Path, fmt: str) -> None:
         np.testing.assert_allclose(got.pose, want.pose, atol=1e-12)
         assert got.frame_id == "lidar" and got.topic == "/points"
         assert got.meta["fields"] == ["x", "y", "z", "intensity"]
+    if fmt == "mcap":  # the bare .mcap file inside the bag folder reads the same
+        (bare,) = path.glob("*.mcap")
+        with open_source(bare) as source:
+            again = list(source)
+        assert len(again) == len(back) and np.array_equal(again[0].points, back[0].points)
 
 
 @pytest.mark.parametrize("fmt", list(FORMATS))

@@ -192,3 +192,18 @@ def test_missing_and_unknown_paths(tmp_path: Path) -> None:
     shutil.copy(tmp_path / "notes.txt", tmp_path / "bad.bin")
     with open_source(tmp_path / "bad.bin") as src:
         assert list(src) == [] and "bad.bin" in src.errors[0]
+
+
+def test_topic_choice(tmp_path: Path) -> None:
+    path = tmp_path / "two.bag"
+    with BagWriter(path) as bag:
+        for i, topic in enumerate(("/front/points", "/rear/points")):
+            bag.pointcloud(topic, 1.0, as_structured(np.full((3, 3), i + 1.0)), frame_id=topic[1:5])
+    with open_source(path) as src:
+        assert next(iter(src)).topic == "/front/points"
+    with open_source(path, topic="/rear/points") as src:
+        (frame,) = list(src)
+    assert frame.frame_id == "rear" and (frame.points == 2.0).all()
+    with pytest.raises(SourceError, match="no topic /side; topics found: /front/points"):
+        with open_source(path, topic="/side"):
+            pass
