@@ -1,0 +1,51 @@
+"""Tracks: ids kept, constant-velocity velocities, memory out of view, clipped views."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception import PerceptionError
+from perception.tracking import Tracker
+
+
+def test_moving_obstacle_gets_its_velocity_and_static_ones_stay_put() -> None:
+    rng = np.random.default_rng(0)
+    tracker = Tracker()
+    for k in range(8):
+        t = 0.5 * k
+        moving = [1.6 - 0.15 * t, 3.2, 0.3]
+        static = [0.0, 5.0, 0.2]
+        noisy = np.array([moving, static]) + np.r_[rng.normal(0, 0.01, 2), 0.0]
+        out = tracker.update(noisy, t)
+    ids = tracker.ids()
+    assert len(out) == 2 and sorted(ids.tolist()) == [0, 1]
+    assert out[0, 3] == pytest.approx(-0.15, abs=0.03) and abs(out[0, 4]) < 0.03
+    assert out[1, 3:].tolist() == [0.0, 0.0]
+    assert np.hypot(out[1, 0], out[1, 1] - 5.0) < 0.02
+
+
+def test_memory_keeps_out_of_view_and_drops_missed_in_view() -> None:
+    tracker = Tracker()
+    tracker.update(np.array([[1.0, 1.0, 0.2], [2.0, 2.0, 0.2]]), 0.0)
+    in_view = lambda c: c[:, 0] > 1.5  # noqa: E731 — only the second is still in view
+    for k in range(1, 4):
+        out = tracker.update(np.zeros((0, 3)), float(k), visible=in_view)
+    assert out[:, :3].tolist() == [[1.0, 1.0, 0.2]]
+
+
+def test_clipped_views_do_not_move_a_track_seen_whole() -> None:
+    tracker = Tracker()
+    tracker.update(np.array([[1.0, 2.0, 0.25]]), 0.0)
+    out = tracker.update(np.array([[0.8, 2.1, 0.1]]), 1.0, partial=np.array([True]))
+    assert out[0, :3].tolist() == [1.0, 2.0, 0.25]
+    assert tracker.tracks[0].misses == 0
+
+
+def test_bad_input_raises() -> None:
+    tracker = Tracker()
+    with pytest.raises(PerceptionError):
+        tracker.update(np.array([[np.nan, 0.0, 0.1]]), 0.0)
+    tracker.update(np.zeros((0, 3)), 1.0)
+    with pytest.raises(PerceptionError, match="time went back"):
+        tracker.update(np.zeros((0, 3)), 0.5)
