@@ -112,8 +112,10 @@ def chain_circles(xy: np.ndarray, pad: float, config: CircleConfig) -> np.ndarra
     centred on their bounding box, whose radius is their farthest distance (+ `pad`).
     """
     centre = xy.mean(axis=0)
-    _, _, vt = np.linalg.svd(xy - centre, full_matrices=False)
-    uv = (xy - centre) @ vt.T  # principal-axis coordinates (m)
+    offsets = xy - centre
+    _, vectors = np.linalg.eigh(offsets.T @ offsets)  # ascending: major axis last
+    vt = vectors[:, ::-1].T  # rows: major, minor axis
+    uv = offsets @ vt.T  # principal-axis coordinates (m)
     reach = max(config.max_radius_m - pad, 1e-3)
     side = reach * np.sqrt(2.0)  # square tile whose half-diagonal is `reach`
     extent = uv.max(axis=0) - uv.min(axis=0)
