@@ -1,0 +1,1 @@
+"""Evaluation against ground truth: detections, ground segmentation, planners against baselines."""
