@@ -9,7 +9,7 @@ from rich.console import Console
 from rich.table import Table
 
 from pipeline.config import ConfigError
-from pipeline.robot_config import DEFAULT_ROBOT, load_robot
+from pipeline.robot_config import DEFAULT_ROBOT, load_robot, with_derived_capability
 from pipeline.scenario import load_scenario
 
 console = Console()
@@ -30,6 +30,12 @@ def demo(
     ),
     out: Path = typer.Option(Path("out/demo"), "--out", "-o", help="Results folder."),
     robot: str = typer.Option(DEFAULT_ROBOT, "--robot", help="Robot config name or YAML path."),
+    capability: str = typer.Option(
+        "paper",
+        "--capability",
+        help="Walking capability |w(θ)|: paper (Table 2 fit, the config's table) or derived "
+        "(from the locomotion model).",
+    ),
 ) -> None:
     """Walk a scenario (default: the paper's experiment 1) in closed loop.
 
@@ -40,6 +46,10 @@ def demo(
 
     try:
         robot_cfg = load_robot(robot)
+        if capability not in ("paper", "derived"):
+            raise ConfigError(f"--capability: unknown value '{capability}' (paper, derived)")
+        if capability == "derived":
+            robot_cfg = with_derived_capability(robot_cfg)
         scen = load_scenario(scenario)
         if perception is not None and perception not in ("ideal", "kinect", "vlp16"):
             raise ConfigError(f"--perception: unknown mode '{perception}' (ideal, kinect, vlp16)")

@@ -100,3 +100,17 @@ def test_demo_walks_by_gait_steps_and_still_reproduces_table2(tmp_path: Path) ->
     table = np.loadtxt(out / "joints.csv", delimiter=",", skiprows=1, max_rows=5000)
     assert np.allclose(np.diff(table[:, 0]), 0.001, atol=1e-6)  # the 1 ms control rate
     assert (out / "joints.png").stat().st_size > 10_000
+
+
+def test_demo_with_the_capability_derived_from_the_model(tmp_path: Path) -> None:
+    from pipeline.robot_config import load_robot, with_derived_capability
+
+    derived = with_derived_capability(load_robot()).planner.walking_capability
+    table = dict(derived)
+    assert table[0.0] < table[90.0] and table[180.0] < table[90.0]  # sideways slower (Fig. 6)
+    out = tmp_path / "derived"
+    result = runner.invoke(app, ["demo", "--capability", "derived", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reached"] and not summary["collided"]
+    assert summary["min_clearance_m"] > 0.05
