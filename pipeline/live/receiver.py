@@ -7,6 +7,7 @@ import socket
 import threading
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import velodyne_decoder as vd
@@ -19,6 +20,8 @@ PACKET_BYTES = 1206
 BLOCK_FLAG = b"\xff\xee"
 BLOCK_OFFSETS = tuple(range(0, 1200, 100))
 MAX_DATAGRAM = 65535
+FULL_SWEEP = 35000  # hundredths of a degree: a pending revolution this wide is complete
+IDLE_FLUSH_S = 0.01  # a complete revolution is handed over after this long without packets
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,8 @@ class ScanAssembler:
         self._first: float | None = None
         self._last: float | None = None
         self._count = 0
+        self._azimuth: int | None = None
+        self._sweep = 0
 
     def feed(self, data: bytes, wall: float, now: float) -> Scan | None:
         """Take one datagram received at `wall` (epoch s) / `now` (monotonic s)."""
@@ -75,19 +80,37 @@ class ScanAssembler:
         self.packets += 1
         scan = None
         if result is not None and self._first is not None and self._last is not None:
-            pair, points = result
-            scan = Scan(
-                index=self.scans, stamp=float(pair.host), points=np.asarray(points, np.float32),
-                first_packet=self._first, last_packet=self._last, completed=time.monotonic(),
-                packets=self._count,
-            )  # fmt: skip
-            self.scans += 1
-            self._first, self._count = now, 0
+            scan = self._scan(*result)
+            self._first, self._count, self._sweep = now, 0, 0
+        azimuth = int.from_bytes(data[2:4], "little")
+        if self._azimuth is not None and self._count:
+            self._sweep += (azimuth - self._azimuth) % 36000
+        self._azimuth = azimuth
         if self._first is None:
             self._first = now
         self._last = now
         self._count += 1
         return scan
+
+    def idle(self, now: float) -> Scan | None:
+        """The pending revolution, once packets have paused and it spans a full turn."""
+        if not self._count or self._last is None or now - self._last < IDLE_FLUSH_S:
+            return None
+        if self._sweep < FULL_SWEEP:
+            return None
+        result = self.decoder.finish()
+        scan = None if result is None else self._scan(*result)
+        self._restart()
+        return scan
+
+    def _scan(self, pair: Any, points: Any) -> Scan:
+        assert self._first is not None and self._last is not None
+        self.scans += 1
+        return Scan(
+            index=self.scans - 1, stamp=float(pair.host), points=np.asarray(points, np.float32),
+            first_packet=self._first, last_packet=self._last, completed=time.monotonic(),
+            packets=self._count,
+        )  # fmt: skip
 
     def _reject(self, reason: str) -> None:
         self.malformed += 1
@@ -98,9 +121,10 @@ class ScanAssembler:
 
     def _restart(self) -> None:
         self.decoder = vd.StreamDecoder(self.config)
-        if self._count:
+        if self._count and self._sweep < FULL_SWEEP:
             self.partials_dropped += 1
         self._first, self._last, self._count = None, None, 0
+        self._azimuth, self._sweep = None, 0
 
 
 class Receiver(threading.Thread):
@@ -119,6 +143,11 @@ class Receiver(threading.Thread):
         self.last_complete: float | None = None
         self.error: BaseException | None = None
 
+    def _offer(self, scan: Scan | None) -> None:
+        if scan is not None:
+            self.last_complete = scan.completed
+            self.slot.put(scan)
+
     def run(self) -> None:
         """Receive until `stop` is set (the socket's timeout bounds each wait)."""
         try:
@@ -126,13 +155,11 @@ class Receiver(threading.Thread):
                 try:
                     data = self.sock.recv(MAX_DATAGRAM)
                 except TimeoutError:
+                    self._offer(self.assembler.idle(time.monotonic()))
                     continue
                 now, wall = time.monotonic(), time.time()
                 self.datagrams += 1
-                scan = self.assembler.feed(data, wall, now)
-                if scan is not None:
-                    self.last_complete = scan.completed
-                    self.slot.put(scan)
+                self._offer(self.assembler.feed(data, wall, now))
         except BaseException as exc:  # handed to the processing thread, which re-raises
             if not self.stop.is_set():
                 self.error = exc

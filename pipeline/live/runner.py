@@ -16,7 +16,7 @@ from pipeline.live.errors import LiveError
 from pipeline.live.handoff import LatestSlot
 from pipeline.live.motion_commands import command_record, log_command, plan_command
 from pipeline.live.outputs import LiveOutputs
-from pipeline.live.receiver import Receiver, Scan, ScanAssembler
+from pipeline.live.receiver import IDLE_FLUSH_S, Receiver, Scan, ScanAssembler
 from pipeline.live.signals import stop_on_signals
 from pipeline.live.status import ScanRate, StatusLine, percentiles
 from pipeline.live.watchdog import Watchdog
@@ -123,7 +123,7 @@ class LiveRun:
         """Listen, process and write until stopped; return the summary (also in live.json)."""
         options = self.options
         began = time.monotonic()
-        with bound_socket(options.endpoint) as sock:
+        with bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock:
             self.port = bound_port(sock)
             slot: LatestSlot[Scan] = LatestSlot()
             assembler = ScanAssembler(self.decoder, gap_s=options.watchdog_s)
@@ -154,7 +154,6 @@ class LiveRun:
     ) -> None:  # fmt: skip
         options = self.options
         watchdog = Watchdog(options.watchdog_s)
-        watchdog.start(time.monotonic())
         end = None if options.duration_s is None else began + options.duration_s
         while not self._stop.is_set():
             now = time.monotonic()

@@ -15,14 +15,16 @@ class WatchdogEvent:
 
 
 class Watchdog:
-    """Tracks the time of the newest complete scan; `check` and `fresh_scan` give transitions."""
+    """Tracks the newest complete scan; `check` and `fresh_scan` give the transitions.
+
+    It is armed by the first scan: before any data the robot has not been told to walk.
+    """
 
     def __init__(self, timeout_s: float) -> None:
         if not timeout_s > 0:
             raise ValueError(f"watchdog timeout must be > 0 s, got {timeout_s}")
         self.timeout_s = timeout_s
         self.last_scan: float | None = None
-        self.started: float | None = None
         self.stopped_at: float | None = None
         self.stops = 0
 
@@ -31,27 +33,21 @@ class Watchdog:
         """True between a stop and the next fresh scan."""
         return self.stopped_at is not None
 
-    def start(self, now: float) -> None:
-        """Arm the watchdog at the start of the run (a stream that never starts also stops)."""
-        self.started = now
-
     def deadline(self) -> float | None:
-        """When the watchdog fires next if no scan arrives (None when stopped or not armed)."""
-        if self.stopped:
+        """When the watchdog fires next if no scan arrives (None: stopped, or no scan yet)."""
+        if self.stopped or self.last_scan is None:
             return None
-        reference = self.last_scan if self.last_scan is not None else self.started
-        return None if reference is None else reference + self.timeout_s
+        return self.last_scan + self.timeout_s
 
     def check(self, now: float) -> WatchdogEvent | None:
         """A `stop` event if the deadline has passed (once per outage)."""
         deadline = self.deadline()
         if deadline is None or now <= deadline:
             return None
-        reference = self.last_scan if self.last_scan is not None else self.started
-        assert reference is not None
+        assert self.last_scan is not None
         self.stopped_at = now
         self.stops += 1
-        return WatchdogEvent("stop", now, now - reference)
+        return WatchdogEvent("stop", now, now - self.last_scan)
 
     def saw_scan(self, completed: float | None) -> None:
         """Note the completion time of the newest scan the receiver assembled."""

@@ -1,0 +1,53 @@
+"""`octonav replay`: send a recording's Velodyne packets over UDP at the recorded pace."""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+err = Console(stderr=True)
+
+
+def replay(
+    recording: Path = typer.Argument(..., help="Bag with velodyne_msgs/VelodyneScan (ROS1, ROS2 "
+                                     "folder, .mcap; a simulated recording too) or a .pcap."),
+    to: str = typer.Option(..., "--to", help="udp://HOST:PORT to send to."),
+    rate: float = typer.Option(1.0, "--rate", help="Speed-up of the recorded pace (3 = 3×)."),
+    loop: bool = typer.Option(False, "--loop", help="Repeat the recording until interrupted."),
+) -> None:  # fmt: skip
+    """Send the recording's 1206-byte Velodyne packets to --to, paced by their stamps / --rate.
+
+    Ends after one pass (or, with --loop, on SIGINT/SIGTERM) and prints what it sent as JSON.
+    """
+    import signal
+
+    from pipeline.live import LiveError, parse_endpoint
+    from pipeline.replay import replay as send
+
+    stop = threading.Event()
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in previous:
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        if not rate > 0:
+            raise ValueError(f"--rate must be > 0, got {rate}")
+        stats = send(recording, parse_endpoint(to), rate=rate, loop=loop, stop=stop)
+    except (LiveError, ValueError, OSError) as exc:
+        err.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True)
+        raise typer.Exit(2) from None
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+    typer.echo(json.dumps({"packets": stats.packets, "loops": stats.loops,
+                           "seconds": round(stats.seconds, 3),
+                           "recording_s": round(stats.recording_s, 4)}))  # fmt: skip
+
+
+def register(app: typer.Typer) -> None:
+    """Add `replay` to the CLI."""
+    app.command("replay")(replay)
