@@ -12,6 +12,7 @@ grid:
   y_range_m: [-20.0, 20.0]
 ground:
   distance_threshold_m: 0.12
+  obstacle_cell_threshold_m: 0.05
   hypotheses: 128
   sample_points: 1024
   max_tilt_deg: 20.0
