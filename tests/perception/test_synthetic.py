@@ -9,6 +9,7 @@ from perception import Detection, Intrinsics, detect, load_config
 from tests.perception.scenes import Scene, depth_frame, lidar_scan
 
 KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
+LidarScene = tuple[Detection, np.ndarray, np.ndarray]  # result, geometry ids, points
 LIDAR_CYLINDERS = [
     (4.0, 1.0, 0.15),
     (6.0, -2.0, 0.3),
@@ -32,7 +33,7 @@ def _nearest(result: Detection, x: float, y: float) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def lidar_scene() -> tuple[Detection, np.ndarray, np.ndarray]:
+def lidar_scene() -> LidarScene:
     scene = Scene()
     for x, y, r in LIDAR_CYLINDERS:
         scene.add_cylinder(x, y, r)
@@ -44,7 +45,7 @@ def lidar_scene() -> tuple[Detection, np.ndarray, np.ndarray]:
 
 
 def test_lidar_cylinders_found_within_3_cm(
-    lidar_scene: tuple[Detection, np.ndarray, np.ndarray],
+    lidar_scene: LidarScene,
 ) -> None:
     result, _, _ = lidar_scene
     assert result.status == "ok" and result.ground is not None
@@ -54,7 +55,7 @@ def test_lidar_cylinders_found_within_3_cm(
         assert abs(cr - r) < 0.03, (r, cr)
 
 
-def test_wall_becomes_a_chain(lidar_scene: tuple[Detection, np.ndarray, np.ndarray]) -> None:
+def test_wall_becomes_a_chain(lidar_scene: LidarScene) -> None:
     result, _, _ = lidar_scene
     on_wall = np.abs(result.circles[:, 0] - 8.0) < 0.4
     chain = result.circles[on_wall]
@@ -63,7 +64,7 @@ def test_wall_becomes_a_chain(lidar_scene: tuple[Detection, np.ndarray, np.ndarr
     assert (chain[:, 1] - chain[:, 2]).min() < -4.0 and (chain[:, 1] + chain[:, 2]).max() > 4.0
 
 
-def test_no_phantom_circles(lidar_scene: tuple[Detection, np.ndarray, np.ndarray]) -> None:
+def test_no_phantom_circles(lidar_scene: LidarScene) -> None:
     result, _, _ = lidar_scene
     objects = [(x, y) for x, y, _ in LIDAR_CYLINDERS] + [(-4.0, -2.0)]
     for cx, cy, _ in result.circles:
@@ -71,7 +72,7 @@ def test_no_phantom_circles(lidar_scene: tuple[Detection, np.ndarray, np.ndarray
         assert near_object or abs(cx - 8.0) < 0.4, (cx, cy)
 
 
-def test_lidar_labels_follow_the_geometry(lidar_scene: tuple[Detection, np.ndarray, np.ndarray]) -> None:
+def test_lidar_labels_follow_the_geometry(lidar_scene: LidarScene) -> None:
     result, ids, points = lidar_scene
     height = points[:, 2] + 1.1  # m above the flat ground (sensor 1.1 m up)
     ground, objects = ids == 0, ids > 0
