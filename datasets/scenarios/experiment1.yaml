@@ -10,7 +10,7 @@ obstacles:             # circles in the map frame; vx, vy optional (m/s)
   - {x: -1.027, y: 3.236, r: 0.198}
   - {x: 0.538, y: 4.769, r: 0.224}
   - {x: -1.012, y: 6.366, r: 0.202}
-perception: ideal      # ideal = the planner sees the true circles
+perception: kinect     # the paper's indoor sensor; `--perception ideal` = the planner sees the true circles
 max_cycles: 100
 reference_path:        # Table 2: the robot position after each of the 13 plan cycles
   - [-0.371, 0.371]

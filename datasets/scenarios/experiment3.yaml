@@ -7,5 +7,5 @@ yaw_deg: 90
 target: [0.0, 8.0]
 obstacles:
   - {x: 1.6, y: 3.2, r: 0.30, vx: -0.15, vy: 0.0, height: 0.9}
-perception: ideal
+perception: kinect
 max_cycles: 60

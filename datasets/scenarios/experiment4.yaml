@@ -9,5 +9,5 @@ obstacles:
   - {x: 0.0, y: 1.5, r: 0.06, height: 1.5}
   - {x: 0.0, y: 3.0, r: 0.06, height: 1.5}
   - {x: 0.0, y: 4.5, r: 0.06, height: 1.5}
-perception: ideal
+perception: vlp16
 max_cycles: 60

@@ -114,3 +114,16 @@ def test_demo_with_the_capability_derived_from_the_model(tmp_path: Path) -> None
     summary = json.loads((out / "summary.json").read_text())
     assert summary["reached"] and not summary["collided"]
     assert summary["min_clearance_m"] > 0.05
+
+
+def test_default_demo_senses_with_the_simulated_kinect(tmp_path: Path) -> None:
+    out = tmp_path / "kinect"
+    result = runner.invoke(app, ["demo", "--out", str(out)])  # what README's first command runs
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["perception_mode"] == "kinect"
+    assert summary["reached"] and not summary["collided"]
+    block = summary["perception"]
+    assert block["matched"] == len(block["truth"]) == 4
+    assert block["centre_error_m"]["max"] <= 0.05  # Table 1's obstacles found within 5 cm
+    assert block["radius_error_m"]["max"] <= 0.05
