@@ -24,6 +24,7 @@ class FrameMatch:
     radius_error_m: NDArray[np.float64]  # (K,) |r_detected − r_true| of each pair
     truth_range_m: NDArray[np.float64]  # (T,) range of every true circle from the sensor
     detection_range_m: NDArray[np.float64]  # (D,) range of every detected circle
+    covered: NDArray[np.bool_]  # (T,) matched, or its disc lies inside a detection's (+ 0.1 m)
 
 
 def match_frame(
@@ -49,6 +50,9 @@ def match_frame(
     rows, cols = rows[keep], cols[keep]
     pairs = np.column_stack([rows, cols]).astype(np.int64).reshape(-1, 2)
     ox, oy = origin
+    inside = (dist + tru[None, :, 2] <= det[:, None, 2] + 0.1).any(axis=0) if dist.size else False
+    covered = np.zeros(len(tru), dtype=bool) | inside
+    covered[cols] = True
     return FrameMatch(
         pairs=pairs,
         false_positives=np.setdiff1d(np.arange(len(det)), rows).astype(np.int64),
@@ -57,6 +61,7 @@ def match_frame(
         radius_error_m=np.abs(det[rows, 2] - tru[cols, 2]),
         truth_range_m=np.hypot(tru[:, 0] - ox, tru[:, 1] - oy),
         detection_range_m=np.hypot(det[:, 0] - ox, det[:, 1] - oy),
+        covered=covered,
     )
 
 
@@ -96,8 +101,10 @@ def detection_report(
 ) -> dict[str, object]:
     """Precision, recall, F1, centre and radius errors over frames, overall and by range.
 
-    In a range bin, a true circle counts by its own range (matched → TP, else FN) and an
-    unmatched detection by its own range (FP); a pair's errors go to its truth's bin.
+    `covered_rate`: true circles matched or lying inside a detected circle (what a planner
+    avoids even when the centres are far apart). In a range bin, a true circle counts by its
+    own range (matched → TP, else FN) and an unmatched detection by its own range (FP); a
+    pair's errors go to its truth's bin.
     """
     tp = sum(len(m.pairs) for m in matches)
     fp = sum(len(m.false_positives) for m in matches)
@@ -122,6 +129,8 @@ def detection_report(
         by_range.append(row)
     out: dict[str, object] = {"frames": len(matches), "gate_m": gate_m}
     out.update(prf(tp, fp, fn))
+    truths = sum(len(m.covered) for m in matches)
+    out["covered_rate"] = sum(int(m.covered.sum()) for m in matches) / truths if truths else None
     out["centre_error_m"] = error_summary(centre)
     out["radius_error_m"] = error_summary(radius)
     out["by_range"] = by_range
