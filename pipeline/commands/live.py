@@ -12,6 +12,13 @@ from rich.markup import escape
 from rich.table import Table
 
 err = Console(stderr=True)
+HELP = (
+    "Run perception, the planner and the tripod gait on each VLP-16 scan as it completes.\n\n"
+    "When processing falls behind, the newest scan wins and skipped scans are counted. "
+    "No complete scan for --watchdog seconds: a stop command (zero velocity); walking resumes "
+    "on fresh data. Malformed datagrams are counted. SIGINT/SIGTERM end the run cleanly.\n\n"
+    "Writes OUT/obstacles.jsonl, plan.jsonl, commands.jsonl and live.json (also on stdout)."
+)
 
 
 def print_summary(summary: dict[str, object], out: Path, extra: dict[str, object]) -> None:
@@ -49,13 +56,7 @@ def live(
                                             "calibration YAML (default: the VLP-16's own)."),
     quiet: bool = typer.Option(False, "--quiet", help="No status line."),
 ) -> None:  # fmt: skip
-    """Run perception, the planner and the tripod gait on each VLP-16 scan as it completes.
-
-    When processing falls behind, the newest scan wins and skipped scans are counted. No
-    complete scan for --watchdog seconds → a stop command (zero velocity); walking resumes on
-    fresh data. Malformed datagrams are counted. SIGINT/SIGTERM end the run cleanly. Writes
-    OUT/obstacles.jsonl, plan.jsonl, commands.jsonl and live.json (printed on stdout).
-    """
+    """Run the shared pipeline on each VLP-16 scan as it arrives (see HELP)."""
     from perception import PerceptionError
     from pipeline.config import ConfigError
     from pipeline.live import LiveError, LiveOptions, LiveRun, parse_endpoint
@@ -84,4 +85,4 @@ def live(
 
 def register(app: typer.Typer) -> None:
     """Add `live` to the CLI."""
-    app.command("live")(live)
+    app.command("live", help=HELP)(live)

@@ -11,6 +11,10 @@ from rich.console import Console
 from rich.markup import escape
 
 err = Console(stderr=True)
+HELP = (
+    "Send the 1206-byte Velodyne packets of RECORDING to --to, paced by their stamps / --rate."
+    "\n\nEnds after one pass (with --loop, on SIGINT/SIGTERM) and prints what it sent as JSON."
+)
 
 
 def replay(
@@ -20,10 +24,7 @@ def replay(
     rate: float = typer.Option(1.0, "--rate", help="Speed-up of the recorded pace (3 = 3×)."),
     loop: bool = typer.Option(False, "--loop", help="Repeat the recording until interrupted."),
 ) -> None:  # fmt: skip
-    """Send the recording's 1206-byte Velodyne packets to --to, paced by their stamps / --rate.
-
-    Ends after one pass (or, with --loop, on SIGINT/SIGTERM) and prints what it sent as JSON.
-    """
+    """Send a recording's Velodyne packets over UDP (see HELP)."""
     import signal
 
     from pipeline.live import LiveError, parse_endpoint
@@ -50,4 +51,4 @@ def replay(
 
 def register(app: typer.Typer) -> None:
     """Add `replay` to the CLI."""
-    app.command("replay")(replay)
+    app.command("replay", help=HELP)(replay)
