@@ -37,6 +37,7 @@ def plot_trajectory(
     if detected is not None:
         for x, y, r in detected[:, :3]:
             ax.add_patch(Circle((x, y), r, fill=False, color="tab:orange", lw=1.0, ls="--"))
+        ax.plot([], [], color="tab:orange", ls="--", label="obstacles as perceived")
     offsets, radii = robot_circle_offsets(config, yaw)
     for px, py in path:
         for off, rad in zip(offsets, radii, strict=True):
