@@ -93,7 +93,8 @@ def main() -> None:
         single = one_core(bag, root / "single", repeats)
         bags = [make_recording(root / f"copy{i}", seconds) for i in range(copies)]
         dask = dask_speedup(bags, root / "dask")
-    result = {"quick": args.quick, "cpus": os.cpu_count(), "one_core": single, "dask": dask}
+    result = {"quick": args.quick, "cpus": os.cpu_count(), "load_average_1min": os.getloadavg()[0],
+              "one_core": single, "dask": dask}  # fmt: skip
     table = Table(title="octonav batch: VLP-16 VelodyneScan bag → plan (decode, detect, plan, "
                   "gait, annotated bag)")  # fmt: skip
     table.add_column("measure")
@@ -104,6 +105,7 @@ def main() -> None:
     table.add_row(f"Dask, {copies} recordings, 1 worker", f"{dask['wall_1_worker_s']:.2f} s")
     table.add_row(f"Dask, {copies} recordings, 2 workers", f"{dask['wall_2_workers_s']:.2f} s")
     table.add_row("speed-up 1 → 2 workers", f"{dask['speedup']:.2f}×")
+    table.add_row("load average (other users)", f"{result['load_average_1min']:.1f}")
     Console().print(table)
     out = REPO / "benchmarks" / "results" / "batch.json"
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -119,3 +119,24 @@ def test_plan_errors(shared_data: Path, tmp_path: Path) -> None:
     bag = pole_bag(tmp_path / "rec.bag", "ros1", frames=1)
     result = runner.invoke(app, ["plan", str(bag), "--target", "1", "0", "--frame", "world"])
     assert result.exit_code == 2 and "--frame must be map or odom" in result.output
+
+
+def test_sample_recording_obstacles_in_the_map_frame(tmp_path: Path) -> None:
+    """The simulated Kinect recording: /tf pose + /tf_static mount put circles on the truth."""
+    samples = Path(__file__).resolve().parents[2] / "datasets" / "samples"
+    bag = samples / "experiment1-kinect.bag"
+    report = plan([str(bag), "--topic", "/camera/depth/image_raw", "--target", "0", "6",
+                   "--frame", "map", "--out", str(tmp_path), "--no-bag"])  # fmt: skip
+    cycles = [json.loads(x) for x in (Path(str(report["results"])) / "plan.jsonl").open()]
+    truth = json.loads((samples / "experiment1-kinect.truth.json").read_text())["frames"]
+    assert len(cycles) == len(truth) == 2
+    for cycle, want in zip(cycles, truth, strict=True):
+        assert cycle["pose"]["x"] == pytest.approx(want["pose"]["x"], abs=1e-6)
+        assert cycle["pose"]["yaw"] == pytest.approx(want["pose"]["yaw"], abs=1e-6)
+        true_xy = np.array([[c["x"], c["y"]] for c in want["circles"]])
+        seen = np.array(cycle["obstacles"])[:, :2]
+        gaps = np.linalg.norm(seen[:, None] - true_xy[None], axis=2).min(axis=1)
+        assert (gaps < 0.3).all(), gaps  # no phantom: each circle sits on a true obstacle
+    first = np.array(cycles[0]["obstacles"])
+    assert first[0, :2] == pytest.approx([0.463, 1.338], abs=0.05)
+    assert first[1, :2] == pytest.approx([-1.027, 3.236], abs=0.05)
