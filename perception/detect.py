@@ -134,9 +134,7 @@ def detect(
     offset = np.append((surface - gx * xs - gy * ys).ravel(), np.nan).astype(np.float32)
     height = z - offset[cells] - np.float32(gx) * x - np.float32(gy) * y
     if config.ground.local_planes:
-        height = local_plane_heights(
-            x, y, height, cells, grid, band_m=config.ground.fit_band_m
-        )
+        height = local_plane_heights(x, y, height, cells, grid, band_m=config.ground.fit_band_m)
     with np.errstate(invalid="ignore"):
         stats = obstacle_cells(cells, height, grid.shape, config.obstacles)
         is_ground = np.abs(height) <= _ground_band(stats.mask, cells, config)

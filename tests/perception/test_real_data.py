@@ -1,0 +1,172 @@
+"""Perception on the real recordings in ../shared/data (SemanticKITTI, KITTI, Kinect, TUM)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from perception import Detection, PerceptionConfig, detect, load_config, transform_points
+from perception.evaluation import ground_score, read_semantic_labels
+from perception.io import (
+    depth_from_organized,
+    read_depth_image,
+    read_intrinsics,
+    read_kitti_bin,
+    read_point_cloud,
+)
+from perception.points import depth_to_points
+
+FLOOR_OBJECTS = "kinect_floor_objects_pcl/frame_20121214T142255.814212"
+FLOOR_OBJECTS_2 = "kinect_floor_objects_pcl/frame_20121214T142256.068683"
+PCL_FLOOR = np.array([-0.0103586, 0.997011, 0.0765573, -1.26614])  # camera frame, PCL's test
+
+
+def assert_circles_cover_obstacles(result: Detection, base_points: np.ndarray) -> None:
+    """Every obstacle-labelled point lies inside some circle in the ground plane."""
+    xy = base_points[result.labels == 2, :2].astype(np.float64)
+    assert len(xy) > 0 and len(result.circles) > 0
+    covered = np.zeros(len(xy), dtype=bool)
+    for cx, cy, r in result.circles:
+        covered |= np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) <= r + 1e-6
+    assert covered.all(), f"{(~covered).sum()} obstacle points outside every circle"
+
+
+@pytest.mark.parametrize("frame", ["000000", "000001"])
+def test_semantickitti_ground_f1(shared_data: Path, frame: str) -> None:
+    folder = shared_data / "semantickitti_seq00"
+    scan = read_kitti_bin(folder / f"velodyne/{frame}.bin")
+    semantic = read_semantic_labels(folder / f"labels/{frame}.label", count=len(scan))
+    result = detect(scan, load_config("kitti-hdl64"))
+    assert result.status == "ok" and result.labels.shape == (len(scan),)
+    plus = ground_score(result.labels == 1, semantic, scan[:, 2], protocol="patchwork++")
+    classic = ground_score(result.labels == 1, semantic, scan[:, 2], protocol="patchwork")
+    assert plus.f1 >= 0.95 and plus.precision > 0.98 and plus.recall > 0.98  # measured: 0.991
+    assert classic.f1 >= 0.95  # low vegetation counts as ground here; measured 0.963
+    assert_circles_cover_obstacles(result, transform_points(scan, result_extrinsic("kitti-hdl64")))
+
+
+def result_extrinsic(preset: str) -> np.ndarray:
+    """The preset's base_link ← sensor transform."""
+    return load_config(preset).extrinsic
+
+
+def test_kitti_object_pedestrian_circle(shared_data: Path) -> None:
+    folder = shared_data / "kitti_object"
+    calib = {}
+    for line in (folder / "calib/000000.txt").read_text().splitlines():
+        if ":" in line:
+            key, values = line.split(":", 1)
+            calib[key] = np.array(values.split(), dtype=float)
+    rect = np.eye(4)
+    rect[:3, :3] = calib["R0_rect"].reshape(3, 3)
+    velo_to_cam = np.eye(4)
+    velo_to_cam[:3, :] = calib["Tr_velo_to_cam"].reshape(3, 4)
+    fields = (folder / "label_2/000000.txt").read_text().split()
+    assert fields[0] == "Pedestrian"
+    h, _, _, x, y, z = map(float, fields[8:14])
+    centre = np.linalg.inv(rect @ velo_to_cam) @ np.array([x, y - h / 2, z, 1.0])
+    assert centre[:2] == pytest.approx([8.74, -1.87], abs=0.01)  # README's table
+    result = detect(read_kitti_bin(folder / "velodyne/000000.bin"), load_config("kitti-hdl64"))
+    distance = np.hypot(result.circles[:, 0] - centre[0], result.circles[:, 1] - centre[1])
+    assert distance.min() < 0.5
+    assert 0.2 < result.circles[np.argmin(distance), 2] < 0.9
+
+
+def _five_people_config() -> PerceptionConfig:
+    # The Kinect held level about 1.3 m up (a guess: PCL's floor is 1.27 m below it).
+    return load_config("kinect-v1").with_updates(mount={"xyz": [0, 0, 1.3], "rpy_deg": [0, 0, 0]})
+
+
+def test_five_people_floor_and_five_obstacles(shared_data: Path) -> None:
+    cloud = read_point_cloud(
+        shared_data / "kinect_five_people_pcl/five_people.pcd", keep_invalid=True
+    )
+    config = _five_people_config()
+    result = detect(cloud, config)
+    assert result.status == "ok" and result.ground is not None
+    # The floor plane in the camera frame against PCL's coefficients.
+    matrix = config.extrinsic
+    normal_cam = matrix[:3, :3].T @ result.ground.normal
+    offset_cam = result.ground.offset + result.ground.normal @ matrix[:3, 3]
+    pcl = PCL_FLOOR[:3] / np.linalg.norm(PCL_FLOOR[:3])
+    angle = np.degrees(np.arccos(abs(normal_cam @ pcl)))
+    assert angle < 2.0
+    assert abs(abs(offset_cam) - abs(PCL_FLOOR[3]) / np.linalg.norm(PCL_FLOOR[:3])) < 0.05
+    # Five person-sized circles in the walkway between the corridor's walls.
+    x, y, r = result.circles.T
+    people = (np.abs(y) < 1.2) & (x > 1.5) & (x < 3.5) & (r > 0.2) & (r < 0.45)
+    assert people.sum() == 5
+    assert_circles_cover_obstacles(result, transform_points(np.nan_to_num(cloud), matrix))
+
+
+def _floor_objects_config() -> PerceptionConfig:
+    # Hand-held, looking down at the carpet from about 0.9 m; objects at 0.7-1.7 m.
+    return load_config("kinect-v1").with_updates(
+        mount={"xyz": [0, 0, 0.9], "rpy_deg": [0, 45, 0]},
+        range={"min_m": 0.5, "max_m": 2.0},
+        grid={"resolution_m": 0.02, "x_range_m": [0, 2.5], "y_range_m": [-1.5, 1.5]},
+        ground={"height_tolerance_m": 0.5},
+    )
+
+
+def test_floor_objects_two_objects_on_the_floor(shared_data: Path) -> None:
+    intrinsics = read_intrinsics(shared_data / f"{FLOOR_OBJECTS}.xml")
+    config = _floor_objects_config()
+    results = []
+    for stem in (FLOOR_OBJECTS, FLOOR_OBJECTS_2):
+        depth = read_depth_image(shared_data / f"{stem}_depth.tiff")
+        result = detect(depth, config, intrinsics=intrinsics)
+        assert result.status == "ok"
+        labels = result.labels.reshape(480, 640)
+        assert (labels[180:240, 180:300] == 2).mean() > 0.95  # the laptop
+        assert (labels[190:225, 380:420] == 2).mean() > 0.95  # the box
+        assert (labels[360:440, 200:400] == 1).mean() > 0.98  # carpet
+        points = depth_to_points(depth, intrinsics, extrinsic=config.extrinsic)
+        assert_circles_cover_obstacles(result, np.nan_to_num(points, nan=1e3))
+        results.append(result)
+    # The same objects 0.25 s later: the circle around the laptop moves less than 5 cm.
+    first, second = (
+        r.circles[np.argmin(np.hypot(*(r.circles[:, :2] - [0.66, 0.0]).T))] for r in results
+    )
+    assert np.hypot(*(first[:2] - second[:2])) < 0.05
+
+
+def test_organized_pcd_and_depth_give_the_same_labels(shared_data: Path) -> None:
+    cloud = read_point_cloud(shared_data / f"{FLOOR_OBJECTS}.pcd", keep_invalid=True)
+    intrinsics = read_intrinsics(shared_data / f"{FLOOR_OBJECTS}.xml")
+    config = _floor_objects_config()
+    from_cloud = detect(cloud, config)
+    from_depth = detect(depth_from_organized(cloud, (480, 640)), config, intrinsics=intrinsics)
+    assert (from_cloud.labels == from_depth.labels).mean() > 0.999
+    assert np.allclose(from_cloud.circles, from_depth.circles, atol=0.01)
+
+
+def test_tum_floor_and_chair_legs(shared_data: Path) -> None:
+    folder = shared_data / "tum_rgbd_open3d"
+    depth = read_depth_image(folder / "TUM_depth.png", depth_scale=5000)
+    intrinsics = read_intrinsics(folder / "camera_primesense.json")
+    # Pose unknown upstream: about 1.75 m up, 27° down (what the floor plane says).
+    config = load_config("kinect-v1").with_updates(
+        mount={"xyz": [0, 0, 1.75], "rpy_deg": [0, 27, 0]}
+    )
+    result = detect(depth, config, intrinsics=intrinsics)
+    assert result.status == "ok" and result.ground is not None and result.ground.tilt_deg < 3.0
+    labels = result.labels.reshape(480, 640)
+    assert (labels[430:455, 330:420] == 1).mean() > 0.98  # floor between the chairs
+    assert (labels[368:378, 436:456] == 2).mean() > 0.85  # the right chair's star base
+    points = depth_to_points(depth, intrinsics, extrinsic=config.extrinsic)
+    hub = points[372 * 640 + 445]  # centre of that star base, on the floor
+    inside = np.hypot(*(result.circles[:, :2] - hub[:2]).T) < result.circles[:, 2]
+    assert inside.any() and (result.circles[inside, 2] < 0.5).all()
+    assert_circles_cover_obstacles(result, np.nan_to_num(points, nan=1e3))
+
+
+def test_vlp16_reference_cloud_runs(shared_data: Path) -> None:
+    cloud = read_point_cloud(shared_data / "velodyne_vlp16_rosbag2/1673400472138016708.pcd")
+    config = load_config("vlp16").with_updates(mount={"xyz": [0, 0, 0.7]})
+    result = detect(cloud, config)
+    assert result.status in {"ok", "no_ground"} and result.labels.shape == (len(cloud),)
+    if result.status == "ok":
+        assert_circles_cover_obstacles(result, transform_points(cloud, config.extrinsic))
