@@ -11,9 +11,23 @@ from pathlib import Path
 from typing import Any
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
-from pipeline.commands.detect import CONFIG, fail, progress
+from pipeline.commands.detect import (
+    CALIBRATION,
+    CONFIG,
+    DEPTH_SCALE,
+    END,
+    INTRINSICS,
+    N_FRAMES,
+    SKIP,
+    START,
+    TOPIC,
+    fail,
+    progress,
+    source_options,
+)
 from pipeline.io_atomic import atomic_write_text
 from pipeline.results import DONE, latest_complete, print_table
 
@@ -109,8 +123,8 @@ def batch_table(report: dict[str, Any]) -> Table:
     colours = {"ok": "green", "skipped": "cyan", "failed": "red"}
     for row in report["recordings"]:
         status = f"[{colours[row['status']]}]{row['status']}[/]"
-        table.add_row(row["input"], status, str(row["frames"]), f"{row['seconds']:.2f}",
-                      row["error"] or "", )  # fmt: skip
+        table.add_row(escape(row["input"]), status, str(row["frames"]), f"{row['seconds']:.2f}",
+                      escape(row["error"] or ""))  # fmt: skip
     return table
 
 
@@ -125,14 +139,24 @@ def batch(
     scheduler: str | None = typer.Option(None, "--scheduler", help="Existing Dask scheduler."),
     force: bool = typer.Option(False, "--force", help="Redo recordings already complete."),
     no_bag: bool = typer.Option(False, "--no-bag", help="Skip the annotated bags."),
+    topic: str | None = TOPIC,
+    n_frames: int | None = N_FRAMES,
+    skip: int = SKIP,
+    start: float | None = START,
+    end: float | None = END,
+    intrinsics: str | None = INTRINSICS,
+    depth_scale: float | None = DEPTH_SCALE,
+    calibration: Path | None = CALIBRATION,
 ) -> None:
     """Plan (or, without --target, detect) every recording on Dask; DIR/batch.json reports
     each one's status (ok, failed, skipped), frames, seconds and error."""
-    settings = {"force": force, "plan": {"target": target, "frame": frame, "robot": robot,
-                                         "config": config, "bag": not no_bag}}  # fmt: skip
     try:
+        options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
+                                 calibration)  # fmt: skip
+        settings = {"force": force, "plan": {"target": target, "frame": frame, "robot": robot,
+                    "config": config, "bag": not no_bag, "options": dict(options)}}  # fmt: skip
         report = run_batch(inputs, out, settings=settings, workers=workers, scheduler=scheduler)
-    except OSError as exc:
+    except (OSError, ValueError) as exc:
         raise fail(exc) from None
     failed = sum(row["status"] == "failed" for row in report["recordings"])
     if failed:

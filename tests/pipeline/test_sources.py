@@ -207,3 +207,20 @@ def test_topic_choice(tmp_path: Path) -> None:
     with pytest.raises(SourceError, match="no topic /side; topics found: /front/points"):
         with open_source(path, topic="/side"):
             pass
+
+
+def test_undecodable_frame_is_reported_and_skipped(shared_data: Path, tmp_path: Path) -> None:
+    with RosbagSource(shared_data / VLP16 / "1673400471837873222") as src:
+        conn, _, raw = next(iter(src.raw_messages()))
+        scan = src.reader.deserialize(raw, conn.msgtype)
+    packets = [(p.stamp.sec + p.stamp.nanosec * 1e-9, bytes(p.data)) for p in scan.packets]
+    path = tmp_path / "scans"
+    with BagWriter(path, fmt="mcap") as bag:
+        for i in range(3):
+            timed = packets if i != 1 else []  # a scan that lost its packets
+            bag.velodyne_scan("/velodyne_packets", 5.0 + 0.1 * i, timed, frame_id="velodyne")
+    with open_source(path) as src:
+        frames = list(src)
+    assert [f.index for f in frames] == [0, 2]
+    (error,) = src.errors
+    assert f"{path}: /velodyne_packets at t=5.100 s" in error and "holds no packets" in error
