@@ -105,8 +105,12 @@ def ground_height_map(grid: HeightGrid, plane: GroundPlane, config: GroundConfig
     size = max(3, int(round(config.local_window_m / grid.resolution)) | 1)
     slope = np.tan(np.radians(config.max_slope_deg)) * config.local_window_m / 2
     band = config.distance_threshold_m + slope
-    filled = grid.count > 0
-    lowest = np.where(filled, grid.min, 0.0).astype(np.float32)
+    # Only flat cells inform the surface: a wall's lowest visible point may float above ground.
+    flat_m = 2 * config.distance_threshold_m + grid.resolution * np.tan(
+        np.radians(config.max_slope_deg)
+    )
+    filled = (grid.count > 0) & ((grid.max - grid.min) < flat_m)
+    lowest = np.where(grid.count > 0, grid.min, 0.0).astype(np.float32)
     estimate = base
     for scale in (3.0, 1.0):
         ground_like = filled & (np.abs(lowest - estimate) < band * scale)
