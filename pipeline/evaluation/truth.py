@@ -57,9 +57,17 @@ def _circles_of(items: list[dict[str, Any]], where: str) -> NDArray[np.float64]:
         raise TruthError(f"{where}: every obstacle needs x, y, r ({exc})") from None
 
 
-def _to_base_link(circles: NDArray[np.float64], pose: list[float]) -> NDArray[np.float64]:
-    """Map-frame circles seen from a robot at pose (x, y, yaw rad) → base_link circles."""
+def _pose_of(pose: Any) -> tuple[float, float, float]:
+    """A robot pose `{x, y, yaw}` (yaw in radians) or `[x, y, yaw]`."""
+    if isinstance(pose, dict):
+        return float(pose["x"]), float(pose["y"]), float(pose["yaw"])
     x, y, yaw = (float(v) for v in pose[:3])
+    return x, y, yaw
+
+
+def _to_base_link(circles: NDArray[np.float64], pose: Any) -> NDArray[np.float64]:
+    """Map-frame circles seen from a robot at pose (x, y, yaw rad) → base_link circles."""
+    x, y, yaw = _pose_of(pose)
     c, s = np.cos(yaw), np.sin(yaw)
     dx, dy = circles[:, 0] - x, circles[:, 1] - y
     return np.column_stack([c * dx + s * dy, -s * dx + c * dy, circles[:, 2]])
@@ -68,27 +76,35 @@ def _to_base_link(circles: NDArray[np.float64], pose: list[float]) -> NDArray[np
 def read_sim_truth(path: Path) -> list[FrameTruth]:
     """`truth.json` of a simulated recording → one FrameTruth per frame, in base_link.
 
-    Accepted layouts: `{"frames": [{"stamp", "obstacles": [{x, y, r}]}]}` (base_link per frame),
-    or map-frame `"obstacles"` at the top level with per-frame robot `"pose": [x, y, yaw]`
-    (or none: one static frame).
+    `octonav simulate` writes `{"frame": "map", "frames": [{"stamp", "pose": {x, y, yaw},
+    "circles": [{x, y, r}, ...]}]}`: map-frame circles, turned into base_link with each frame's
+    robot pose. Also accepted: per-frame base_link `"obstacles"` (no `"frame": "map"`), or
+    map-frame `"obstacles"` at the top level with per-frame poses (or none: one static frame).
     """
     try:
         data = json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise TruthError(f"{path}: {exc}") from None
     world = _circles_of(data.get("obstacles", []), f"{path}: obstacles")
+    in_map = data.get("frame") == "map"
     frames = data.get("frames")
     if frames is None:
         return [FrameTruth("0", world)]
     out = []
     for k, frame in enumerate(frames):
         name = str(frame.get("name", frame.get("stamp", k)))
-        if "obstacles" in frame:
-            circles = _circles_of(frame["obstacles"], f"{path}: frames[{k}].obstacles")
-        elif "pose" in frame:
-            circles = _to_base_link(world, frame["pose"])
-        else:
-            circles = world
+        items = frame.get("circles", frame.get("obstacles"))
+        try:
+            if items is not None:
+                circles = _circles_of(items, f"{path}: frames[{k}]")
+                if in_map and "pose" in frame:
+                    circles = _to_base_link(circles, frame["pose"])
+            elif "pose" in frame:
+                circles = _to_base_link(world, frame["pose"])
+            else:
+                circles = world
+        except (KeyError, TypeError, ValueError) as exc:
+            raise TruthError(f"{path}: frames[{k}].pose: {exc}") from None
         out.append(FrameTruth(name, circles))
     return out
 
