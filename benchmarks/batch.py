@@ -61,7 +61,7 @@ def one_core(bag: Path, out: Path, repeats: int) -> dict[str, float]:
     finally:
         os.sched_setaffinity(0, before)
     seconds = sorted(r["seconds"] for r in runs)[len(runs) // 2]
-    recording = runs[0]["recording_s"] + 0.1  # frames × period
+    recording = runs[0]["recording_s"]  # frames × frame period
     return {"frames": runs[0]["frames"], "recording_s": recording, "seconds": seconds,
             "x_real_time": recording / seconds}  # fmt: skip
 

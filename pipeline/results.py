@@ -120,11 +120,31 @@ def _ros2_storage(path: Path) -> str:
     return "mcap" if storage == "mcap" else "sqlite3"
 
 
+def missing_transforms(
+    source: Source, results: list[Any], *, frame: str, extrinsic: np.ndarray
+) -> list[tuple[str, str, np.ndarray]]:
+    """Static transforms the viewer needs but the input lacks: `frame ← base_link` (a robot
+    that never moved) and `base_link ← sensor` (the perception config's mount)."""
+    from pipeline.bagio import pose_matrix
+
+    first = results[0]
+    out = []
+    if getattr(first, "moved", None) is False:
+        out.append((frame, "base_link", pose_matrix(*first.pose)))
+    if getattr(first, "extrinsic", None) is None and first.frame.frame_id != "base_link":
+        out.append(("base_link", first.frame.frame_id, extrinsic))
+    return out
+
+
 def write_annotated_bag(
-    path: Path, fmt: str, source: Source, results: list[Any], *, frame: str
-) -> None:
-    """The input's messages (bags) or frames (files), plus obstacle markers and the plan path."""
+    path: Path, fmt: str, source: Source, results: list[Any], *, frame: str,
+    static: list[tuple[str, str, np.ndarray]] = (),  # type: ignore[assignment]
+) -> None:  # fmt: skip
+    """The input's messages (bags) or frames (files), plus obstacle markers and the plan path;
+    `static` transforms are added on /tf_static at the first frame's time."""
     with BagWriter(path, fmt=fmt) as bag:  # type: ignore[arg-type]
+        if static:
+            bag.tf(results[0].frame.stamp, static, static=True)
         if isinstance(source, RosbagSource):
             for conn, time_ns, raw in source.raw_messages():
                 msgdef = (conn.msgdef.data, conn.digest) if bag.fmt == "ros1" else None

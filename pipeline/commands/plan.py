@@ -32,6 +32,7 @@ from pipeline.results import (
     DONE,
     RunFolder,
     annotated_bag_name,
+    missing_transforms,
     print_table,
     save_config,
     timing_summary,
@@ -41,6 +42,8 @@ from pipeline.results import (
 )
 from pipeline.sources import open_source
 from pipeline.sources.rosbag import RosbagSource
+
+MAX_SNAPSHOTS = 4
 
 
 def run_plan(
@@ -57,7 +60,7 @@ def run_plan(
         cfg = load_perception(config, source)
         robot_cfg = load_robot(robot)
         pipeline = Pipeline(robot_cfg, cfg, target, frame)
-        detections, plans, light, samples = [], [], [], {}
+        detections, plans, light, samples, grids = [], [], [], {}, []
         joints_t, joints_q, names, last = [], [], None, None
         first_stamp: float | None = None
         with (
@@ -82,7 +85,11 @@ def run_plan(
                 light.append(SimpleNamespace(frame=keep or SimpleNamespace(stamp=item.stamp,
                                              frame_id=item.frame_id, points=None),
                                              obstacles_map=result.obstacles_map,
-                                             pose=result.pose, plan=result.plan))  # fmt: skip
+                                             pose=result.pose, plan=result.plan,
+                                             moved=item.pose is not None,
+                                             extrinsic=item.extrinsic))  # fmt: skip
+                if result.plan is not None and len(grids) < MAX_SNAPSHOTS:
+                    grids.append((item.stamp - first_stamp, result.detection.grid))
                 last = result
                 step()
             if last is None:
@@ -96,12 +103,14 @@ def run_plan(
                                  np.concatenate(joints_q), names)  # fmt: skip
             if figures:
                 plot_path(run.file("path.png"), light, target)
-                plot_grid(run.file("height_grid.png"), last.detection.grid)
+                grids = grids or [(last.frame.stamp - first_stamp, last.detection.grid)]
+                plot_grids(run.file("height_grid.png"), grids)
             bag_file = None
             if bag:
                 bag_name, fmt = annotated_bag_name(source)
                 bag_file = run.file(bag_name)
-                write_annotated_bag(bag_file, fmt, source, light, frame=frame)
+                static = missing_transforms(source, light, frame=frame, extrinsic=cfg.extrinsic)
+                write_annotated_bag(bag_file, fmt, source, light, frame=frame, static=static)
             summary = timing_summary(samples)
             (run.file("timing.json")).write_text(json.dumps(summary, indent=1))
             save_config(run.file("config.yaml"), input=str(input), target=target, frame=frame,
@@ -109,9 +118,12 @@ def run_plan(
                         perception=cfg, robot=robot_cfg)  # fmt: skip
             seconds = time.perf_counter() - began
             stamps = [d["stamp"] for d in detections]
+            period = (stamps[-1] - stamps[0]) / (len(stamps) - 1) if len(stamps) > 1 else 0.0
+            recording_s = stamps[-1] - stamps[0] + period  # frames × frame period
             report = {
                 "input": str(input), "status": "ok", "frames": len(detections),
-                "seconds": seconds, "recording_s": stamps[-1] - stamps[0] if stamps else 0.0,
+                "seconds": seconds, "recording_s": recording_s,
+                "x_real_time": recording_s / seconds,
                 "skipped_frames": source.errors, "plan_cycles": len(plans),
                 "final_status": plans[-1]["status"] if plans else None,
                 "results": str(run.final), "annotated_bag": bag_file and bag_file.name,
@@ -152,21 +164,24 @@ def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None
     plt.close(fig)
 
 
-def plot_grid(path: Path, grid: Any) -> None:
-    """The last frame's height grid (mean height per cell), obstacle cells outlined."""
+def plot_grids(path: Path, grids: list[tuple[float, Any]]) -> None:
+    """Height-grid snapshots (mean height per cell) at the first plan cycles."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 5))
-    extent = (grid.x_min, grid.x_min + grid.mean.shape[0] * grid.resolution,
-              grid.y_min, grid.y_min + grid.mean.shape[1] * grid.resolution)  # fmt: skip
-    image = ax.imshow(np.asarray(grid.mean).T, origin="lower", extent=extent, cmap="viridis")
-    fig.colorbar(image, ax=ax, label="mean height (m)")
-    ax.set_xlabel("x (m, base_link)")
-    ax.set_ylabel("y (m)")
-    fig.savefig(path, dpi=100)
+    fig, axes = plt.subplots(1, len(grids), figsize=(4.5 * len(grids), 4), squeeze=False)
+    for ax, (t, grid) in zip(axes[0], grids, strict=True):
+        extent = (grid.x_min, grid.x_min + grid.mean.shape[0] * grid.resolution,
+                  grid.y_min, grid.y_min + grid.mean.shape[1] * grid.resolution)  # fmt: skip
+        image = ax.imshow(np.asarray(grid.mean).T, origin="lower", extent=extent, cmap="viridis")
+        fig.colorbar(image, ax=ax, label="mean height (m)")
+        ax.set_title(f"t = {t:.2f} s")
+        ax.set_xlabel("x (m, base_link)")
+        ax.set_ylabel("y (m)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
     plt.close(fig)
 
 

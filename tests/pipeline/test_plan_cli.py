@@ -60,6 +60,10 @@ def test_real_vlp16_bag(shared_data: Path, tmp_path: Path) -> None:
         "walking", "blocked"}  # fmt: skip
     msgs = read_bag(run / "annotated", ros1=False)  # sqlite3, like the input
     assert len(msgs["/velodyne_packets"]) == 4 and len(msgs["/octonav/obstacles"]) == 4
+    # the input has no tf: the viewer gets odom ← base_link and base_link ← velodyne (preset)
+    (tf,) = msgs["/tf_static"]
+    pairs = [(t.header.frame_id, t.child_frame_id) for t in tf.transforms]  # type: ignore[attr-defined]
+    assert pairs == [("odom", "base_link"), ("base_link", "velodyne")]
     assert "config.yaml" in {p.name for p in run.iterdir()}
     assert "vlp16" in (run / "config.yaml").read_text()
 
