@@ -146,8 +146,12 @@ def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 6))
+    cycles = [r for r in results if r.plan is not None]
+    for earlier in cycles:  # what each plan cycle saw, faint; the last frame's, stronger
+        for x, y, r in earlier.obstacles_map[:, :3]:
+            ax.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.15, lw=0))
     for x, y, r in results[-1].obstacles_map[:, :3]:
-        ax.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.4))
+        ax.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.5))
     poses = np.array([r.pose[:2] for r in results])
     ax.plot(poses[:, 0], poses[:, 1], "k.-", label="robot")
     for r in results:
