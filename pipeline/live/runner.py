@@ -181,6 +181,7 @@ class LiveRun:
     def _handle(
         self, scan: Scan, slot: LatestSlot[Scan], watchdog: Watchdog, outputs: LiveOutputs
     ) -> None:
+        from perception import PerceptionError
         from pipeline.processing import Pipeline, detection_record
 
         if not watchdog.is_fresh(scan.first_packet):
@@ -196,7 +197,12 @@ class LiveRun:
             stamp=scan.stamp, source=self.options.endpoint.url, topic="", frame_id="velodyne",
             points=scan.points, index=scan.index, meta={"packets": scan.packets},
         )  # fmt: skip
-        result = self.pipeline.process(frame)
+        try:
+            result = self.pipeline.process(frame)
+        except PerceptionError as exc:  # one unusable scan: reported and counted, not fatal
+            log.warning("scan %d not processed: %s", scan.index, exc)
+            slot.count_skipped()
+            return
         outputs.obstacles.write(detection_record(frame, result.detection))
         self._obstacles = len(result.obstacles_map)
         if result.plan is not None:
