@@ -111,6 +111,11 @@ def ground_height_map(grid: HeightGrid, plane: GroundPlane, config: GroundConfig
     )
     filled = (grid.count > 0) & ((grid.max - grid.min) < flat_m)
     lowest = np.where(grid.count > 0, grid.min, 0.0).astype(np.float32)
+    # Nor do cells standing above their neighbourhood's lowest point (a wall's far slice).
+    floor = ndimage.minimum_filter(
+        np.where(grid.count > 0, grid.min, np.inf).astype(np.float32), size=size, mode="nearest"
+    )
+    filled &= lowest - floor < band
     estimate = base
     for scale in (3.0, 1.0):
         ground_like = filled & (np.abs(lowest - estimate) < band * scale)
