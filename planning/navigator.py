@@ -69,6 +69,7 @@ class Navigator:
     mode: str = "direct"
     history: list[float] = field(default_factory=list)  # distance to target at each cycle start
     route: NDArray[np.float64] | None = None
+    _route_key: tuple[float, bytes] | None = None
 
     def __post_init__(self) -> None:
         self.target = np.asarray(self.target, dtype=np.float64)
@@ -221,9 +222,22 @@ class Navigator:
     def _route(
         self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64] | None, str]:
-        """A route to the target keeping d_min (plus a margin where there is room)."""
+        """A route to the target keeping d_min (plus a margin where there is room).
+
+        While the obstacles stay the same and the robot stands on the last route, the rest of
+        that route is reused instead of searching again.
+        """
         nav = self.config.navigator
+        key = (round(yaw, 9), obstacles.tobytes())
+        if self.route is not None and self._route_key == key:
+            gaps = np.hypot(*(self.route - position).T)
+            nearest = int(np.argmin(gaps))
+            if gaps[nearest] <= 2.0 * nav.route_resolution_m:
+                self.route = np.vstack([position[None, :], self.route[nearest + 1 :]])
+                if len(self.route) >= 2:
+                    return self.route, ""
         offsets, radii = robot_circle_offsets(self.config, yaw)
+        self._route_key = key
         for clearance in (self.config.d_min + nav.route_margin_m, self.config.d_min):
             self.route = plan_route(
                 position,
