@@ -80,10 +80,11 @@ def detection_record(frame: Frame, detection: Any) -> dict[str, Any]:
 class Pipeline:
     """One code path for `plan` and `live`: call `process(frame)` per frame, in time order.
 
-    The robot pose comes from the frame (`/tf` or Odometry) when the recording has one, else
-    it stays at `start` (a recording from a sensor that did not move). The planner runs once
-    per plan cycle (`planner.cycle_s` of frame time); each cycle's direction is walked by the
-    tripod gait (`locomotion.walk_cycle`) when the robot config has a locomotion section.
+    The robot pose comes from the frame (`/tf` or Odometry: `map ← base_link`, else
+    `odom ← base_link`, so map and odom coincide when a recording has only one of them),
+    else it stays at `start` (a sensor that did not move). The planner runs once per plan
+    cycle (`planner.cycle_s` of frame time); each cycle's direction is walked by the tripod
+    gait (`locomotion.walk_cycle`) when the robot config has a locomotion section.
     """
 
     def __init__(
