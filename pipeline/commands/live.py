@@ -57,11 +57,15 @@ def live(
     quiet: bool = typer.Option(False, "--quiet", help="No status line."),
 ) -> None:  # fmt: skip
     """Run the shared pipeline on each VLP-16 scan as it arrives (see HELP)."""
+    from rich.logging import RichHandler
+
     from perception import PerceptionError
     from pipeline.config import ConfigError
     from pipeline.live import LiveError, LiveOptions, LiveRun, parse_endpoint
 
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    # Through the status line's console, so that log lines do not garble it.
+    handler = RichHandler(console=err, show_path=False, show_time=True, markup=False)
+    logging.basicConfig(level=logging.WARNING, format="%(message)s", handlers=[handler])
     try:
         if frame not in ("map", "odom"):
             raise ValueError(f"--frame must be map or odom, not {frame!r}")

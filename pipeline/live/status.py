@@ -82,10 +82,10 @@ def render(
     """The status line."""
     colour = {"walking": "green", "stopped": "red", "waiting": "yellow"}.get(state, "cyan")
     latency = "—" if latency_ms is None else f"{latency_ms:.1f} ms"
-    line = Text(f"{url} ")
+    line = Text(no_wrap=True, overflow="ellipsis")
     line.append(f"{state:<8}", style=f"bold {colour}")
     line.append(
-        f" {rate:4.1f} scans/s · latency {latency} · {obstacles} obstacles · "
-        f"processed {processed} · skipped {skipped} · malformed {malformed} · stops {stops}"
+        f" {rate:4.1f} scans/s · {latency} · {obstacles} obst · ok {processed} skip {skipped} "
+        f"bad {malformed} stops {stops} · {url}"
     )
     return line

@@ -142,4 +142,4 @@ def test_percentiles_and_status() -> None:
     assert percentiles([float(v) for v in range(1, 101)])["p50"] == pytest.approx(50.5)
     text = render(url="udp://x:1", state="walking", rate=9.9, latency_ms=7.25, obstacles=4,
                   processed=10, skipped=2, malformed=1, stops=0).plain  # fmt: skip
-    assert "9.9 scans/s" in text and "7.2 ms" in text and "skipped 2" in text
+    assert "9.9 scans/s" in text and "7.2 ms" in text and "skip 2" in text
