@@ -71,6 +71,9 @@ class DepthConfig(_Frozen):
     """Depth-image decoding: raw units per metre for integer images (Kinect mm: 1000, TUM: 5000)."""
 
     depth_scale: float = Field(1000.0, gt=0.0)
+    stride: int = Field(
+        1, ge=1, le=8, description="grid statistics from every stride-th pixel (labels: all)"
+    )
 
 
 class GridConfig(_Frozen):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -11,7 +12,7 @@ from perception.config import PerceptionConfig
 from perception.errors import PerceptionError
 from perception.grid import build_grid, cell_index
 from perception.ground import fit_ground_plane, grid_candidates, ground_height_map
-from perception.obstacles import cluster_cells, envelope, obstacle_cells
+from perception.obstacles import cluster_cells, envelope, in_band, obstacle_cells
 from perception.points import check_extrinsic, pixel_rays
 from perception.results import LABEL_GROUND, LABEL_OBSTACLE, Detection, GroundPlane, Intrinsics
 from perception.terrain import local_plane_heights
@@ -71,6 +72,14 @@ def _points(
     raise PerceptionError(f"data must be (N, 3+) points or an (H, W) depth image, got {data.shape}")
 
 
+@lru_cache(maxsize=8)
+def _lattice(shape: tuple[int, ...], stride: int) -> np.ndarray | None:
+    # Flat indices of every stride-th pixel in both directions (None for stride 1).
+    if stride <= 1:
+        return None
+    return np.arange(shape[0] * shape[1]).reshape(shape)[::stride, ::stride].ravel()
+
+
 def _ground_band(mask: np.ndarray, cells: np.ndarray, config: PerceptionConfig) -> np.ndarray:
     # Ground band (m) per point: tighter in obstacle cells, where a wall's base would pass.
     band = np.float32(config.ground.distance_threshold_m)
@@ -108,7 +117,18 @@ def detect(
     timing["points"] = (mark - start) * 1e3
 
     cells = cell_index(x, y, config.grid)
-    grid = build_grid(z, cells, config.grid)
+    # Grid, ground and obstacle cells from every stride-th pixel of a depth image (labels and
+    # the circles' cover still use every pixel).
+    lattice = (
+        _lattice(data.shape, config.depth.stride)
+        if data.ndim == 2 and x.size != len(data)
+        else None
+    )
+    if lattice is None:
+        xs_, ys_, zs_, cs_ = x, y, z, cells
+    else:
+        xs_, ys_, zs_, cs_ = x[lattice], y[lattice], z[lattice], cells[lattice]
+    grid = build_grid(zs_, cs_, config.grid)
     timing["grid"] = (clock() - mark) * 1e3
     mark = clock()
 
@@ -135,17 +155,28 @@ def detect(
     height = z - offset[cells] - np.float32(gx) * x - np.float32(gy) * y
     if config.ground.local_planes:
         height = local_plane_heights(x, y, height, cells, grid, band_m=config.ground.fit_band_m)
+    height_s = height if lattice is None else height[lattice]
     with np.errstate(invalid="ignore"):
-        stats = obstacle_cells(cells, height, grid.shape, config.obstacles)
+        stats = obstacle_cells(cs_, height_s, grid.shape, config.obstacles)
         is_ground = np.abs(height) <= _ground_band(stats.mask, cells, config)
+        band = stats.band if lattice is None else in_band(height, config.obstacles)
     clusters = cluster_cells(stats.mask, config.obstacles)
     kept_cells = clusters.kept_cells
-    is_obstacle = stats.band & np.append(kept_cells.ravel(), False)[cells]
-    obs = np.flatnonzero(is_obstacle)
+    kept_flat = np.append(kept_cells.ravel(), False)
+    obs = np.flatnonzero(band & kept_flat[cells])
+    fit = obs if lattice is None else np.flatnonzero(stats.band & kept_flat[cs_])
     timing["obstacles"] = (clock() - mark) * 1e3
     mark = clock()
 
-    circles = envelope(clusters, grid, stats, (x[obs], y[obs]), cells[obs], config.circles)
+    circles = envelope(
+        clusters,
+        grid,
+        stats,
+        (xs_[fit], ys_[fit]),
+        cs_[fit],
+        config.circles,
+        cover=((x[obs], y[obs]), cells[obs]),
+    )
     timing["circles"] = (clock() - mark) * 1e3
     labels[is_ground] = LABEL_GROUND
     labels[obs] = LABEL_OBSTACLE

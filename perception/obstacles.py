@@ -38,11 +38,16 @@ class Clusters:
         return keep[self.labels] & (self.labels > 0)
 
 
+def in_band(height: np.ndarray, config: ObstacleConfig) -> np.ndarray:
+    """Points between the obstacle height and the overhang limit above the ground (m)."""
+    return (height > np.float32(config.min_height_m)) & (height <= np.float32(config.max_height_m))
+
+
 def obstacle_cells(
     cells: np.ndarray, height: np.ndarray, shape: tuple[int, int], config: ObstacleConfig
 ) -> ObstacleCells:
     """Points inside the obstacle height band (m above ground) and cells with enough of them."""
-    band = (height > np.float32(config.min_height_m)) & (height <= np.float32(config.max_height_m))
+    band = in_band(height, config)
     size = shape[0] * shape[1]
     c = np.where(band, cells, size)  # out-of-band points go to the spare bin
     count = np.bincount(c, minlength=size + 1)[:size]
@@ -66,10 +71,13 @@ def envelope(
     point_xy: tuple[np.ndarray, np.ndarray],
     point_cell: np.ndarray,
     config: CircleConfig,
+    *,
+    cover: tuple[tuple[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
     """`(M, 3)` circles x, y, r (m) covering every kept cluster's obstacle points.
 
-    `point_xy` and `point_cell` are the obstacle points of kept clusters and their cells.
+    `point_xy` and `point_cell` are the obstacle points of kept clusters and their cells;
+    `cover` (same form, default the same points) are the points the circles must cover.
     A cluster that fits within `max_radius_m` gets one circle fitted to its per-cell point
     means (all such clusters at once), grown to cover its points; a larger one gets a chain
     of circles over its cell centres, padded by half a cell diagonal.
@@ -121,10 +129,15 @@ def envelope(
         near = np.abs(centres[mine] - circles[owner[mine], :2]) + res / 2
         outside = np.hypot(near[:, 0], near[:, 1]) > circles[owner[mine], 2]
         cell_owner[cell_ids[mine][~outside]] = -1
-        pts_owner = cell_owner[point_cell]
+        cover_xy, cover_cell = (point_xy, point_cell) if cover is None else cover
+        pts_owner = cell_owner[cover_cell]
         check = np.flatnonzero(pts_owner >= 0)
-        xy = np.column_stack([point_xy[0][check], point_xy[1][check]]).astype(np.float64)
-        circles[:, 2] = cover_radius(circles, pts_owner[check], xy)
+        owner_check = pts_owner[check]
+        centre = circles[:, :2].astype(np.float32)
+        dx = cover_xy[0][check] - centre[owner_check, 0]
+        dy = cover_xy[1][check] - centre[owner_check, 1]
+        reach = np.sqrt(dx * dx + dy * dy).astype(np.float64) + 1e-6  # float32 rounding (m)
+        np.maximum.at(circles[:, 2], owner_check, reach)
         parts.append(circles)
     if elongated.any():
         order = np.argsort(group, kind="stable")

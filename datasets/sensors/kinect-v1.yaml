@@ -6,7 +6,7 @@ mount:
   rpy_deg: [0.0, 20.0, 0.0]   # pitch +20° = looking down (REP-103)
   optical_frame: true         # depth pixels / organized clouds use x right, y down, z forward
 range: {min_m: 0.8, max_m: 4.0}
-depth: {depth_scale: 1000.0}  # uint16 mm; TUM RGB-D PNGs use 5000
+depth: {depth_scale: 1000.0, stride: 2}  # uint16 mm (TUM PNG: 5000); grid from every stride-th pixel
 grid:
   resolution_m: 0.05
   x_range_m: [0.0, 5.0]

@@ -136,7 +136,7 @@ def test_floor_objects_two_objects_on_the_floor(shared_data: Path) -> None:
 def test_organized_pcd_and_depth_give_the_same_labels(shared_data: Path) -> None:
     cloud = read_point_cloud(shared_data / f"{FLOOR_OBJECTS}.pcd", keep_invalid=True)
     intrinsics = read_intrinsics(shared_data / f"{FLOOR_OBJECTS}.xml")
-    config = _floor_objects_config()
+    config = _floor_objects_config().with_updates(depth={"stride": 1})  # stride: images only
     from_cloud = detect(cloud, config)
     from_depth = detect(depth_from_organized(cloud, (480, 640)), config, intrinsics=intrinsics)
     assert (from_cloud.labels == from_depth.labels).mean() > 0.999
