@@ -7,14 +7,14 @@ mount:
   optical_frame: false
 range: {min_m: 0.5, max_m: 30.0}
 grid:
-  resolution_m: 0.2
+  resolution_m: 0.25
   x_range_m: [-20.0, 20.0]
   y_range_m: [-20.0, 20.0]
 ground:
   distance_threshold_m: 0.12
   obstacle_cell_threshold_m: 0.05
-  hypotheses: 128
-  sample_points: 1024
+  hypotheses: 64
+  sample_points: 512
   max_tilt_deg: 20.0
   expected_height_m: 0.0
   height_tolerance_m: 0.5
