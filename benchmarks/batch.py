@@ -60,10 +60,15 @@ def one_core(bag: Path, out: Path, repeats: int) -> dict[str, float]:
         runs = [run_plan(bag, out, target=TARGET, show=False) for _ in range(repeats)]
     finally:
         os.sched_setaffinity(0, before)
-    seconds = sorted(r["seconds"] for r in runs)[len(runs) // 2]
-    recording = runs[0]["recording_s"]  # frames × frame period
-    return {"frames": runs[0]["frames"], "recording_s": recording, "seconds": seconds,
-            "x_real_time": recording / seconds}  # fmt: skip
+    best = sorted(runs, key=lambda r: r["seconds"])[len(runs) // 2]
+    recording = best["recording_s"]  # frames × frame period
+    timing = json.loads((Path(best["results"]) / "timing.json").read_text())
+    return {"frames": best["frames"], "recording_s": recording, "seconds": best["seconds"],
+            "cpu_s": best["cpu_s"], "outputs_s": best["outputs_s"],
+            "x_real_time": recording / best["seconds"],
+            "x_real_time_cpu": recording / best["cpu_s"],
+            "perception_ms_median": timing["perception"]["median_ms"],
+            "frame_total_ms_median": timing["total"]["median_ms"]}  # fmt: skip
 
 
 def dask_speedup(bags: list[Path], out: Path) -> dict[str, float]:
@@ -101,7 +106,12 @@ def main() -> None:
     table.add_column("value", justify="right")
     table.add_row("frames / recording", f"{single['frames']} / {single['recording_s']:.1f} s")
     table.add_row("one core: processing time", f"{single['seconds']:.2f} s")
-    table.add_row("one core: × real time", f"{single['x_real_time']:.1f}×")
+    table.add_row("one core: × real time (wall)", f"{single['x_real_time']:.1f}×")
+    table.add_row("one core: CPU time", f"{single['cpu_s']:.2f} s")
+    table.add_row("one core: × real time (CPU time)", f"{single['x_real_time_cpu']:.1f}×")
+    table.add_row("per frame: perception median", f"{single['perception_ms_median']:.1f} ms")
+    table.add_row("per frame: whole pipeline median", f"{single['frame_total_ms_median']:.1f} ms")
+    table.add_row("outputs (jsonl, csv, figures, bag)", f"{single['outputs_s']:.2f} s")
     table.add_row(f"Dask, {copies} recordings, 1 worker", f"{dask['wall_1_worker_s']:.2f} s")
     table.add_row(f"Dask, {copies} recordings, 2 workers", f"{dask['wall_2_workers_s']:.2f} s")
     table.add_row("speed-up 1 → 2 workers", f"{dask['speedup']:.2f}×")

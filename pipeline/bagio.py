@@ -215,7 +215,7 @@ def marker_array_msg(
     )
     defaults = defaults_of(store, kind)
     fresh = [name for name, value in defaults.items() if isinstance(value, list | np.ndarray)]
-    rows = np.asarray(circles, dtype=float).reshape(len(circles), -1)[:, :3]
+    rows = np.asarray(circles, dtype=float).reshape(-1, np.shape(circles)[-1] or 3)[:, :3]
     for index, (x, y, r) in enumerate(rows.tolist()):
         fields = {**defaults, **common, **{name: defaults[name].copy() for name in fresh}}
         fields["id"] = index
@@ -227,7 +227,7 @@ def marker_array_msg(
 
 def path_msg(store: Any, stamp: float, poses: np.ndarray, *, frame_id: str) -> Any:
     """nav_msgs/Path through `(K, 3)` ground poses `x, y, yaw` (or `(K, 2)` points)."""
-    poses = np.asarray(poses, dtype=float).reshape(len(poses), -1)
+    poses = np.asarray(poses, dtype=float).reshape(-1, np.shape(poses)[-1] or 3)
     stamped = [
         build(
             store,

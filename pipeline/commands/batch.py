@@ -68,9 +68,12 @@ def process_recording(input: str, out: str, settings: dict[str, Any]) -> dict[st
 
 
 def _expected(exc: Exception) -> bool:
+    """Errors about the input or config (their message says it all), not bugs."""
+    from perception import PerceptionError
+    from pipeline.config import ConfigError
     from pipeline.sources import SourceError
 
-    return isinstance(exc, SourceError | ValueError | OSError)
+    return isinstance(exc, SourceError | ConfigError | PerceptionError | OSError)
 
 
 def run_batch(

@@ -55,7 +55,7 @@ def run_plan(
     from pipeline.processing import Pipeline, detection_record
     from pipeline.robot_config import load_robot
 
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.process_time()
     with open_source(input, **(options or {})) as source:
         cfg = load_perception(config, source)
         robot_cfg = load_robot(robot)
@@ -94,6 +94,7 @@ def run_plan(
                 step()
             if last is None:
                 raise EXPECTED[0](f"{input}: no frame could be read ({'; '.join(source.errors)})")
+            frames_done = time.perf_counter()
             write_jsonl(run.file("obstacles.jsonl"), detections)
             write_jsonl(run.file("plan.jsonl"), plans)
             if names is not None:
@@ -123,7 +124,8 @@ def run_plan(
             report = {
                 "input": str(input), "status": "ok", "frames": len(detections),
                 "seconds": seconds, "recording_s": recording_s,
-                "x_real_time": recording_s / seconds,
+                "x_real_time": recording_s / seconds, "cpu_s": time.process_time() - cpu,
+                "outputs_s": time.perf_counter() - frames_done,
                 "skipped_frames": source.errors, "plan_cycles": len(plans),
                 "final_status": plans[-1]["status"] if plans else None,
                 "results": str(run.final), "annotated_bag": bag_file and bag_file.name,

@@ -84,6 +84,8 @@ def test_annotations_read_back_with_rosbags(tmp_path: Path, fmt: str) -> None:
         bag.markers("/octonav/obstacles", 7.0, circles, frame_id="map")
         bag.path_plan("/octonav/plan", 7.0, poses, frame_id="map")
         bag.odometry("/odom", 7.0, pose_matrix(1, 2, 0.5))
+        bag.markers("/octonav/none", 7.0, np.zeros((0, 5)), frame_id="map")  # no obstacle
+        bag.path_plan("/octonav/empty_plan", 7.0, np.zeros((0, 3)), frame_id="map")
         bag.velodyne_scan("/velodyne_packets", 7.0, packets, frame_id="velodyne")
     store = typestore_for(ros1=fmt == "ros1")
     with AnyReader([path], default_typestore=store) as reader:
@@ -95,6 +97,8 @@ def test_annotations_read_back_with_rosbags(tmp_path: Path, fmt: str) -> None:
     got = [(p.pose.position.x, p.pose.position.y) for p in msgs["/octonav/plan"].poses]
     np.testing.assert_allclose(got, poses[:, :2])
     assert msgs["/odom"].pose.pose.position.x == 1.0 and msgs["/odom"].child_frame_id == "base_link"
+    assert msgs["/octonav/none"].markers[0].action == 3 and len(msgs["/octonav/none"].markers) == 1
+    assert msgs["/octonav/empty_plan"].poses == []
     scan = msgs["/velodyne_packets"]
     assert [bytes(p.data) for p in scan.packets] == [data for _, data in packets]
 

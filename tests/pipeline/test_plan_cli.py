@@ -144,3 +144,18 @@ def test_sample_recording_obstacles_in_the_map_frame(tmp_path: Path) -> None:
     first = np.array(cycles[0]["obstacles"])
     assert first[0, :2] == pytest.approx([0.463, 1.338], abs=0.05)
     assert first[1, :2] == pytest.approx([-1.027, 3.236], abs=0.05)
+
+
+def test_flat_ground_without_obstacles(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    g = rng.uniform(-6, 6, (8000, 2))
+    scan = np.c_[g, -0.6 + rng.normal(0, 0.01, len(g))].astype(np.float32)
+    mount = pose_matrix(0, 0, 0, z=0.6)
+    items = [Frame(stamp=1.0 + 0.1 * i, source="sim", topic="/points", frame_id="lidar",
+                   points=scan, extrinsic=mount) for i in range(3)]  # fmt: skip
+    bag = write_frames(tmp_path / "flat", items, fmt="sqlite3")
+    report = plan([str(bag), "--target", "2", "0", "--out", str(tmp_path / "o")])
+    run = Path(str(report["results"]))
+    assert all(json.loads(x)["obstacles"] == [] for x in (run / "obstacles.jsonl").open())
+    markers = read_bag(run / "annotated", ros1=False)["/octonav/obstacles"]
+    assert all(len(m.markers) == 1 for m in markers)  # type: ignore[attr-defined]  # DELETEALL only
