@@ -13,7 +13,7 @@ from perception.config import (
     config_from_dict,
     load_config,
 )
-from perception.detect import detect
+from perception.detection import detect
 from perception.errors import PerceptionError, SensorFileError
 from perception.points import depth_to_points, transform_points
 from perception.results import (

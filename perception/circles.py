@@ -105,34 +105,63 @@ def fit_compact_groups(
     return np.where(stable[:, None], fit, box)
 
 
-def chain_circles(xy: np.ndarray, pad: float, config: CircleConfig) -> np.ndarray:
-    """`(M, 3)` circles of radius ≤ max_radius_m (`pad` included) tiling an elongated cluster.
+def chain_circles_groups(
+    xy: np.ndarray, group: np.ndarray, n_groups: int, pad: float, config: CircleConfig
+) -> np.ndarray:
+    """`(M, 3)` circles of radius ≤ max_radius_m (`pad` included) tiling elongated groups.
 
-    The cluster is cut into tiles along its principal axes; each tile's points get the circle
-    centred on their bounding box, whose radius is their farthest distance (+ `pad`).
+    Each group of `(K, 2)` points is cut into tiles along its principal axes; each tile's
+    points get the circle centred on their bounding box, whose radius is their farthest
+    distance (+ `pad`). All groups at once: moments by bincount, 2×2 eigenvectors in closed
+    form, tiles keyed by (group, tile row, tile column).
     """
-    centre = xy.mean(axis=0)
-    offsets = xy - centre
-    _, vectors = np.linalg.eigh(offsets.T @ offsets)  # ascending: major axis last
-    vt = vectors[:, ::-1].T  # rows: major, minor axis
-    uv = offsets @ vt.T  # principal-axis coordinates (m)
+    count = np.bincount(group, minlength=n_groups).astype(np.float64)
+    mean = np.column_stack([_group_mean(xy[:, k], group, count) for k in (0, 1)])
+    off = xy - mean[group]
+    suu, svv, suv = (
+        _group_mean(w, group, count)
+        for w in (off[:, 0] ** 2, off[:, 1] ** 2, off[:, 0] * off[:, 1])
+    )
+    theta = 0.5 * np.arctan2(2.0 * suv, suu - svv)  # major-axis direction (rad)
+    cos_t, sin_t = np.cos(theta)[group], np.sin(theta)[group]
+    uv = np.column_stack(
+        [off[:, 0] * cos_t + off[:, 1] * sin_t, -off[:, 0] * sin_t + off[:, 1] * cos_t]
+    )
+    lo = np.full((n_groups, 2), np.inf)
+    hi = np.full((n_groups, 2), -np.inf)
+    np.minimum.at(lo, group, uv)
+    np.maximum.at(hi, group, uv)
+    extent = np.maximum(hi - lo, 0.0)
     reach = max(config.max_radius_m - pad, 1e-3)
     side = reach * np.sqrt(2.0)  # square tile whose half-diagonal is `reach`
-    extent = uv.max(axis=0) - uv.min(axis=0)
-    tiles = np.maximum(1, np.ceil(extent / side - 1e-9)).astype(int)
-    if tiles[1] == 1:  # a thin cluster: long tiles, each still inside the radius limit
-        width = extent[1] / 2
-        half_len = np.sqrt(max(reach * reach - width * width, (reach * 0.25) ** 2))
-        tiles[0] = max(1, int(np.ceil(extent[0] / (2 * half_len) - 1e-9)))
-    step = extent / tiles
-    idx = np.minimum(((uv - uv.min(axis=0)) / np.maximum(step, 1e-9)).astype(int), tiles - 1)
-    key = idx[:, 0] * tiles[1] + idx[:, 1]
+    tiles = np.maximum(1, np.ceil(extent / side - 1e-9)).astype(np.int64)
+    # A thin group: one row of long tiles, each still inside the radius limit.
+    half_width = extent[:, 1] / 2
+    half_len = np.sqrt(np.maximum(reach * reach - half_width**2, (reach * 0.25) ** 2))
+    thin = tiles[:, 1] == 1
+    tiles[thin, 0] = np.maximum(1, np.ceil(extent[thin, 0] / (2 * half_len[thin]) - 1e-9))
+    step = np.maximum(extent / tiles, 1e-9)
+    idx = np.minimum(((uv - lo[group]) / step[group]).astype(np.int64), tiles[group] - 1)
+    first = np.concatenate([[0], np.cumsum(tiles[:, 0] * tiles[:, 1])[:-1]])
+    key = first[group] + idx[:, 0] * tiles[group, 1] + idx[:, 1]
     _, tile = np.unique(key, return_inverse=True)
-    box = bounding_circles(uv, tile, int(tile.max()) + 1)
-    radius = np.zeros(len(box))
+    n_tiles = int(tile.max()) + 1
+    box = bounding_circles(uv, tile, n_tiles)
+    radius = np.zeros(n_tiles)
     np.maximum.at(radius, tile, np.hypot(*(uv - box[tile, :2]).T))
-    world = centre + box[:, :2] @ vt
+    owner = np.zeros(n_tiles, dtype=np.int64)
+    owner[tile] = group
+    c, s_ = np.cos(theta)[owner], np.sin(theta)[owner]
+    world = mean[owner] + np.column_stack(
+        [box[:, 0] * c - box[:, 1] * s_, box[:, 0] * s_ + box[:, 1] * c]
+    )
     return np.column_stack([world, radius + pad])
+
+
+def chain_circles(xy: np.ndarray, pad: float, config: CircleConfig) -> np.ndarray:
+    """`chain_circles_groups` for one cluster's `(K, 2)` points."""
+    xy = np.asarray(xy, dtype=np.float64)
+    return chain_circles_groups(xy, np.zeros(len(xy), dtype=np.int64), 1, pad, config)
 
 
 def cover_radius(circles: np.ndarray, owner: np.ndarray, xy: np.ndarray) -> np.ndarray:

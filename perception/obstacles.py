@@ -7,7 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from perception.circles import bounding_circles, chain_circles, cover_radius, fit_compact_groups
+from perception.circles import (
+    bounding_circles,
+    chain_circles_groups,
+    cover_radius,
+    fit_compact_groups,
+)
 from perception.config import CircleConfig, ObstacleConfig
 from perception.results import HeightGrid
 
@@ -140,12 +145,13 @@ def envelope(
         np.maximum.at(circles[:, 2], owner_check, reach)
         parts.append(circles)
     if elongated.any():
-        order = np.argsort(group, kind="stable")
-        ids = np.flatnonzero(elongated)
-        starts = np.searchsorted(group[order], ids)
-        ends = np.searchsorted(group[order], ids, side="right")
-        for lo, hi in zip(starts, ends, strict=True):
-            parts.append(chain_circles(centres[order[lo:hi]], pad, config))
+        chain_slot = np.full(n_labels, -1, dtype=np.int64)
+        chain_slot[elongated] = np.arange(int(elongated.sum()))
+        mine = chain_slot[group] >= 0
+        n_chains = int(elongated.sum())
+        parts.append(
+            chain_circles_groups(centres[mine], chain_slot[group[mine]], n_chains, pad, config)
+        )
     result = np.concatenate(parts, axis=0)
     result[:, 2] += config.margin_m
     return result

@@ -27,33 +27,40 @@ def local_plane_heights(
     nx, ny = grid.shape
     size = nx * ny
     xs, ys = grid.cell_centres()
-    dx = x - np.append(xs.ravel(), 0.0).astype(np.float32)[cells]
-    dy = y - np.append(ys.ravel(), 0.0).astype(np.float32)[cells]
     with np.errstate(invalid="ignore"):
-        near = np.abs(height) < np.float32(band_m)
-    key = np.where(near, cells, size)
+        near = np.flatnonzero(np.abs(height) < np.float32(band_m))
+    key = cells[near]
+    dx = (x[near] - xs.ravel()[key]).astype(np.float64)  # m from the cell centre
+    dy = (y[near] - ys.ravel()[key]).astype(np.float64)
+    dz = height[near].astype(np.float64)
 
-    def total(weights: np.ndarray | None = None) -> np.ndarray:
-        return np.bincount(key, weights=weights, minlength=size + 1)[:size]
+    count = np.bincount(key, minlength=size)
+    occupied = np.flatnonzero(count)  # per-cell work only where near-ground points are
 
-    n = total().astype(np.float64)
-    sx, sy, sz = total(dx), total(dy), total(height)
+    def total(weights: np.ndarray) -> np.ndarray:
+        return np.bincount(key, weights=weights, minlength=size)[occupied]
+
+    n = count[occupied].astype(np.float64)
+    sx, sy, sz = total(dx), total(dy), total(dz)
     sxx, sxy, syy = total(dx * dx), total(dx * dy), total(dy * dy)
-    sxz, syz = total(dx * height), total(dy * height)
+    sxz, syz = total(dx * dz), total(dy * dz)
     ridge = grid.resolution**2 / 6.0  # ≈ two level points' worth of slope prior (m²)
     sxx += ridge
     syy += ridge
     # Cramer's rule for [[n, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]] · [a, b, c] = [sz, sxz, syz].
-    det = n * (sxx * syy - sxy * sxy) - sx * (sx * syy - sxy * sy) + sy * (sx * sxy - sxx * sy)
-    det_a = (
-        sz * (sxx * syy - sxy * sxy) - sx * (sxz * syy - sxy * syz) + sy * (sxz * sxy - sxx * syz)
-    )
+    minor_xx = sxx * syy - sxy * sxy
+    det = n * minor_xx - sx * (sx * syy - sxy * sy) + sy * (sx * sxy - sxx * sy)
+    det_a = sz * minor_xx - sx * (sxz * syy - sxy * syz) + sy * (sxz * sxy - sxx * syz)
     det_b = n * (sxz * syy - syz * sxy) - sz * (sx * syy - sxy * sy) + sy * (sx * syz - sxz * sy)
     det_c = n * (sxx * syz - sxy * sxz) - sx * (sx * syz - sxz * sy) + sz * (sx * sxy - sxx * sy)
-    ok = (n > 0) & (np.abs(det) > 1e-12)
+    ok = np.abs(det) > 1e-12
     safe = np.where(ok, det, 1.0)
-    coef = [
-        np.append(np.where(ok, d / safe, 0.0), 0.0).astype(np.float32)
-        for d in (det_a, det_b, det_c)
-    ]
-    return height - (coef[0][cells] + coef[1][cells] * dx + coef[2][cells] * dy)
+    a, b, c = (np.where(ok, d / safe, 0.0) for d in (det_a, det_b, det_c))
+    # Fold the cell centre into the offset: correction = a' + b·x + c·y per point.
+    a = a - b * xs.ravel()[occupied] - c * ys.ravel()[occupied]
+    coef = []
+    for values in (a, b, c):
+        table = np.zeros(size + 1, dtype=np.float32)  # the spare bin and empty cells: no shift
+        table[occupied] = values
+        coef.append(table)
+    return height - (coef[0][cells] + coef[1][cells] * x + coef[2][cells] * y)

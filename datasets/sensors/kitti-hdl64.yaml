@@ -8,8 +8,8 @@ mount:
 range: {min_m: 2.5, max_m: 80.0}
 grid:
   resolution_m: 0.5
-  x_range_m: [-80.0, 80.0]
-  y_range_m: [-80.0, 80.0]
+  x_range_m: [-50.0, 50.0]
+  y_range_m: [-50.0, 50.0]
 ground:
   distance_threshold_m: 0.06
   obstacle_cell_threshold_m: 0.03
