@@ -13,8 +13,8 @@ grid:
 ground:
   distance_threshold_m: 0.06
   obstacle_cell_threshold_m: 0.03
-  hypotheses: 200
-  sample_points: 2048
+  hypotheses: 128
+  sample_points: 1024
   max_tilt_deg: 15.0
   expected_height_m: 0.0
   height_tolerance_m: 0.5
