@@ -46,6 +46,19 @@ def folder_name(input: Path, taken: set[str]) -> str:
 
 def process_recording(input: str, out: str, settings: dict[str, Any]) -> dict[str, Any]:
     """One Dask task: plan one recording into `out`; never raises (errors are reported)."""
+    return {**_process(input, out, settings), "worker": _worker_address()}
+
+
+def _worker_address() -> str | None:
+    from dask.distributed import get_worker
+
+    try:
+        return str(get_worker().address)
+    except ValueError:  # not running on a worker
+        return None
+
+
+def _process(input: str, out: str, settings: dict[str, Any]) -> dict[str, Any]:
     from pipeline.commands.plan import run_plan
 
     began = time.perf_counter()

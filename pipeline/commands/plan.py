@@ -148,12 +148,27 @@ def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 6))
+    from matplotlib.collections import EllipseCollection
+
     cycles = [r for r in results if r.plan is not None]
-    for earlier in cycles:  # what each plan cycle saw, faint; the last frame's, stronger
-        for x, y, r in earlier.obstacles_map[:, :3]:
-            ax.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.15, lw=0))
-    for x, y, r in results[-1].obstacles_map[:, :3]:
-        ax.add_patch(plt.Circle((x, y), r, color="tab:red", alpha=0.5))
+    seen = np.vstack([np.zeros((0, 3))] + [r.obstacles_map[:, :3] for r in cycles])
+    for circles, alpha in ((seen, 0.15), (results[-1].obstacles_map[:, :3], 0.5)):
+        # what each plan cycle saw, faint; the last frame's, stronger
+        ax.add_collection(
+            EllipseCollection(
+                2 * circles[:, 2],
+                2 * circles[:, 2],
+                0.0,
+                units="xy",
+                offsets=circles[:, :2],
+                offset_transform=ax.transData,
+                facecolors="tab:red",
+                alpha=alpha,
+                linewidths=0,
+            )
+        )
+    if len(seen):
+        ax.update_datalim(np.r_[seen[:, :2] - seen[:, 2:], seen[:, :2] + seen[:, 2:]])
     poses = np.array([r.pose[:2] for r in results])
     ax.plot(poses[:, 0], poses[:, 1], "k.-", label="robot")
     for r in results:

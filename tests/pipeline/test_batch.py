@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from dask.distributed import LocalCluster
 from typer.testing import CliRunner
 
 from pipeline.bagio import pose_matrix, write_frames
@@ -35,19 +36,26 @@ def test_batch_on_two_local_workers(tmp_path: Path) -> None:
     bad = tmp_path / "cut.bag"
     bad.write_bytes(good1.read_bytes()[:5000])  # truncated
     out = tmp_path / "batch"
-    args = ["batch", str(good1), str(bad), str(good2), "--out", str(out), "--target", "4", "0",
-            "--workers", "2"]  # fmt: skip
-    result = runner.invoke(app, args)
+    args = ["batch", str(good1), str(bad), str(good2), "--out", str(out), "--target", "4", "0"]
+    cluster = LocalCluster(processes=True, host="127.0.0.1", dashboard_address=None,
+                           n_workers=2, threads_per_worker=1)  # fmt: skip
+    try:  # an existing cluster, by address
+        result = runner.invoke(app, [*args, "--scheduler", cluster.scheduler_address])
+        addresses = set(cluster.scheduler_info["workers"])
+    finally:
+        cluster.close()
     assert result.exit_code == 1, result.output  # one failed
+    assert len(addresses) == 2 and all(a.startswith("tcp://127.0.0.1:") for a in addresses)
     rows = json.loads((out / "batch.json").read_text())["recordings"]
     assert [r["status"] for r in rows] == ["ok", "failed", "ok"]
+    assert {r["worker"] for r in rows} <= addresses  # run on the cluster's workers
     assert rows[0]["frames"] == 4 and rows[2]["frames"] == 4 and rows[0]["seconds"] > 0
     assert str(bad) in rows[1]["error"] and "cannot open bag" in rows[1]["error"]
     assert (out / "a.bag" / "latest" / "plan.jsonl").is_file()
     assert (out / "b_sqlite" / "latest" / "annotated").is_dir()
     assert not (out / "cut.bag").exists() or not (out / "cut.bag" / "latest").exists()
 
-    rerun = runner.invoke(app, args)
+    rerun = runner.invoke(app, [*args, "--workers", "2"])  # a local cluster of its own
     assert rerun.exit_code == 1
     rows = json.loads((out / "batch.json").read_text())["recordings"]
     assert [r["status"] for r in rows] == ["skipped", "failed", "skipped"]
