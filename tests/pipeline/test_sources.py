@@ -224,3 +224,22 @@ def test_undecodable_frame_is_reported_and_skipped(shared_data: Path, tmp_path: 
     assert [f.index for f in frames] == [0, 2]
     (error,) = src.errors
     assert f"{path}: /velodyne_packets at t=5.100 s" in error and "holds no packets" in error
+
+
+@pytest.mark.parametrize("name", ["scans.bag", "scans_mcap"])
+def test_velodyne_scans_in_ros1_and_mcap_decode_like_the_real_bag(
+    shared_data: Path, tmp_path: Path, name: str
+) -> None:
+    with RosbagSource(shared_data / VLP16 / "1673400471837873222") as src:
+        frames = list(src)
+        scans = [src.reader.deserialize(raw, c.msgtype) for c, _, raw in src.raw_messages()]
+    path = tmp_path / name
+    with BagWriter(path, fmt="ros1" if name.endswith(".bag") else "mcap") as bag:
+        for scan, frame in zip(scans, frames, strict=True):
+            packets = [(p.stamp.sec + p.stamp.nanosec * 1e-9, bytes(p.data)) for p in scan.packets]
+            bag.velodyne_scan("/velodyne_packets", frame.stamp, packets, frame_id="velodyne")
+    with open_source(path) as src:
+        again = list(src)
+    assert [f.stamp for f in again] == pytest.approx([f.stamp for f in frames], abs=1e-9)
+    for a, b in zip(again, frames, strict=True):
+        np.testing.assert_array_equal(a.points, b.points)
