@@ -132,7 +132,8 @@ def bench_frames(repeats: int) -> list[dict]:
         row["stages_ms"] = {k: round(v, 3) for k, v in result.timing_ms.items()}
         row["circles"] = len(result.circles)
         if ids is not None:
-            row["ground_f1"] = _f1(result.labels == 1, ids == 0, ids >= 0)
+            reach = _depth_reach(depth, intr, cfg)
+            row["ground_f1"] = _f1(result.labels == 1, ids == 0, reach)
         rows.append(row)
         points = _depth_cloud(depth, intr, cfg)
         labels = open3d_route(points, voxel_m=0.05, threshold_m=0.04)
@@ -142,7 +143,9 @@ def bench_frames(repeats: int) -> list[dict]:
         )
         if ids is not None:
             valid = np.isfinite(depth).ravel()
-            row3["ground_f1"] = _f1(labels, (ids == 0)[valid], (ids >= 0)[valid])
+            row3["ground_f1"] = _f1(
+                labels, (ids == 0)[valid], _depth_reach(depth, intr, cfg)[valid]
+            )
         rows.append(row3)
     scan, ids = vlp16_scene()
     cfg = load_config("vlp16")
@@ -230,6 +233,20 @@ def _f1(predicted: np.ndarray, truth: np.ndarray, scored: np.ndarray) -> float:
 def _in_reach(scan: np.ndarray) -> np.ndarray:
     # Points inside the vlp16 preset's grid (±20 m) and range (30 m): what any method may label.
     return (np.abs(scan[:, :2]) < 20.0).all(axis=1) & (np.linalg.norm(scan[:, :3], axis=1) <= 30.0)
+
+
+def _depth_reach(depth: np.ndarray, intr: Intrinsics, cfg) -> np.ndarray:
+    # Pixels inside the preset's depth range and grid: what any method is scored on.
+    from perception.points import depth_to_points
+
+    points = depth_to_points(depth, intr, extrinsic=cfg.extrinsic)
+    d = depth.ravel()
+    with np.errstate(invalid="ignore"):
+        in_range = (d >= cfg.range.min_m) & (d <= cfg.range.max_m)
+        (x0, x1), (y0, y1) = cfg.grid.x_range_m, cfg.grid.y_range_m
+        on_grid = (points[:, 0] >= x0) & (points[:, 0] < x1)
+        on_grid &= (points[:, 1] >= y0) & (points[:, 1] < y1)
+    return in_range & on_grid
 
 
 def _depth_cloud(depth: np.ndarray, intr: Intrinsics, cfg) -> np.ndarray:
