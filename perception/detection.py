@@ -17,6 +17,8 @@ from perception.points import check_extrinsic, pixel_rays
 from perception.results import LABEL_GROUND, LABEL_OBSTACLE, Detection, GroundPlane, Intrinsics
 from perception.terrain import local_plane_heights
 
+assert LABEL_GROUND == 1  # labels reuse the boolean ground mask's bytes
+
 Xyz = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
@@ -152,7 +154,10 @@ def detect(
     xs, ys = grid.cell_centres()
     surface = ground_height_map(grid, ground, config.ground)
     offset = np.append((surface - gx * xs - gy * ys).ravel(), np.nan).astype(np.float32)
-    height = z - offset[cells] - np.float32(gx) * x - np.float32(gy) * y
+    height = offset[cells]
+    np.subtract(z, height, out=height)
+    height -= np.float32(gx) * x
+    height -= np.float32(gy) * y
     if config.ground.local_planes:
         height = local_plane_heights(x, y, height, cells, grid, band_m=config.ground.fit_band_m)
     height_s = height if lattice is None else height[lattice]
@@ -178,7 +183,7 @@ def detect(
         cover=((x[obs], y[obs]), cells[obs]),
     )
     timing["circles"] = (clock() - mark) * 1e3
-    labels[is_ground] = LABEL_GROUND
+    labels = is_ground.view(np.uint8)  # True → 1 = LABEL_GROUND, without a copy
     labels[obs] = LABEL_OBSTACLE
     grid = replace(grid, obstacle=kept_cells)
     return finish("ok", circles, ground, "")

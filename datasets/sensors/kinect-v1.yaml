@@ -13,8 +13,8 @@ grid:
   y_range_m: [-3.0, 3.0]
 ground:
   distance_threshold_m: 0.04
-  hypotheses: 128
-  sample_points: 1024
+  hypotheses: 64
+  sample_points: 512
   max_tilt_deg: 20.0
   expected_height_m: 0.0
   height_tolerance_m: 0.3
