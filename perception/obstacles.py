@@ -138,9 +138,10 @@ def envelope(
         pts_owner = cell_owner[cover_cell]
         check = np.flatnonzero(pts_owner >= 0)
         owner_check = pts_owner[check]
-        centre = circles[:, :2].astype(np.float32)
-        dx = cover_xy[0][check] - centre[owner_check, 0]
-        dy = cover_xy[1][check] - centre[owner_check, 1]
+        centre_x = circles[:, 0].astype(np.float32)
+        centre_y = circles[:, 1].astype(np.float32)
+        dx = cover_xy[0][check] - centre_x[owner_check]
+        dy = cover_xy[1][check] - centre_y[owner_check]
         reach = np.sqrt(dx * dx + dy * dy).astype(np.float64) + 1e-6  # float32 rounding (m)
         np.maximum.at(circles[:, 2], owner_check, reach)
         parts.append(circles)
