@@ -38,7 +38,10 @@ def taubin_fit_groups(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.nd
         for _ in range(30):  # Newton from 0 converges to the smallest positive root
             poly = a0 + root * (a1 + root * (a2 + root * a3))
             deriv = a1 + root * (2.0 * a2 + root * 3.0 * a3)
-            root = root - poly / deriv
+            step = poly / deriv
+            root = root - step
+            if not (np.abs(step) > 1e-12 * np.maximum(1.0, np.abs(root))).any():
+                break
         det = root * root - root * zmean + cov_xy
         cu = (suz * (svv - root) - svz * suv) / det / 2.0
         cv = (svz * (suu - root) - suz * suv) / det / 2.0

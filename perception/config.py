@@ -116,6 +116,7 @@ class GroundConfig(_Frozen):
         0.0, ge=0.0, description="terrain-following window (m); 0 = a single plane"
     )
     max_slope_deg: float = Field(20.0, gt=0.0, lt=90.0, description="terrain slope allowed")
+    terrain_passes: int = Field(2, ge=1, le=2, description="terrain smoothing passes")
     local_planes: bool = Field(
         False, description="terrain following: a least-squares plane per cell (LiDAR)"
     )

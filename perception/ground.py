@@ -117,7 +117,7 @@ def ground_height_map(grid: HeightGrid, plane: GroundPlane, config: GroundConfig
     )
     filled &= lowest - floor < band
     estimate = base
-    for scale in (3.0, 1.0):
+    for scale in (3.0, 1.0)[-config.terrain_passes :]:  # a wide first pass, then the band
         ground_like = filled & (np.abs(lowest - estimate) < band * scale)
         weight = ndimage.uniform_filter(ground_like.astype(np.float32), size=size, mode="constant")
         total = ndimage.uniform_filter(

@@ -21,6 +21,7 @@ ground:
   min_inlier_fraction: 0.05
   refine_iterations: 2
   local_window_m: 2.0
+  terrain_passes: 1
   max_slope_deg: 20.0
 obstacles:
   min_height_m: 0.2
