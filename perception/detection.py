@@ -168,8 +168,8 @@ def detect(
     clusters = cluster_cells(stats.mask, config.obstacles)
     kept_cells = clusters.kept_cells
     kept_flat = np.append(kept_cells.ravel(), False)
-    obs = np.flatnonzero(band & kept_flat[cells])
-    fit = obs if lattice is None else np.flatnonzero(stats.band & kept_flat[cs_])
+    is_obstacle = band & kept_flat[cells]
+    fit = np.flatnonzero(is_obstacle if lattice is None else stats.band & kept_flat[cs_])
     timing["obstacles"] = (clock() - mark) * 1e3
     mark = clock()
 
@@ -180,10 +180,10 @@ def detect(
         (xs_[fit], ys_[fit]),
         cs_[fit],
         config.circles,
-        cover=((x[obs], y[obs]), cells[obs]),
+        cover=None if lattice is None else (x, y, cells, is_obstacle),
     )
     timing["circles"] = (clock() - mark) * 1e3
     labels = is_ground.view(np.uint8)  # True → 1 = LABEL_GROUND, without a copy
-    labels[obs] = LABEL_OBSTACLE
+    labels[is_obstacle] = LABEL_OBSTACLE
     grid = replace(grid, obstacle=kept_cells)
     return finish("ok", circles, ground, "")

@@ -77,12 +77,13 @@ def envelope(
     point_cell: np.ndarray,
     config: CircleConfig,
     *,
-    cover: tuple[tuple[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    cover: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """`(M, 3)` circles x, y, r (m) covering every kept cluster's obstacle points.
 
     `point_xy` and `point_cell` are the obstacle points of kept clusters and their cells;
-    `cover` (same form, default the same points) are the points the circles must cover.
+    `cover` = (x, y, cell, mask) over all points, `mask` marking those the circles must
+    cover (default: the fit points themselves).
     A cluster that fits within `max_radius_m` gets one circle fitted to its per-cell point
     means (all such clusters at once), grown to cover its points; a larger one gets a chain
     of circles over its cell centres, padded by half a cell diagonal.
@@ -134,14 +135,19 @@ def envelope(
         near = np.abs(centres[mine] - circles[owner[mine], :2]) + res / 2
         outside = np.hypot(near[:, 0], near[:, 1]) > circles[owner[mine], 2]
         cell_owner[cell_ids[mine][~outside]] = -1
-        cover_xy, cover_cell = (point_xy, point_cell) if cover is None else cover
-        pts_owner = cell_owner[cover_cell]
-        check = np.flatnonzero(pts_owner >= 0)
+        if cover is None:
+            cover_x, cover_y = point_xy
+            pts_owner = cell_owner[point_cell]
+            check = np.flatnonzero(pts_owner >= 0)
+        else:  # index the full arrays only where a point can push a radius out
+            cover_x, cover_y, cover_cell, cover_mask = cover
+            pts_owner = np.append(cell_owner, -1)[cover_cell]
+            check = np.flatnonzero((pts_owner >= 0) & cover_mask)
         owner_check = pts_owner[check]
         centre_x = circles[:, 0].astype(np.float32)
         centre_y = circles[:, 1].astype(np.float32)
-        dx = cover_xy[0][check] - centre_x[owner_check]
-        dy = cover_xy[1][check] - centre_y[owner_check]
+        dx = cover_x[check] - centre_x[owner_check]
+        dy = cover_y[check] - centre_y[owner_check]
         reach = np.sqrt(dx * dx + dy * dy).astype(np.float64) + 1e-6  # float32 rounding (m)
         np.maximum.at(circles[:, 2], owner_check, reach)
         parts.append(circles)
