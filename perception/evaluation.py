@@ -46,7 +46,7 @@ def ground_score(
 ) -> GroundScore:
     """Score a boolean per-point ground prediction against SemanticKITTI semantic classes."""
     predicted = np.asarray(predicted_ground, dtype=bool)
-    semantic = np.asarray(semantic) & 0xFFFF
+    semantic = np.asarray(semantic).astype(np.int64) & 0xFFFF
     if not (len(predicted) == len(semantic) == len(z)):
         raise PerceptionError(
             f"ground_score: {len(predicted)} predictions, {len(semantic)} labels, {len(z)} z"
