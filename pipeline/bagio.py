@@ -248,6 +248,7 @@ class BagWriter:
         self.fmt: BagFormat = fmt or guess_format(self.path)
         self.store = typestore_for(ros1=self.fmt == "ros1")
         self._connections: dict[str, Any] = {}
+        self._markers: dict[tuple[str, float], Any] = {}
         self._writer: Any = None
 
     def __enter__(self) -> BagWriter:
@@ -339,9 +340,14 @@ class BagWriter:
     def markers(
         self, topic: str, stamp: float, circles: np.ndarray, *, frame_id: str, height: float = 0.5
     ) -> None:
-        """Write a MarkerArray of obstacle cylinders."""
-        msg = marker_array_msg(self.store, stamp, circles, frame_id=frame_id, height=height)
-        self.write(topic, stamp, msg)
+        """Write a MarkerArray of obstacle cylinders (serialised by `pipeline.markers`)."""
+        from pipeline.markers import MARKER_ARRAY, MarkerSerializer
+
+        key = (frame_id, height)
+        if key not in self._markers:
+            self._markers[key] = MarkerSerializer(self.store, ros1=self.fmt == "ros1",
+                                                  frame_id=frame_id, height=height)  # fmt: skip
+        self.write_raw(topic, MARKER_ARRAY, stamp, self._markers[key].serialize(stamp, circles))
 
     def path_plan(self, topic: str, stamp: float, poses: np.ndarray, *, frame_id: str) -> None:
         """Write a nav_msgs/Path."""

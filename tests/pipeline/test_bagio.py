@@ -120,3 +120,16 @@ def test_mcap_bag_reads_with_mcap_library(tmp_path: Path) -> None:
     assert schemas == {"/octonav/obstacles": "visualization_msgs/msg/MarkerArray",
                        "/octonav/plan": "nav_msgs/msg/Path"}  # fmt: skip
     assert len(records) == 2 and all(m.log_time == 1_000_000_000 for _, _, m in records)
+
+
+@pytest.mark.parametrize("ros1", [True, False])
+def test_fast_marker_bytes_equal_rosbags(ros1: bool) -> None:
+    from pipeline.markers import MarkerSerializer
+
+    serializer = MarkerSerializer(typestore_for(ros1=ros1), ros1=ros1, frame_id="odom")
+    assert serializer.ok
+    rng = np.random.default_rng(7)
+    for n in [*range(12), 57]:
+        circles = np.c_[rng.uniform(-20, 20, (n, 2)), rng.uniform(0.01, 3, n), np.ones((n, 2))]
+        stamp = float(rng.uniform(0, 2e9))
+        assert serializer.serialize(stamp, circles) == serializer.slow(stamp, circles), n
