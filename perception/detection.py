@@ -33,9 +33,12 @@ def _depth_points(
             f"depth image is {depth.shape[1]}x{depth.shape[0]}, "
             f"intrinsics say {intrinsics.width}x{intrinsics.height}"
         )
-    d = depth.reshape(-1).astype(np.float32, copy=False)
+    d = depth.reshape(-1)
+    if np.issubdtype(d.dtype, np.integer):  # raw sensor units (Kinect mm, TUM 1/5000 m)
+        d = d.astype(np.float32) * np.float32(1.0 / config.depth.depth_scale)
+    d = d.astype(np.float32, copy=False)
     with np.errstate(invalid="ignore"):
-        valid = (d >= config.range.min_m) & (d <= config.range.max_m)  # NaN/inf fail
+        valid = (d > 0) & (d >= config.range.min_m) & (d <= config.range.max_m)  # NaN/inf fail
     d = np.where(valid, d, np.float32(np.nan))
     rays = pixel_rays(intrinsics, matrix[:3, :3])
     t = matrix[:3, 3].astype(np.float32)
@@ -82,7 +85,9 @@ def _lattice(shape: tuple[int, ...], stride: int) -> np.ndarray | None:
     return np.arange(shape[0] * shape[1]).reshape(shape)[::stride, ::stride].ravel()
 
 
-def _ground_band(mask: np.ndarray, cells: np.ndarray, config: PerceptionConfig) -> np.ndarray:
+def _ground_band(
+    mask: np.ndarray, cells: np.ndarray, config: PerceptionConfig
+) -> np.ndarray | np.float32:
     # Ground band (m) per point: tighter in obstacle cells, where a wall's base would pass.
     band = np.float32(config.ground.distance_threshold_m)
     tight = config.ground.obstacle_cell_threshold_m
@@ -101,9 +106,10 @@ def detect(
 ) -> Detection:
     """Ground plane, obstacle circles `(M, 3)` and per-point labels for one frame.
 
-    `data` is an `(N, 3+)` point array in the sensor frame or an `(H, W)` depth image in
-    metres (with `intrinsics`). `extrinsic` (4×4 base_link ← sensor) overrides the config's
-    mount. No usable point gives status "empty", no ground plane "no_ground"; neither raises.
+    `data` is an `(N, 3+)` point array in the sensor frame or an `(H, W)` depth image (with
+    `intrinsics`): float in metres, or integer raw units divided by `config.depth.depth_scale`.
+    `extrinsic` (4×4 base_link ← sensor) overrides the config's mount. No usable point gives
+    status "empty", no ground plane "no_ground"; neither raises.
     Every array below has one entry per input point (pixel), invalid ones NaN: no gathers.
     """
     clock = time.perf_counter

@@ -58,9 +58,7 @@ def read_point_cloud(path: str | Path, *, keep_invalid: bool = False) -> np.ndar
         raise SensorFileError(f"{path}: unsupported point-cloud format (use .pcd or .ply)")
     if path.suffix.lower() == ".pcd":
         height, width = read_pcd_shape(path)
-    cloud = o3d.t.io.read_point_cloud(
-        str(path), remove_nan_points=False, remove_infinite_points=False
-    )
+    cloud = o3d.t.io.read_point_cloud(path, remove_nan_points=False, remove_infinite_points=False)
     if "positions" not in cloud.point:
         raise SensorFileError(f"{path}: no x y z points could be read")
     points = cloud.point.positions.numpy().astype(np.float32, copy=False)

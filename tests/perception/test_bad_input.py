@@ -82,3 +82,14 @@ def test_nan_rows_in_a_cloud_are_label_zero() -> None:
     result = detect(ground, load_config("vlp16"))
     assert result.status == "ok"
     assert not result.labels[::10].any() and (result.labels[1::10] == 1).mean() > 0.95
+
+
+def test_uint16_depth_in_millimetres_equals_metres() -> None:
+    rng = np.random.default_rng(3)
+    millimetres = rng.integers(500, 5000, (480, 640)).astype(np.uint16)
+    millimetres[:10] = 0  # invalid
+    config = load_config("kinect-v1").with_updates(range={"min_m": 0.0, "max_m": 4.0})
+    raw = detect(millimetres, config, intrinsics=KINECT)
+    metres = detect(millimetres.astype(np.float32) / 1000.0, config, intrinsics=KINECT)
+    assert np.array_equal(raw.labels, metres.labels)
+    assert not raw.labels[: 10 * 640].any()
