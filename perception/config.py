@@ -111,6 +111,9 @@ class GroundConfig(_Frozen):
         0.5, gt=0.0, description="accepted |plane z at origin - expected| (m); null = any"
     )
     min_inlier_fraction: float = Field(0.05, gt=0.0, lt=1.0)
+    fallback_to_expected: bool = Field(
+        True, description="no plane found: obstacles from expected_height_m (status no_ground)"
+    )
     refine_iterations: int = Field(2, ge=0)
     local_window_m: float = Field(
         0.0, ge=0.0, description="terrain-following window (m); 0 = a single plane"

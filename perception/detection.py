@@ -150,21 +150,31 @@ def detect(
     ground = fit_ground_plane(grid_candidates(grid), config.ground)
     timing["ground"] = (clock() - mark) * 1e3
     mark = clock()
+    status, message, assumed = "ok", "", False
     if ground is None:
-        return finish("no_ground", no_circles, None, "no plane within the tilt/height limits")
+        status, message = "no_ground", "no plane within the tilt/height limits"
+        if config.ground.expected_height_m is None or not config.ground.fallback_to_expected:
+            return finish(status, no_circles, None, message)
+        # Obstacles still matter without visible ground: measure them from the mount's floor.
+        message += "; obstacles measured from the expected ground height"
+        ground = GroundPlane(np.array([0.0, 0.0, 1.0]), -config.ground.expected_height_m, 0.0)
+        assumed = True
 
     # Height above the local ground (m): the cell's ground z, tilted with the plane inside it,
     # folded into one per-cell offset so the per-point work is three multiply-adds.
     a, b, c = ground.normal
     gx, gy = -a / c, -b / c  # ground slope dz/dx, dz/dy
     xs, ys = grid.cell_centres()
-    surface = ground_height_map(grid, ground, config.ground)
+    terrain = (
+        config.ground if not assumed else config.ground.model_copy(update={"local_window_m": 0.0})
+    )
+    surface = ground_height_map(grid, ground, terrain)
     offset = np.append((surface - gx * xs - gy * ys).ravel(), np.nan).astype(np.float32)
     height = offset[cells]
     np.subtract(z, height, out=height)
     height -= np.float32(gx) * x
     height -= np.float32(gy) * y
-    if config.ground.local_planes:
+    if config.ground.local_planes and not assumed:
         height = local_plane_heights(x, y, height, cells, grid, band_m=config.ground.fit_band_m)
     height_s = height if lattice is None else height[lattice]
     with np.errstate(invalid="ignore"):
@@ -192,4 +202,4 @@ def detect(
     labels = is_ground.view(np.uint8)  # True → 1 = LABEL_GROUND, without a copy
     labels[is_obstacle] = LABEL_OBSTACLE
     grid = replace(grid, obstacle=kept_cells)
-    return finish("ok", circles, ground, "")
+    return finish(status, circles, None if assumed else ground, message)

@@ -39,9 +39,17 @@ def test_cloud_without_ground_is_status_no_ground() -> None:
         [np.full(4000, 3.0), rng.uniform(-3, 3, 4000), rng.uniform(0.5, 2.5, 4000)]
     ).astype(np.float32)
     sensor = wall - np.array([0, 0, 1.1], np.float32)  # vlp16 preset: sensor 1.1 m up
-    result = detect(sensor, load_config("vlp16"))
-    assert result.status == "no_ground" and result.ground is None
-    assert result.circles.shape == (0, 3) and result.message
+    config = load_config("vlp16")
+    result = detect(sensor, config)
+    assert result.status == "no_ground" and result.ground is None and "expected" in result.message
+    # The wall is still an obstacle, measured from the mount's floor: a chain along it.
+    assert len(result.circles) >= 4 and np.allclose(result.circles[:, 0], 3.0, atol=0.3)
+    below_overhang = wall[:, 2] <= config.obstacles.max_height_m  # m above the floor
+    assert ((result.labels == 2) == below_overhang).mean() > 0.99
+    assert not (result.labels == 1).any()
+    strict = detect(sensor, config.with_updates(ground={"fallback_to_expected": False}))
+    assert strict.status == "no_ground" and strict.circles.shape == (0, 3)
+    assert not strict.labels.any()
 
 
 def test_wrong_sized_depth_is_an_error() -> None:
@@ -90,6 +98,7 @@ def test_uint16_depth_in_millimetres_equals_metres() -> None:
     millimetres[:10] = 0  # invalid
     config = load_config("kinect-v1").with_updates(range={"min_m": 0.0, "max_m": 4.0})
     raw = detect(millimetres, config, intrinsics=KINECT)
-    metres = detect(millimetres.astype(np.float32) / 1000.0, config, intrinsics=KINECT)
+    as_metres = millimetres.astype(np.float32) * np.float32(1 / 1000)  # the same rounding
+    metres = detect(as_metres, config, intrinsics=KINECT)
     assert np.array_equal(raw.labels, metres.labels)
     assert not raw.labels[: 10 * 640].any()

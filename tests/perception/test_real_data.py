@@ -168,5 +168,5 @@ def test_vlp16_reference_cloud_runs(shared_data: Path) -> None:
     config = load_config("vlp16").with_updates(mount={"xyz": [0, 0, 0.7]})
     result = detect(cloud, config)
     assert result.status in {"ok", "no_ground"} and result.labels.shape == (len(cloud),)
-    if result.status == "ok":
-        assert_circles_cover_obstacles(result, transform_points(cloud, config.extrinsic))
+    # A cluttered room with little floor: obstacles either way, each inside a circle.
+    assert_circles_cover_obstacles(result, transform_points(cloud, config.extrinsic))
