@@ -127,11 +127,8 @@ def detect(
     cells = cell_index(x, y, config.grid)
     # Grid, ground and obstacle cells from every stride-th pixel of a depth image (labels and
     # the circles' cover still use every pixel).
-    lattice = (
-        _lattice(data.shape, config.depth.stride)
-        if data.ndim == 2 and x.size != len(data)
-        else None
-    )
+    is_depth = data.ndim == 2 and x.size == data.size  # an (H, W) image: one point per pixel
+    lattice = _lattice(data.shape, config.depth.stride) if is_depth else None
     if lattice is None:
         xs_, ys_, zs_, cs_ = x, y, z, cells
     else:
