@@ -243,3 +243,15 @@ def test_velodyne_scans_in_ros1_and_mcap_decode_like_the_real_bag(
     assert [f.stamp for f in again] == pytest.approx([f.stamp for f in frames], abs=1e-9)
     for a, b in zip(again, frames, strict=True):
         np.testing.assert_array_equal(a.points, b.points)
+
+
+def test_pose_from_odometry_interpolated(tmp_path: Path) -> None:
+    path = tmp_path / "odom.bag"
+    with BagWriter(path) as bag:
+        bag.odometry("/odom", 1.0, pose_matrix(0.0, 0.0, 0.0))
+        bag.odometry("/odom", 2.0, pose_matrix(1.0, 2.0, np.pi / 2))
+        bag.pointcloud("/points", 1.5, as_structured(np.ones((4, 3))), frame_id="base_link")
+    with open_source(path) as src:
+        (frame,) = list(src)
+    np.testing.assert_allclose(frame.pose, pose_matrix(0.5, 1.0, np.pi / 4), atol=1e-12)
+    np.testing.assert_array_equal(frame.extrinsic, np.eye(4))  # the cloud is in base_link
