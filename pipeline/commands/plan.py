@@ -186,23 +186,26 @@ def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None
 
 
 def plot_grids(path: Path, grids: list[tuple[float, Any]]) -> None:
-    """Height-grid snapshots (mean height per cell) at the first plan cycles."""
+    """Height-grid snapshots (mean height per cell) at the first plan cycles, one colour scale."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(grids), figsize=(4.5 * len(grids), 4), squeeze=False)
-    for ax, (t, grid) in zip(axes[0], grids, strict=True):
-        extent = (grid.x_min, grid.x_min + grid.mean.shape[0] * grid.resolution,
-                  grid.y_min, grid.y_min + grid.mean.shape[1] * grid.resolution)  # fmt: skip
-        image = ax.imshow(np.asarray(grid.mean).T, origin="lower", extent=extent, cmap="viridis")
-        fig.colorbar(image, ax=ax, label="mean height (m)")
-        ax.set_title(f"t = {t:.2f} s")
-        ax.set_xlabel("x (m, base_link)")
-        ax.set_ylabel("y (m)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    means = [np.asarray(grid.mean, dtype=float) for _, grid in grids]
+    finite = np.concatenate([m[np.isfinite(m)] for m in means] + [np.zeros(1)])
+    low, high = np.percentile(finite, [1, 99])
+    fig, axes = plt.subplots(1, len(grids), figsize=(3.6 * len(grids) + 1, 3.6), squeeze=False)
+    for ax, (t, grid), mean in zip(axes[0], grids, means, strict=True):
+        extent = (grid.x_min, grid.x_min + mean.shape[0] * grid.resolution,
+                  grid.y_min, grid.y_min + mean.shape[1] * grid.resolution)  # fmt: skip
+        image = ax.imshow(mean.T, origin="lower", extent=extent, cmap="viridis", vmin=low,
+                          vmax=high, interpolation="nearest")  # fmt: skip
+        ax.set_title(f"t = {t:.2f} s", fontsize=9)
+        ax.set_xlabel("x (m, base_link)", fontsize=8)
+    axes[0][0].set_ylabel("y (m)", fontsize=8)
+    fig.colorbar(image, ax=list(axes[0]), label="mean height (m)", shrink=0.8)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
 
 
