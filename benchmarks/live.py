@@ -134,12 +134,18 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="5 s per stream")
     parser.add_argument("--seconds", type=float, default=30.0, help="seconds per stream")
     parser.add_argument("--soak", type=float, default=None, help="soak seconds (e.g. 600)")
+    parser.add_argument("--make-stream", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.make_stream is not None:
+        simulated_stream(args.make_stream)
+        return
     seconds = 5.0 if args.quick else args.seconds
     figures: dict[str, Any] = {"machine": platform.processor() or platform.machine(),
                                "cpus": os.cpu_count(), "seconds_per_stream": seconds}  # fmt: skip
     with tempfile.TemporaryDirectory() as folder:
-        simulated = simulated_stream(Path(folder))
+        # In a child process: Open3D's raycasting threads stay out of the measured process.
+        subprocess.run([sys.executable, __file__, "--make-stream", folder], check=True)
+        simulated = Path(folder) / "revolution"
         streams = {"real_vlp16_dual": (REAL_BAG, (5.0, 0.0)),
                    "simulated_experiment1": (simulated, (8.0, 0.0))}  # fmt: skip
         for name, (recording, target) in streams.items():
