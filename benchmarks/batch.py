@@ -52,6 +52,11 @@ def make_recording(path: Path, seconds: float) -> Path:
     return path
 
 
+def _total(timing: dict[str, dict[str, float]], stage: str) -> float:
+    row = timing.get(stage)
+    return 0.0 if row is None else row["mean_ms"] * row["count"] / 1e3
+
+
 def one_core(bag: Path, out: Path, repeats: int) -> dict[str, float]:
     """`run_plan` pinned to one CPU; median over `repeats`."""
     before = os.sched_getaffinity(0)
@@ -68,22 +73,44 @@ def one_core(bag: Path, out: Path, repeats: int) -> dict[str, float]:
             "x_real_time": recording / best["seconds"],
             "x_real_time_cpu": recording / best["cpu_s"],
             "perception_ms_median": timing["perception"]["median_ms"],
+            "planning_ms_median": timing.get("planning", {}).get("median_ms", 0.0),
+            "planning_s_total": _total(timing, "planning"),
+            "locomotion_s_total": _total(timing, "locomotion"),
+            "perception_s_total": _total(timing, "perception"),
             "frame_total_ms_median": timing["total"]["median_ms"]}  # fmt: skip
 
 
+def _warm() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
+
+    import pipeline.commands.plan  # noqa: F401
+
+
 def dask_speedup(bags: list[Path], out: Path) -> dict[str, float]:
-    """Wall time of the same batch on one and on two local workers."""
-    walls = {}
+    """Wall time of the same batch on one and on two local workers (clusters started and
+    workers' imports done beforehand; the start-up is reported beside)."""
+    from dask.distributed import Client, LocalCluster
+
+    walls, startup = {}, {}
     for workers in (1, 2):
-        settings = {"force": True, "plan": {"target": TARGET}}
         began = time.perf_counter()
-        report = run_batch(
-            bags, out / f"w{workers}", settings=settings, workers=workers, show=False
-        )
-        walls[workers] = time.perf_counter() - began
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)  # fmt: skip
+        with cluster, Client(cluster) as client:
+            client.run(_warm)
+            startup[workers] = time.perf_counter() - began
+            settings = {"force": True, "plan": {"target": TARGET}}
+            began = time.perf_counter()
+            report = run_batch(bags, out / f"w{workers}", settings=settings, client=client,
+                               show=False)  # fmt: skip
+            walls[workers] = time.perf_counter() - began
         assert all(r["status"] == "ok" for r in report["recordings"]), report
     return {"recordings": len(bags), "wall_1_worker_s": walls[1], "wall_2_workers_s": walls[2],
-            "speedup": walls[1] / walls[2]}  # fmt: skip
+            "speedup": walls[1] / walls[2], "startup_1_worker_s": startup[1],
+            "startup_2_workers_s": startup[2]}  # fmt: skip
 
 
 def main() -> None:
@@ -91,7 +118,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="5 s recordings, fewer repeats")
     args = parser.parse_args()
-    seconds, repeats, copies = (5.0, 1, 4) if args.quick else (30.0, 3, 4)
+    seconds, repeats, copies = (5.0, 1, 4) if args.quick else (30.0, 3, 6)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         bag = make_recording(root / "vlp16", seconds)
@@ -111,10 +138,20 @@ def main() -> None:
     table.add_row("one core: × real time (CPU time)", f"{single['x_real_time_cpu']:.1f}×")
     table.add_row("per frame: perception median", f"{single['perception_ms_median']:.1f} ms")
     table.add_row("per frame: whole pipeline median", f"{single['frame_total_ms_median']:.1f} ms")
+    table.add_row("per plan cycle: planning median", f"{single['planning_ms_median']:.1f} ms")
+    table.add_row(
+        "totals: perception / planning / gait",
+        f"{single['perception_s_total']:.2f} / {single['planning_s_total']:.2f} / "
+        f"{single['locomotion_s_total']:.2f} s",
+    )
     table.add_row("outputs (jsonl, csv, figures, bag)", f"{single['outputs_s']:.2f} s")
     table.add_row(f"Dask, {copies} recordings, 1 worker", f"{dask['wall_1_worker_s']:.2f} s")
     table.add_row(f"Dask, {copies} recordings, 2 workers", f"{dask['wall_2_workers_s']:.2f} s")
     table.add_row("speed-up 1 → 2 workers", f"{dask['speedup']:.2f}×")
+    table.add_row(
+        "cluster start-up (1 / 2 workers)",
+        f"{dask['startup_1_worker_s']:.1f} / {dask['startup_2_workers_s']:.1f} s",
+    )
     table.add_row("load average (other users)", f"{result['load_average_1min']:.1f}")
     Console().print(table)
     out = REPO / "benchmarks" / "results" / "batch.json"
