@@ -47,6 +47,8 @@ def detect_frame(frame: Frame, config: Any) -> Any:
 
     if frame.points is not None:
         return detect(frame.points[:, :4], config, extrinsic=frame.extrinsic)
+    if frame.depth is None:
+        raise ValueError(f"{frame.source}: {frame.topic}: frame holds neither points nor depth")
     return detect(frame.depth, config, intrinsics=frame.intrinsics, extrinsic=frame.extrinsic)
 
 
@@ -99,7 +101,8 @@ class Pipeline:
         self.frame = frame
         self.start = start
         self.navigator = None
-        self.model = self.gait = None
+        self.model: Any = None
+        self.gait: Any = None
         self.next_plan: float | None = None
         if target is not None:
             from planning import Navigator

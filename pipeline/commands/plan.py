@@ -60,16 +60,20 @@ def run_plan(
         cfg = load_perception(config, source)
         robot_cfg = load_robot(robot)
         pipeline = Pipeline(robot_cfg, cfg, target, frame)
-        detections, plans, light, samples, grids = [], [], [], {}, []
+        detections: list[dict[str, Any]] = []
+        plans: list[dict[str, Any]] = []
+        light: list[Any] = []
+        samples: dict[str, list[float]] = {}
+        grids: list[tuple[float, Any]] = []
         joints_t, joints_q, names, last = [], [], None, None
-        first_stamp: float | None = None
+        first_stamp = 0.0
         with (
             RunFolder(out, name=name) as run,
             progress(None, f"plan {input.name}", enabled=show) as step,
         ):
             for item in source:
                 result = pipeline.process(item)
-                first_stamp = item.stamp if first_stamp is None else first_stamp
+                first_stamp = item.stamp if last is None else first_stamp
                 detections.append(detection_record(item, result.detection))
                 for stage, ms in result.detection.timing_ms.items():
                     samples.setdefault(f"perception.{stage}", []).append(ms)

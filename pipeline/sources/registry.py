@@ -38,9 +38,9 @@ def guess_source(path: Path | str) -> type[Source]:
     suffix = path.suffix.lower()
     if path.name == "metadata.yaml" or suffix in {".bag", ".mcap", ".db3"}:
         return RosbagSource
-    for cls in SOURCES.values():
-        if suffix in cls.suffixes and cls is not RosbagSource:
-            return cls
+    for source in SOURCES.values():
+        if suffix in source.suffixes and source is not RosbagSource:
+            return source
     raise SourceError(f"{path}: unknown recording format {suffix!r} ({known()})")
 
 
@@ -76,5 +76,4 @@ def open_source(
         else DEPTH_OPTIONS if cls is DepthImageSource else FILE_OPTIONS
     )  # fmt: skip
     chosen = {k: v for k, v in options.items() if k in accepted and v is not None}
-    window = {"topic": topic, "n_frames": n_frames, "skip": skip, "start": start, "end": end}
-    return cls(path, **window, **chosen)
+    return cls(path, topic=topic, n_frames=n_frames, skip=skip, start=start, end=end, **chosen)

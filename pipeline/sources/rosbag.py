@@ -213,7 +213,7 @@ class RosbagSource(Source):
             assert self.reader is not None
             where = f"{self.path}: {conn.topic} at t={time_ns * 1e-9:.3f} s"
             try:
-                msg = self.reader.deserialize(raw, conn.msgtype)
+                msg: Any = self.reader.deserialize(raw, conn.msgtype)
             except Exception as exc:
                 raise FrameError(f"{where}: cannot deserialise {conn.msgtype}: {exc}") from None
             stamp = stamp_seconds(msg.header.stamp) or time_ns * 1e-9
