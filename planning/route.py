@@ -73,16 +73,27 @@ def plan_route(
     clearance: float,
     resolution: float,
     margin: float = 2.5,
+    max_cells: int = 400,
 ) -> NDArray[np.float64] | None:
-    """Route from `start` to `goal` (map metres) as an `(N, 2)` polyline, or None if none exists."""
-    points = (
-        np.vstack([start[None, :2], goal[None, :2], obstacles[:, :2]])
-        if len(obstacles)
-        else np.vstack([start, goal])
-    )
+    """Route from `start` to `goal` (map metres) as an `(N, 2)` polyline, or None if none exists.
+
+    The search area is the box around start and goal, widened by `margin` (or half their
+    distance, if more) on every side: a detour wider than that is not looked for. Only
+    obstacles reaching into the area count, and the grid is coarsened so that the area never
+    has more than `max_cells` cells along a side (a 30 m LiDAR view must not cost seconds).
+    """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
-    lo = points.min(axis=0) - margin - body
-    hi = points.max(axis=0) + margin + body
+    spread = max(margin, 0.5 * float(np.hypot(*(goal[:2] - start[:2]))))
+    lo = np.minimum(start[:2], goal[:2]) - spread - body
+    hi = np.maximum(start[:2], goal[:2]) + spread + body
+    resolution = max(resolution, float((hi - lo).max()) / max_cells)
+    if len(obstacles):
+        reach = obstacles[:, 2] + body + clearance
+        inside = np.all(
+            (obstacles[:, :2] > lo - reach[:, None]) & (obstacles[:, :2] < hi + reach[:, None]),
+            axis=1,
+        )
+        obstacles = obstacles[inside]
     xs = np.arange(lo[0], hi[0] + resolution, resolution)
     ys = np.arange(lo[1], hi[1] + resolution, resolution)
     free = (
