@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 from rich.table import Table
@@ -35,8 +36,11 @@ def real_revolutions() -> list[list[bytes]]:
     """The packets of each revolution in the real bag."""
     with RosbagSource(REAL_BAG) as source:
         assert source.reader is not None
-        return [[bytes(p.data) for p in source.reader.deserialize(raw, c.msgtype).packets]
-                for c, _, raw in source.raw_messages()]  # fmt: skip
+        revolutions = []
+        for c, _, raw in source.raw_messages():
+            scan: Any = source.reader.deserialize(raw, c.msgtype)
+            revolutions.append([bytes(p.data) for p in scan.packets])
+        return revolutions
 
 
 def make_recording(path: Path, seconds: float) -> Path:

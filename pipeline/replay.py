@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from pipeline.live.endpoint import Endpoint, sending_socket
 from pipeline.live.errors import ReplayError
@@ -52,7 +53,7 @@ def bag_packets(path: Path) -> Iterator[tuple[float, bytes]]:
         reader, connection = source.reader, source.connection
         assert reader is not None
         for conn, _, raw in reader.messages(connections=[connection]):
-            message = reader.deserialize(raw, conn.msgtype)
+            message: Any = reader.deserialize(raw, conn.msgtype)
             for packet in message.packets:
                 stamp = int(packet.stamp.sec) + int(packet.stamp.nanosec) * 1e-9
                 yield stamp, bytes(packet.data)

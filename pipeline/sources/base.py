@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 import numpy as np
 
@@ -81,7 +81,7 @@ class Source(abc.ABC):
         self.errors: list[str] = []
         self.is_open = False
 
-    def __enter__(self) -> Source:
+    def __enter__(self) -> Self:
         if not self.path.exists():
             raise SourceError(f"{self.path}: no such file or folder")
         self.open()
