@@ -36,7 +36,7 @@ def max_body_step(
 
 def step_is_feasible(
     model: RobotModel, feet_xy: Array, support: NDArray[np.bool_], displacement: Array
-) -> Array:
+) -> NDArray[np.bool_]:
     """Eqs. (9)-(12) at body displacements (N, 2): CoG margin >= delta_S and feet in the annulus."""
     d = np.atleast_2d(displacement)
     polygon = support_polygon(feet_xy[support])

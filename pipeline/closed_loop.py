@@ -38,7 +38,7 @@ Walker = Callable[[CyclePlan, float, float, float, float], WalkedCycle]
 def ideal_walker(plan: CyclePlan, x: float, y: float, yaw: float, t: float) -> WalkedCycle:
     """Walk the planned time-steps exactly (no legs)."""
     n = len(plan.steps)
-    return WalkedCycle(plan.steps, t + plan.step_s * np.arange(1, n + 1))
+    return WalkedCycle(plan.steps, t + plan.step_s * np.arange(1, n + 1, dtype=np.float64))
 
 
 @dataclass

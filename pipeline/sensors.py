@@ -99,9 +99,9 @@ class DepthCamera:
             )
         depth = np.round(depth / self.quantum_m) * self.quantum_m
         valid = np.isfinite(depth) & (depth >= self.min_m) & (depth <= self.max_m)
-        depth = np.where(valid, depth, 0.0).astype(np.float32)
+        image = np.where(valid, depth, 0.0).astype(np.float32)
         index = np.where(valid, hit.obstacle, NO_HIT).astype(np.int32)
-        return depth.reshape(self.height, self.width), index.reshape(self.height, self.width)
+        return image.reshape(self.height, self.width), index.reshape(self.height, self.width)
 
     def points(self, depth: NDArray[np.float32]) -> NDArray[np.float32]:
         """Back-projected (N, 3) optical-frame points of the valid pixels of `depth` (m)."""
@@ -176,7 +176,7 @@ class Lidar:
         offset_s = (f % 2) * VLP16_SEQUENCE_DT_S + k * VLP16_LASER_DT_S
         azimuth = block_az + 2.0 * self.azimuth_step_deg * offset_s / (2.0 * VLP16_SEQUENCE_DT_S)
         times = (f // 2) * 2.0 * VLP16_SEQUENCE_DT_S + offset_s
-        return azimuth, times
+        return np.asarray(azimuth, dtype=np.float64), np.asarray(times, dtype=np.float64)
 
     def scan(
         self,

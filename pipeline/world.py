@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 import open3d as o3d
@@ -19,6 +20,10 @@ ROUGH_CELL_M = 0.1  # vertex spacing of the rough terrain mesh
 ROUGH_AMPLITUDE_M = 0.015  # gently rough: a few centimetres peak to peak
 
 Mesh = tuple[NDArray[np.float32], NDArray[np.uint32]]
+
+# An Open3D tensor copying a NumPy array (its dtype, on CPU:0). Open3D's stubs declare `dtype`
+# and `device` of `Tensor(np_array, dtype, device)` required; the binding defaults both.
+_tensor = cast(Callable[[NDArray[Any]], o3d.core.Tensor], o3d.core.Tensor)
 
 
 class WorldError(ValueError):
@@ -153,7 +158,7 @@ class World:
     @staticmethod
     def _add(scene: o3d.t.geometry.RaycastingScene, mesh: Mesh) -> int:
         vertices, triangles = mesh
-        return int(scene.add_triangles(o3d.core.Tensor(vertices), o3d.core.Tensor(triangles)))
+        return int(scene.add_triangles(_tensor(vertices), _tensor(triangles)))
 
     def obstacle_mesh(self, index: int, t: float) -> Mesh:
         """The mesh of obstacle `index` at time t (s)."""
@@ -192,7 +197,7 @@ class World:
         origins = np.broadcast_to(np.asarray(origins, dtype=np.float32), directions.shape)
         if not (np.isfinite(origins).all() and np.isfinite(directions).all()):
             raise WorldError("rays contain NaN or inf")
-        rays = o3d.core.Tensor(np.ascontiguousarray(np.hstack([origins, directions])))
+        rays = _tensor(np.ascontiguousarray(np.hstack([origins, directions])))
         t_hit, index, normal = self._cast_scene(self._static, self._static_ids, rays)
         dynamic = self._dynamic(t)
         if dynamic is not None:

@@ -183,7 +183,7 @@ class Navigator:
         grid: NDArray[np.float64] | None,
     ) -> Decision:
         """The paper's candidates; if all break d_min, the full circle; then shorter cycles."""
-        grids = [grid] if grid is not None else [None]
+        grids: list[NDArray[np.float64] | None] = [grid] if grid is not None else [None]
         if self.config.navigator.enabled and grid is None:
             grids.append(self._full_circle())
         scales = _REACH_SCALES if self.config.navigator.enabled else (1.0,)

@@ -70,13 +70,15 @@ class ScanAssembler:
         """Take one datagram received at `wall` (epoch s) / `now` (monotonic s)."""
         reason = malformation(data)
         if reason is not None:
-            return self._reject(reason)
+            self._reject(reason)
+            return None
         if self._last is not None and now - self._last > self.gap_s:
             self._restart()  # stale half-revolution from before an outage: never mixed in
         try:
             result = self.decoder.decode(wall, data)
         except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
-            return self._reject(f"packet does not decode: {exc}")
+            self._reject(f"packet does not decode: {exc}")
+            return None
         self.packets += 1
         scan = None
         if result is not None and self._first is not None and self._last is not None:
@@ -117,7 +119,6 @@ class ScanAssembler:
         self.last_reason = reason
         if self.malformed <= 10 or self.malformed % 1000 == 0:
             log.warning("malformed datagram #%d: %s", self.malformed, reason)
-        return None
 
     def _restart(self) -> None:
         self.decoder = vd.StreamDecoder(self.config)

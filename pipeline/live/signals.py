@@ -18,7 +18,7 @@ def stop_on_signals(request_stop: Callable[[str], None]) -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield  # signal handlers can only be set from the main thread
         return
-    previous: dict[int, Any] = {sig: signal.getsignal(sig) for sig in SIGNALS}
+    previous: dict[signal.Signals, Any] = {sig: signal.getsignal(sig) for sig in SIGNALS}
 
     def handler(signum: int, frame: FrameType | None) -> None:
         for sig, old in previous.items():

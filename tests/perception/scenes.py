@@ -9,6 +9,8 @@ import open3d as o3d
 
 from perception import Intrinsics
 
+CPU = o3d.core.Device("CPU:0")  # Open3D's default device (its stubs make `device` required)
+
 
 @dataclass
 class Scene:
@@ -81,7 +83,9 @@ def lidar_scan(
         -1, 3
     )
     origin = np.tile([0.0, 0.0, height_m], (len(dirs), 1))
-    rays = o3d.core.Tensor(np.hstack([origin, dirs]).astype(np.float32))
+    rays = o3d.core.Tensor(
+        np.hstack([origin, dirs]).astype(np.float32), dtype=o3d.core.Dtype.Float32, device=CPU
+    )
     hit = scene.raycasting().cast_rays(rays)
     t = hit["t_hit"].numpy()
     ids = hit["geometry_ids"].numpy().astype(np.int64)
@@ -101,8 +105,10 @@ def depth_frame(
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A depth image (m, NaN = no hit) from a camera at `extrinsic` (base_link ← optical)."""
-    k = o3d.core.Tensor(intrinsics.matrix, dtype=o3d.core.Dtype.Float64)
-    world_to_cam = o3d.core.Tensor(np.linalg.inv(extrinsic), dtype=o3d.core.Dtype.Float64)
+    k = o3d.core.Tensor(intrinsics.matrix, dtype=o3d.core.Dtype.Float64, device=CPU)
+    world_to_cam = o3d.core.Tensor(
+        np.linalg.inv(extrinsic), dtype=o3d.core.Dtype.Float64, device=CPU
+    )
     rays = o3d.t.geometry.RaycastingScene.create_rays_pinhole(
         k, world_to_cam, intrinsics.width, intrinsics.height
     )
