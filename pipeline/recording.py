@@ -7,7 +7,7 @@ import os
 import shutil
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeGuard, get_args
 
 import numpy as np
 
@@ -31,6 +31,11 @@ PACKETS_TOPIC = "/velodyne_packets"
 CAMERA_FRAME = "camera_depth_optical_frame"
 LIDAR_FRAME = "velodyne"
 CLOUD_FIELDS = ("x", "y", "z", "intensity", "ring")
+
+
+def is_storage(value: object) -> TypeGuard[Storage]:
+    """True for a known ROS 2 storage (sqlite3, mcap)."""
+    return value in get_args(Storage)
 
 
 class RecordingError(ValueError):

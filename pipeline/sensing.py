@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, TypeGuard, get_args
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +19,11 @@ from pipeline.world import World, build_world
 SensorMode = Literal["kinect", "vlp16"]
 PRESETS: dict[str, str] = {"kinect": "kinect-v1", "vlp16": "vlp16"}
 MATCH_GATE_M = 0.5  # a detected circle further than this from every true one is unmatched
+
+
+def is_sensor_mode(value: object) -> TypeGuard[SensorMode]:
+    """True for a known sensing mode (kinect, vlp16)."""
+    return value in get_args(SensorMode)
 
 
 class SensingError(ValueError):

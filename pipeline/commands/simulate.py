@@ -41,24 +41,20 @@ def simulate(
     VelodyneScan raw VLP-16 packets, /tf odom → base_link and /tf_static base_link → sensors,
     and `<stem>.truth.json` beside the bag: the obstacles in the map frame at every frame time.
     """
-    from pipeline.recording import RecordingError, record_walk
+    from pipeline.recording import RecordingError, is_storage, record_walk
+    from pipeline.sensing import is_sensor_mode
 
     try:
         robot_cfg = load_robot(robot)
         scen = load_scenario(scenario)
         mode = perception or (scen.perception if scen.perception != "ideal" else "kinect")
-        if mode not in ("kinect", "vlp16"):
+        if not is_sensor_mode(mode):
             raise ConfigError(f"--perception: unknown mode '{mode}' (kinect, vlp16)")
+        if storage is not None and not is_storage(storage):
+            raise ConfigError(f"--storage: unknown storage '{storage}' (sqlite3, mcap)")
         if max_cycles is not None:
             scen = scen.model_copy(update={"max_cycles": max_cycles})
-        summary = record_walk(
-            scen,
-            robot_cfg,
-            out,
-            mode=mode,
-            storage=storage,
-            seed=seed,  # type: ignore[arg-type]
-        )
+        summary = record_walk(scen, robot_cfg, out, mode=mode, storage=storage, seed=seed)
     except (ConfigError, RecordingError) as exc:
         console.print(f"[red]error:[/red] {exc}")
         raise typer.Exit(2) from None

@@ -83,3 +83,20 @@ def test_existing_output_is_refused(tmp_path: Path) -> None:
     out.write_text("x")
     result = CliRunner().invoke(app, ["simulate", "experiment1", "--out", str(out)])
     assert result.exit_code == 2 and "already exists" in result.output
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (("--perception", "radar"), "--perception: unknown mode 'radar' (kinect, vlp16)"),
+        (("--storage", "zip"), "--storage: unknown storage 'zip' (sqlite3, mcap)"),
+    ],
+)
+def test_unknown_choices_are_clear_errors(
+    tmp_path: Path, extra: tuple[str, str], message: str
+) -> None:
+    """`--perception` / `--storage` outside their choices: exit 2 naming the option, no output."""
+    out = tmp_path / "walk"
+    result = CliRunner().invoke(app, ["simulate", "experiment1", "--out", str(out), *extra])
+    assert result.exit_code == 2 and message in " ".join(result.output.split())
+    assert not out.exists()
