@@ -67,10 +67,10 @@ def detections(
     try:
         kinds = tuple(c.strip() for c in classes.split(",")) if classes else None
         frames = load_truth(truth, max_range_m=max_range, classes=kinds)
-        report, rows = evaluate_detections(read_predictions(pred), frames, gate_m=gate)
+        figures, rows = evaluate_detections(read_predictions(pred), frames, gate_m=gate)
     except (TruthError, OSError) as exc:
         raise _fail(str(exc)) from None
-    report = {"truth": str(truth), "predictions": str(pred), **report}
+    report: dict[str, Any] = {"truth": str(truth), "predictions": str(pred), **figures}
     table = Table(title=f"octonav eval detections (gate {gate} m)")
     for col in ("range (m)", "TP", "FP", "FN", "precision", "recall", "F1", "centre err (m)",
                 "radius err (m)"):  # fmt: skip
@@ -152,13 +152,13 @@ def ground(
             mask, ms = timed(seg, points)
             masks[method].append(mask)
             times[method].append(ms)
-    blocks = []
+    blocks: list[dict[str, Any]] = []
     for name in names:
         proto = PROTOCOLS[name]
-        per_method = {}
+        per_method: dict[str, dict[str, Any]] = {}
         for method in methods:
-            frames = [
-                {"name": stem, **ground_scores(mask, lab & 0xFFFF, pts[:, 2], proto),
+            frames: list[dict[str, float | str]] = [
+                {"name": stem, **ground_scores(mask, lab & np.uint32(0xFFFF), pts[:, 2], proto),
                  "time_ms": ms}
                 for (stem, pts, lab), mask, ms in zip(data, masks[method], times[method],
                                                       strict=True)

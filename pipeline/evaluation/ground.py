@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -85,7 +86,7 @@ def ground_scores(
 
 def protocol_block(
     protocol: GroundProtocol, frames: list[dict[str, float | str]], method: str
-) -> dict[str, object]:
+) -> dict[str, Any]:
     """`{"protocol", "classes", "method", "frames": [...], "mean": {...}}` for one protocol."""
     mean = {k: float(np.mean([f[k] for f in frames])) for k in ("precision", "recall", "f1")}
     return {
