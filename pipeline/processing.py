@@ -24,6 +24,7 @@ class FrameResult:
     motion: Any = None  # locomotion.CycleMotion, when the cycle walked
     locomotion_error: str = ""
     timing_ms: dict[str, float] = field(default_factory=dict)
+    decided_at: float = 0.0  # time.monotonic() when obstacles and plan were known (before the gait)
 
 
 def yaw_of(matrix: np.ndarray) -> float:
@@ -131,6 +132,7 @@ class Pipeline:
         timing = {"perception": (t1 - t0) * 1e3, "transform": (clock() - t1) * 1e3}
         plan = motion = None
         error = ""
+        decided_at = time.monotonic()
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
         if self.navigator is not None and due:
             t2 = clock()
@@ -138,6 +140,7 @@ class Pipeline:
             self.next_plan = frame.stamp + self.robot.planner.cycle_s
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3
+            decided_at = time.monotonic()
             if self.model is not None and plan.decision is not None and plan.distance_m > 0:
                 from locomotion import LocomotionError, walk_cycle
 
@@ -149,7 +152,9 @@ class Pipeline:
                     error = str(exc)
                 timing["locomotion"] = (clock() - t3) * 1e3
         timing["total"] = (clock() - t0) * 1e3
-        return FrameResult(frame, detection, obstacles, pose, plan, motion, error, timing)
+        return FrameResult(
+            frame, detection, obstacles, pose, plan, motion, error, timing, decided_at
+        )
 
     @staticmethod
     def plan_record(result: FrameResult) -> dict[str, Any]:

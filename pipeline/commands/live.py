@@ -11,6 +11,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from pipeline.live.status import percentiles
+
 err = Console(stderr=True)
 HELP = (
     "Run perception, the planner and the tripod gait on each VLP-16 scan as it completes.\n\n"
@@ -80,8 +82,11 @@ def live(
         err.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
     record = summary.live_json()
+    joints = percentiles(summary.joint_latencies_ms)
     extra = {"scans assembled": summary.scans_assembled, "datagrams": summary.datagrams,
-             "stopped by": summary.stopped_by}  # fmt: skip
+             "stopped by": summary.stopped_by,
+             **{f"latency to joints {k} (ms)": "—" if v is None else f"{v:.2f}"
+                for k, v in joints.items()}}  # fmt: skip
     if not quiet:
         print_summary(record, out, extra)
     typer.echo(json.dumps(record))

@@ -62,7 +62,8 @@ class LiveSummary:
     malformed_datagrams: int = 0
     watchdog_stops: int = 0
     plans: int = 0
-    latencies_ms: list[float] = field(default_factory=list)
+    latencies_ms: list[float] = field(default_factory=list)  # last packet → plan decided
+    joint_latencies_ms: list[float] = field(default_factory=list)  # ... → gait and joints done
     scans_assembled: int = 0
     datagrams: int = 0
     partial_scans_dropped: int = 0
@@ -215,7 +216,8 @@ class LiveRun:
         elif self.state in ("waiting", "stopped"):
             self.state = "running"
         done = time.monotonic()
-        self.summary.latencies_ms.append((done - scan.last_packet) * 1e3)
+        self.summary.latencies_ms.append((result.decided_at - scan.last_packet) * 1e3)
+        self.summary.joint_latencies_ms.append((done - scan.last_packet) * 1e3)
         self.summary.scans_processed += 1
         self._rate.tick(done)
 
