@@ -81,7 +81,7 @@ def measure(
     with tempfile.TemporaryDirectory() as out:
         run = LiveRun(LiveOptions(endpoint=Endpoint("127.0.0.1", port), target=target,
                                   out=Path(out), duration_s=seconds, status=False))  # fmt: skip
-        samples: list[dict[str, float]] = []
+        samples: list[dict[str, float | None]] = []
         done = threading.Event()
 
         def sampler() -> None:
@@ -119,7 +119,7 @@ def measure(
     return record
 
 
-def drift(samples: list[dict[str, float]], key: str) -> float | None:
+def drift(samples: list[dict[str, float | None]], key: str) -> float | None:
     """Last-quarter median minus first-quarter median of a sampled value (after warm-up)."""
     values = np.array([s[key] for s in samples[1:] if s.get(key) is not None], dtype=float)
     if len(values) < 4:

@@ -14,6 +14,7 @@ import os
 import platform
 import sys
 import timeit
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ from locomotion.walk import plan_steps, sample_step  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def median_s(fn, *, number: int, repeat: int) -> float:  # type: ignore[no-untyped-def]
+def median_s(fn: Callable[[], object], *, number: int, repeat: int) -> float:
     """Median over `repeat` runs of the mean time of `number` calls, in seconds."""
     return float(np.median(timeit.repeat(fn, number=number, repeat=repeat)) / number)
 

@@ -19,6 +19,7 @@ import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
+from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -128,7 +129,7 @@ def bench_frames(repeats: int) -> list[dict]:
     ):
         result = detect(depth, cfg, intrinsics=intr)
         row = {"input": name, "method": "octonav detect", "points": int(np.isfinite(depth).sum())}
-        row["ms"] = median_ms(lambda d=depth, c=cfg, i=intr: detect(d, c, intrinsics=i), repeats)
+        row["ms"] = median_ms(partial(detect, depth, cfg, intrinsics=intr), repeats)
         row["stages_ms"] = {k: round(v, 3) for k, v in result.timing_ms.items()}
         row["circles"] = len(result.circles)
         if ids is not None:
@@ -139,7 +140,7 @@ def bench_frames(repeats: int) -> list[dict]:
         labels = open3d_route(points, voxel_m=0.05, threshold_m=0.04)
         row3 = {"input": name, "method": "Open3D voxel+segment_plane+dbscan", "points": len(points)}
         row3["ms"] = median_ms(
-            lambda p=points: open3d_route(p, voxel_m=0.05, threshold_m=0.04), repeats
+            partial(open3d_route, points, voxel_m=0.05, threshold_m=0.04), repeats
         )
         if ids is not None:
             valid = np.isfinite(depth).ravel()
@@ -207,7 +208,7 @@ def bench_semantickitti(repeats: int) -> list[dict]:
             plus.append(ground_score(mask, semantic, scan[:, 2], protocol="patchwork++"))
             classic.append(ground_score(mask, semantic, scan[:, 2], protocol="patchwork"))
             reps = max(3, repeats // 3) if method.startswith("Open3D") else repeats
-            times.append(median_ms(lambda s=scan, r=run: r(s), reps))
+            times.append(median_ms(partial(run, scan), reps))
         rows.append(
             {
                 "input": "SemanticKITTI seq 00 (2 scans, 124k pts)",

@@ -13,6 +13,7 @@ import os
 import platform
 import sys
 import timeit
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,7 @@ from planning import choose_direction  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def median_ms(fn, *, number: int, repeat: int) -> float:  # type: ignore[no-untyped-def]
+def median_ms(fn: Callable[[], object], *, number: int, repeat: int) -> float:
     """Median over `repeat` runs of the mean time of `number` calls, in milliseconds."""
     runs = timeit.repeat(fn, number=number, repeat=repeat)
     return float(np.median(runs) / number * 1e3)
@@ -106,7 +107,10 @@ def main() -> None:
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
-    figures = decision_times(args.quick) | success_rates(40 if args.quick else 200)
+    figures: dict[str, float | str] = {
+        **decision_times(args.quick),
+        **success_rates(40 if args.quick else 200),
+    }
     figures["machine"] = (
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used"
     )

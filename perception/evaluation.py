@@ -10,6 +10,7 @@ Both follow `include/common.hpp` of url-kaist/Ground-Segmentation-Benchmark:
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Literal
 
@@ -69,7 +70,7 @@ def ground_score(
     return GroundScore(precision, recall, f1, tp, fp, fn)
 
 
-def read_semantic_labels(path: str, *, count: int | None = None) -> np.ndarray:
+def read_semantic_labels(path: str | os.PathLike[str], *, count: int | None = None) -> np.ndarray:
     """SemanticKITTI `.label` file → `(N,)` semantic class ids (lower 16 bits)."""
     from pathlib import Path
 
