@@ -127,3 +127,21 @@ def test_replay_cli(shared_data: Path, catcher: Catcher) -> None:
     assert '"packets": 603' in result.output and '"loops": 1' in result.output
     bad = CliRunner().invoke(app, ["replay", str(shared_data / REAL_BAG), "--to", "tcp://x:1"])
     assert bad.exit_code == 2 and "expected udp://HOST:PORT" in bad.output
+
+
+def test_bag_packets_pick_the_scan_topic_beside_a_cloud(tmp_path: Path) -> None:
+    """A bag whose default sensor topic is a cloud replays its VelodyneScan; cloud only: error."""
+    import numpy as np
+
+    from pipeline.bagio import BagWriter
+
+    cloud = np.zeros((4, 3), dtype=np.float32)
+    packets = [(1.0 + 1e-3 * k, bytes([k]) * 1206) for k in range(3)]
+    with BagWriter(tmp_path / "both", fmt="sqlite3") as bag:
+        bag.pointcloud("/velodyne_points", 1.0, cloud, frame_id="velodyne")
+        bag.velodyne_scan("/velodyne_packets", 1.0, packets, frame_id="velodyne")
+    assert [data for _, data in recording_packets(tmp_path / "both")] == [d for _, d in packets]
+    with BagWriter(tmp_path / "cloud", fmt="sqlite3") as bag:
+        bag.pointcloud("/velodyne_points", 1.0, cloud, frame_id="velodyne")
+    with pytest.raises(ReplayError, match="no velodyne_msgs/VelodyneScan topic to replay"):
+        list(recording_packets(tmp_path / "cloud"))
