@@ -13,7 +13,12 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("
 
 
 def test_notebooks_are_present_and_stored_without_outputs() -> None:
-    assert {p.stem for p in NOTEBOOKS} >= {"01_perception", "02_planning", "03_locomotion", "04_recordings"}
+    assert {p.stem for p in NOTEBOOKS} >= {
+        "01_perception",
+        "02_planning",
+        "03_locomotion",
+        "04_recordings",
+    }
     for path in NOTEBOOKS:
         nb = nbformat.read(path, as_version=4)
         assert all(not cell.get("outputs") for cell in nb.cells if cell.cell_type == "code"), (

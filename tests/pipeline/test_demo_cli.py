@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 import yaml
 from typer.testing import CliRunner
 
@@ -127,3 +128,21 @@ def test_default_demo_senses_with_the_simulated_kinect(tmp_path: Path) -> None:
     assert block["matched"] == len(block["truth"]) == 4
     assert block["centre_error_m"]["max"] <= 0.05  # Table 1's obstacles found within 5 cm
     assert block["radius_error_m"]["max"] <= 0.05
+
+
+@pytest.mark.parametrize(
+    ("scenario", "sensor"), [("experiment3", "kinect"), ("experiment4", "vlp16")]
+)
+def test_sensing_demos_walk_by_gait_without_collision(
+    tmp_path: Path, scenario: str, sensor: str
+) -> None:
+    # The moving chair (Kinect) and the three rods (VLP-16), walked by tripod gait steps.
+    out = tmp_path / scenario
+    result = runner.invoke(app, ["demo", "--scenario", scenario, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["perception_mode"] == sensor
+    assert summary["reached"] and not summary["collided"]
+    assert summary["min_clearance_m"] > 0.05
+    if scenario == "experiment4":  # static rods: all three in the final memory
+        assert summary["perception"]["matched"] == len(summary["perception"]["truth"]) == 3

@@ -59,11 +59,13 @@ def test_truth_matches_the_world(tmp_path: Path) -> None:
     out = tmp_path / "walk.bag"
     _simulate(out)
     truth = json.loads(out.with_name("walk.truth.json").read_text())
-    world = build_world(load_scenario("experiment3"))
+    scenario = load_scenario("experiment3")
+    world = build_world(scenario)
+    chair = scenario.obstacles[0]
     for row in truth["frames"]:
         assert row["obstacles"] == world.truth_at(row["t"])
         assert truth["frame"] == "map" and row["circles"][0]["x"] == pytest.approx(
-            1.6 - 0.15 * row["t"]
+            chair.x + chair.vx * row["t"]
         )
 
 
