@@ -77,15 +77,44 @@ def plan_route(
 ) -> NDArray[np.float64] | None:
     """Route from `start` to `goal` (map metres) as an `(N, 2)` polyline, or None if none exists.
 
-    The search area is the box around start and goal, widened by `margin` (or half their
-    distance, if more) on every side: a detour wider than that is not looked for. Only
-    obstacles reaching into the area count, and the grid is coarsened so that the area never
-    has more than `max_cells` cells along a side (a 30 m LiDAR view must not cost seconds).
+    First searched in the box around start and goal, widened by `margin` (or half their
+    distance, if more) on every side; if no route lies in it, in the box around every
+    obstacle too. Only obstacles reaching into the area count, and the grid is coarsened so
+    that an area never has more than `max_cells` cells along a side (a 30 m LiDAR view must
+    not cost seconds).
     """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
     spread = max(margin, 0.5 * float(np.hypot(*(goal[:2] - start[:2]))))
     lo = np.minimum(start[:2], goal[:2]) - spread - body
     hi = np.maximum(start[:2], goal[:2]) + spread + body
+    route = _route_in_area(
+        start, goal, obstacles, offsets, radii, clearance, resolution, max_cells, lo, hi
+    )
+    if route is None and len(obstacles):
+        wide_lo = np.minimum(lo, obstacles[:, :2].min(axis=0) - margin - body)
+        wide_hi = np.maximum(hi, obstacles[:, :2].max(axis=0) + margin + body)
+        if np.any(wide_lo < lo) or np.any(wide_hi > hi):
+            route = _route_in_area(
+                start, goal, obstacles, offsets, radii, clearance, resolution, max_cells,
+                wide_lo, wide_hi,
+            )  # fmt: skip
+    return route
+
+
+def _route_in_area(
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    offsets: NDArray[np.complex128],
+    radii: NDArray[np.float64],
+    clearance: float,
+    resolution: float,
+    max_cells: int,
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+) -> NDArray[np.float64] | None:
+    """The shortest grid route inside the box lo..hi (its edge counts as blocked)."""
+    body = float(np.max(np.abs(offsets)) + np.max(radii))
     resolution = max(resolution, float((hi - lo).max()) / max_cells)
     if len(obstacles):
         reach = obstacles[:, 2] + body + clearance
