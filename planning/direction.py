@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from planning.angles import fold_to_half_plane, heading_to_paper_deg, paper_deg_to_heading
 from planning.config import PlannerConfig
-from planning.geometry import robot_circle_offsets
+from planning.geometry import as_circles, robot_circle_offsets
 
 
 @dataclass(frozen=True)
@@ -138,9 +138,7 @@ def choose_direction(
     dots = units.real * u_t[0] + units.imag * u_t[1]
     scores = direction_term(dots, reach, config.direction_term)
 
-    obstacles = np.asarray(obstacles, dtype=np.float64).reshape(
-        -1, obstacles.shape[-1] if len(obstacles) else 3
-    )
+    obstacles = as_circles(obstacles)
     near = relevant_obstacles(position, obstacles, float(reach.max()), config)
     k = len(candidates)
     if len(near) == 0:

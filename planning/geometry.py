@@ -8,6 +8,12 @@ from numpy.typing import NDArray
 from planning.config import PlannerConfig
 
 
+def as_circles(obstacles: NDArray[np.float64]) -> NDArray[np.float64]:
+    """`(Q, 3+)` float64 obstacle circles x, y, r[, vx, vy]; an empty input becomes `(0, 3)`."""
+    circles = np.asarray(obstacles, dtype=np.float64)
+    return circles.reshape(-1, circles.shape[-1] if circles.size else 3)
+
+
 def robot_circle_offsets(
     config: PlannerConfig, yaw: float
 ) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
@@ -29,9 +35,7 @@ def circle_distance(
     """
     offsets, radii = robot_circle_offsets(config, yaw)
     centres = complex(robot_xy[0], robot_xy[1]) + offsets
-    obs = np.asarray(obstacles, dtype=np.float64).reshape(
-        -1, obstacles.shape[-1] if obstacles.size else 3
-    )
+    obs = as_circles(obstacles)
     obs_c = obs[:, 0] + 1j * obs[:, 1]
     return np.abs(centres[:, None] - obs_c[None, :]) - radii[:, None] - obs[None, :, 2]
 

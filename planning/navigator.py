@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from planning.angles import heading_to_paper_deg
 from planning.config import PlannerConfig
 from planning.direction import Decision, choose_direction, target_direction, walking_capability
-from planning.geometry import min_clearance, robot_circle_offsets
+from planning.geometry import as_circles, min_clearance, robot_circle_offsets
 from planning.route import plan_route, point_along
 
 WALKING = "walking"
@@ -83,9 +83,7 @@ class Navigator:
     ) -> CyclePlan:
         """Decide the next plan cycle from the robot's map position and heading."""
         position = np.asarray(position, dtype=np.float64)
-        obstacles = np.asarray(obstacles, dtype=np.float64).reshape(
-            -1, obstacles.shape[-1] if len(obstacles) else 3
-        )
+        obstacles = as_circles(obstacles)
         dt = self.config.cycle_s / self.config.n_t
         empty = np.zeros((0, 2))
         distance = float(np.hypot(*(self.target - position)))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -10,14 +11,8 @@ from numpy.typing import NDArray
 from planning.angles import heading_to_paper_deg
 from planning.config import PlannerConfig
 from planning.direction import walking_capability
-from planning.geometry import min_clearance
+from planning.geometry import as_circles, min_clearance
 from planning.navigator import BLOCKED, CIRCLING, MAX_CYCLES, REACHED, WALKING, CyclePlan
-
-
-def as_obstacles(obstacles: NDArray[np.float64]) -> NDArray[np.float64]:
-    """`(Q, 3+)` float64 obstacle circles (an empty input becomes `(0, 3)`)."""
-    obstacles = np.asarray(obstacles, dtype=np.float64)
-    return obstacles.reshape(-1, obstacles.shape[-1] if obstacles.size else 3)
 
 
 def blocked_directions(
@@ -60,7 +55,7 @@ def blocked_directions(
 
 
 @dataclass
-class BaselineNavigator:
+class BaselineNavigator(ABC):
     """Cycle-by-cycle navigator; subclasses choose a map heading and a speed fraction.
 
     Shared with the paper's navigator: the walking capability |w(θ)| per plan cycle, n_T
@@ -81,11 +76,11 @@ class BaselineNavigator:
     def __post_init__(self) -> None:
         self.target = np.asarray(self.target, dtype=np.float64)
 
+    @abstractmethod
     def heading(
         self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64]
     ) -> tuple[float, float] | None:
         """Map heading (rad) and speed fraction in (0, 1], or None when nothing is free."""
-        raise NotImplementedError
 
     def step(
         self,
@@ -96,7 +91,7 @@ class BaselineNavigator:
     ) -> CyclePlan:
         """Decide the next plan cycle from the robot's map position and heading."""
         position = np.asarray(position, dtype=np.float64)
-        obstacles = as_obstacles(obstacles)
+        obstacles = as_circles(obstacles)
         cfg = self.config
         dt = cfg.cycle_s / cfg.n_t
         empty = np.zeros((0, 2))
@@ -158,4 +153,4 @@ class BaselineNavigator:
         return np.array(steps, dtype=np.float64).reshape(-1, 2)
 
 
-__all__ = ["BLOCKED", "BaselineNavigator", "as_obstacles", "blocked_directions"]
+__all__ = ["BLOCKED", "BaselineNavigator", "blocked_directions"]
