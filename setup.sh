@@ -1,7 +1,8 @@
 #!/bin/sh
 # octonav set-up and jobs on a fresh Debian 12 machine with Python 3.11:
 #   ./setup.sh demo [options]   install, then run `octonav demo`
-#   ./setup.sh test [pytest options]   install, then run the whole test suite
+#   ./setup.sh test [pytest options]   install (with the peers the tests compare against,
+#                               the `bench` extra), then run the whole test suite
 #   ./setup.sh bench            install with the benchmark peers, then run benchmarks/
 #   ./setup.sh venv             install only
 # It installs the system libraries Open3D needs when they are missing, makes a virtual
@@ -45,10 +46,10 @@ job=${1:-}
 [ $# -gt 0 ] && shift
 case "$job" in
     demo) venv test; exec "$VENV/bin/octonav" demo "$@" ;;
-    test) venv test; exec "$VENV/bin/python" -m pytest "$@" ;;
+    test) venv "test,bench"; exec "$VENV/bin/python" -m pytest "$@" ;;
     bench)
         venv "test,bench"
         for b in benchmarks/*.py; do "$VENV/bin/python" "$b" "$@"; done ;;
-    venv) venv test ;;
+    venv) venv "test,bench" ;;
     *) echo "usage: ./setup.sh demo|test|bench|venv [options]" >&2; exit 2 ;;
 esac

@@ -72,8 +72,10 @@ def test_replay_paces_and_loops(shared_data: Path, catcher: Catcher) -> None:
     assert [data for _, data in got] == [data for _, data in original] * 3
     span = got[-1][0] - got[0][0]
     assert span == pytest.approx(3 * stats.recording_s / 2.0, rel=0.15)
-    gaps = [b[0] - a[0] for a, b in zip(got, got[1:], strict=False)]
-    assert max(gaps) < 0.05  # seamless across the loop boundary
+    # Seamless across each loop boundary: the next pass is sent from memory, not re-read.
+    n = len(original)
+    boundary_gaps = [got[k * n][0] - got[k * n - 1][0] for k in (1, 2)]
+    assert max(boundary_gaps) < 0.05
 
 
 def test_replay_pcap(shared_data: Path, tmp_path: Path, catcher: Catcher) -> None:
