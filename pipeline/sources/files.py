@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import abc
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -46,9 +47,9 @@ class FileSeriesSource(Source):
         """Frames × period."""
         return len(self.files) * self.period
 
+    @abc.abstractmethod
     def read(self, path: Path) -> dict[str, Any]:
         """Frame fields (`points` or `depth`, `intrinsics`) read from one file."""
-        raise NotImplementedError
 
     def items(self) -> Iterator[tuple[float, Loader]]:
         """One loader per file."""
