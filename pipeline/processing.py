@@ -9,6 +9,9 @@ from typing import Any
 
 import numpy as np
 
+from perception.errors import PerceptionError
+from perception.memory import observe, view_of
+from perception.tracking import Tracker
 from pipeline.sources import Frame
 
 
@@ -18,13 +21,14 @@ class FrameResult:
 
     frame: Frame
     detection: Any  # perception.Detection
-    obstacles_map: np.ndarray  # (M, 3) x, y, r in the plan frame
+    obstacles_map: np.ndarray  # (M, 3) x, y, r in the plan frame: this frame's detections
     pose: tuple[float, float, float]  # robot x, y, yaw in the plan frame
     plan: Any = None  # planning.CyclePlan, on plan-cycle frames
     motion: Any = None  # locomotion.CycleMotion, when the cycle walked
     locomotion_error: str = ""
     timing_ms: dict[str, float] = field(default_factory=dict)
     decided_at: float = 0.0  # time.monotonic() when obstacles and plan were known (before the gait)
+    memory: np.ndarray | None = None  # (K, 5) x, y, r, vx, vy: tracked obstacles the planner saw
 
 
 def yaw_of(matrix: np.ndarray) -> float:
@@ -80,6 +84,11 @@ def detection_record(frame: Frame, detection: Any) -> dict[str, Any]:
     }  # fmt: skip
 
 
+def _planned_obstacles(result: FrameResult) -> np.ndarray:
+    """What the planner saw: the memory `(K, 5)` when kept, else this frame's circles."""
+    return result.obstacles_map[:, :3] if result.memory is None else result.memory
+
+
 class Pipeline:
     """One code path for `plan` and `live`: call `process(frame)` per frame, in time order.
 
@@ -93,7 +102,7 @@ class Pipeline:
     def __init__(
         self, robot: Any, perception_config: Any, target: tuple[float, float] | None,
         frame: str = "odom", *, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        max_cycles: int = 100, walk: bool = True,
+        max_cycles: int = 100, walk: bool = True, memory: bool = True,
     ) -> None:  # fmt: skip
         if frame not in ("map", "odom"):
             raise ValueError(f"plan frame must be 'map' or 'odom', not {frame!r}")
@@ -105,6 +114,8 @@ class Pipeline:
         self.model: Any = None
         self.gait: Any = None
         self.next_plan: float | None = None
+        # Tracks give ids and velocities across frames; the memory keeps what left the view.
+        self.tracker = Tracker() if memory else None
         if target is not None:
             from planning import Navigator
 
@@ -121,6 +132,25 @@ class Pipeline:
             return self.start
         return float(frame.pose[0, 3]), float(frame.pose[1, 3]), yaw_of(frame.pose)
 
+    def remember(
+        self, frame: Frame, obstacles: np.ndarray, pose: tuple[float, float, float]
+    ) -> np.ndarray:
+        """This frame's circles folded into the map-frame memory: `(K, 5)` x, y, r, vx, vy."""
+        if self.tracker is None:
+            return np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
+        extrinsic = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
+        intrinsics = frame.intrinsics if frame.depth is not None else None
+        view = view_of(self.config, extrinsic, intrinsics=intrinsics)
+        x, y, yaw = pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        sensor_xy = np.array([x + c * extrinsic[0, 3] - s * extrinsic[1, 3],
+                              y + s * extrinsic[0, 3] + c * extrinsic[1, 3]])  # fmt: skip
+        try:
+            return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
+        except PerceptionError:  # time went back (a looped or re-stamped source): start afresh
+            self.tracker = Tracker(self.tracker.config)
+            return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
+
     def process(self, frame: Frame) -> FrameResult:
         """Perceive, and on plan-cycle frames plan and walk."""
         clock = time.perf_counter
@@ -129,6 +159,7 @@ class Pipeline:
         t1 = clock()
         pose = self.pose_of(frame)
         obstacles = circles_to_frame(detection.circles, pose)
+        remembered = self.remember(frame, obstacles, pose)
         timing = {"perception": (t1 - t0) * 1e3, "transform": (clock() - t1) * 1e3}
         plan = motion = None
         error = ""
@@ -136,7 +167,7 @@ class Pipeline:
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
         if self.navigator is not None and due:
             t2 = clock()
-            plan = self.navigator.step(np.array(pose[:2]), pose[2], obstacles, frame.stamp)
+            plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered, frame.stamp)
             self.next_plan = frame.stamp + self.robot.planner.cycle_s
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3
@@ -153,7 +184,7 @@ class Pipeline:
                 timing["locomotion"] = (clock() - t3) * 1e3
         timing["total"] = (clock() - t0) * 1e3
         return FrameResult(
-            frame, detection, obstacles, pose, plan, motion, error, timing, decided_at
+            frame, detection, obstacles, pose, plan, motion, error, timing, decided_at, remembered
         )
 
     @staticmethod
@@ -174,7 +205,7 @@ class Pipeline:
             "distance_m": plan.distance_m,
             "goal": [float(v) for v in plan.goal],
             "path": [[round(float(x), 4), round(float(y), 4)] for x, y in plan.steps],
-            "obstacles": [[round(float(v), 4) for v in c[:3]] for c in result.obstacles_map],
+            "obstacles": [[round(float(v), 4) for v in c] for c in _planned_obstacles(result)],
             "gait_steps": None if result.motion is None else result.motion.gait_steps,
             "locomotion_error": result.locomotion_error or None,
         }

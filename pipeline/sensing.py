@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from perception import Detection, PerceptionConfig, detect, load_config
+from perception.memory import ViewLimits, observe
 from perception.tracking import Tracker, TrackerConfig
 from pipeline.robot_config import RobotConfig
 from pipeline.scenario import Scenario
@@ -42,17 +43,6 @@ class SensorFrame:
     circles: NDArray[np.float64]  # (M, 3) detected circles in the map frame
 
 
-@dataclass(frozen=True)
-class ViewLimits:
-    """Where a remembered obstacle counts as in view (horizontal, from the sensor; m and deg)."""
-
-    near_edge_m: float  # an obstacle's near edge closer than this is (partly) below the view
-    far_edge_m: float  # its far edge beyond this is (partly) out of range
-    half_fov_deg: float  # 180 = all round
-    sigma_m: float  # σ of a detected centre at the sensor ...
-    sigma_per_m2: float  # ... growing with the square of the distance (m / m²)
-
-
 # Kinect 1 m high, pitched 20° down: the view's lower edge meets 0.1 m high at ~1.0 m ahead, and
 # depth ends at 4 m; VLP-16: all round, its −15° ring meets the ground 4 m out, +15° clears 1.5 m.
 KINECT_VIEW = ViewLimits(
@@ -61,17 +51,6 @@ KINECT_VIEW = ViewLimits(
 VLP16_VIEW = ViewLimits(
     near_edge_m=0.6, far_edge_m=15.0, half_fov_deg=180.0, sigma_m=0.03, sigma_per_m2=0.001
 )
-
-
-def _polar(
-    circles: NDArray[np.float64], sensor_xy: NDArray[np.float64], yaw: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    # Horizontal distance (m), bearing from the heading (deg) and angular half-width (deg).
-    offset = circles[:, :2] - sensor_xy
-    distance = np.hypot(offset[:, 0], offset[:, 1])
-    bearing = (np.degrees(np.arctan2(offset[:, 1], offset[:, 0]) - yaw) + 180.0) % 360.0 - 180.0
-    ratio = np.clip(circles[:, 2] / np.maximum(distance, 1e-9), 0.0, 1.0)
-    return distance, bearing, np.degrees(np.arcsin(ratio))
 
 
 def circles_to_map(
@@ -169,39 +148,7 @@ class Sensing:
             self.on_frame(frame)
         self.frame_count += 1
         sensor_xy = (frame.map_from_base @ self.extrinsic)[:2, 3]
-        distance, bearing, half = _polar(frame.circles, sensor_xy, yaw)
-        # How far each circle reaches out of the reliable view (m, and deg at the side).
-        near = np.maximum(0.0, self.view.near_edge_m - (distance - frame.circles[:, 2]))
-        far = np.maximum(0.0, distance + frame.circles[:, 2] - self.view.far_edge_m)
-        side = np.maximum(0.0, np.abs(bearing) + half - self.view.half_fov_deg)
-        partial = (near > 0.0) | (far > 0.0) | (side > 0.0)
-
-        def visible(circles: NDArray[np.float64]) -> NDArray[np.bool_]:
-            return self._in_view(circles, sensor_xy, yaw, frame.circles)
-
-        sigma = self.view.sigma_m + self.view.sigma_per_m2 * distance**2
-        sigma = sigma + near + far + np.radians(side) * distance  # clipped views count for less
-        return self.tracker.update(
-            frame.circles, frame.t, visible=visible, partial=partial, sigma=sigma
-        )
-
-    def _in_view(
-        self,
-        circles: NDArray[np.float64],
-        sensor_xy: NDArray[np.float64],
-        yaw: float,
-        seen: NDArray[np.float64],
-    ) -> NDArray[np.bool_]:
-        # Whole inside the sensor's reliable view, and not in the shadow of a nearer detection.
-        distance, bearing, half = _polar(circles, sensor_xy, yaw)
-        out = distance - circles[:, 2] >= self.view.near_edge_m
-        out &= distance + circles[:, 2] <= self.view.far_edge_m
-        out &= np.abs(bearing) + half <= self.view.half_fov_deg
-        seen_d, seen_b, seen_half = _polar(seen, sensor_xy, yaw)
-        for d, b, h in zip(seen_d, seen_b, seen_half, strict=True):
-            apart = np.abs((bearing - b + 180.0) % 360.0 - 180.0)
-            out &= ~((distance > d) & (apart < h + half))
-        return out
+        return observe(self.tracker, self.view, frame.circles, sensor_xy, yaw, frame.t)
 
     def report(self, truth: NDArray[np.float64] | None = None) -> dict[str, Any]:
         """summary.json's perception block: final memory vs truth circles (map frame)."""
