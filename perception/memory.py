@@ -53,10 +53,10 @@ def in_view(
     out &= distance + circles[:, 2] <= view.far_edge_m
     out &= np.abs(bearing) + half <= view.half_fov_deg
     seen_d, seen_b, seen_half = polar(seen, sensor_xy, yaw)
-    for d, b, h in zip(seen_d, seen_b, seen_half, strict=True):
-        apart = np.abs((bearing - b + 180.0) % 360.0 - 180.0)
-        out &= ~((distance > d) & (apart < h + half))
-    return out
+    # (K, M): remembered circle k lies behind detection m, within their angular overlap.
+    apart = np.abs((bearing[:, None] - seen_b[None, :] + 180.0) % 360.0 - 180.0)
+    shadowed = (distance[:, None] > seen_d[None, :]) & (apart < seen_half[None, :] + half[:, None])
+    return out & ~shadowed.any(axis=1)
 
 
 def observe(

@@ -102,7 +102,7 @@ class Pipeline:
     def __init__(
         self, robot: Any, perception_config: Any, target: tuple[float, float] | None,
         frame: str = "odom", *, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        max_cycles: int = 100, walk: bool = True, memory: bool = True,
+        max_cycles: int = 100, walk: bool = True, memory: bool = False,
     ) -> None:  # fmt: skip
         if frame not in ("map", "odom"):
             raise ValueError(f"plan frame must be 'map' or 'odom', not {frame!r}")

@@ -23,12 +23,30 @@ def free_space(
     radii: NDArray[np.float64],
     clearance: float,
 ) -> NDArray[np.bool_]:
-    """`(ny, nx)` mask of robot positions keeping `clearance` (eq. 1) from all obstacles."""
-    cells = xs[None, :] + 1j * ys[:, None]
-    free = np.ones(cells.shape, dtype=bool)
+    """`(ny, nx)` mask of robot positions keeping `clearance` (eq. 1) from all obstacles.
+
+    `xs`, `ys` are evenly spaced cell centres. Each robot circle and obstacle blocks a disc of
+    positions; only the cells of the disc's bounding window are visited.
+    """
+    free = np.ones((len(ys), len(xs)), dtype=bool)
+    if len(xs) == 0 or len(ys) == 0:
+        return free
+    step_x = float(xs[1] - xs[0]) if len(xs) > 1 else 1.0
+    step_y = float(ys[1] - ys[0]) if len(ys) > 1 else 1.0
     for offset, radius in zip(offsets, radii, strict=True):
-        for ox, oy, r in obstacles[:, :3]:
-            free &= np.abs(cells + offset - complex(ox, oy)) - radius - r > clearance
+        # The robot at p puts this circle at p + offset: it is blocked within `reach` of o - offset.
+        centres = obstacles[:, 0] - offset.real, obstacles[:, 1] - offset.imag
+        reach = obstacles[:, 2] + radius + clearance
+        for cx, cy, rc in zip(*centres, reach, strict=True):
+            i0 = max(0, int(np.floor((cx - rc - xs[0]) / step_x)))
+            i1 = min(len(xs), int(np.ceil((cx + rc - xs[0]) / step_x)) + 1)
+            j0 = max(0, int(np.floor((cy - rc - ys[0]) / step_y)))
+            j1 = min(len(ys), int(np.ceil((cy + rc - ys[0]) / step_y)) + 1)
+            if i0 >= i1 or j0 >= j1:
+                continue
+            dx = xs[i0:i1] - cx
+            dy = ys[j0:j1] - cy
+            free[j0:j1, i0:i1] &= dy[:, None] ** 2 + dx[None, :] ** 2 > rc * rc
     return free
 
 

@@ -50,6 +50,7 @@ def run_plan(
     input: Path, out: Path, *, target: tuple[float, float] | None, frame: str = "odom",
     robot: str = "octopus3", config: str | None = None, options: dict[str, Any] | None = None,
     bag: bool = True, figures: bool = True, show: bool = True, name: str | None = None,
+    memory: bool = False,
 ) -> dict[str, Any]:  # fmt: skip
     """Process one recording into a results folder under `out`; returns its summary."""
     from pipeline.processing import Pipeline, detection_record
@@ -59,7 +60,7 @@ def run_plan(
     with open_source(input, **(options or {})) as source:
         cfg = load_perception(config, source)
         robot_cfg = load_robot(robot)
-        pipeline = Pipeline(robot_cfg, cfg, target, frame)
+        pipeline = Pipeline(robot_cfg, cfg, target, frame, memory=memory)
         detections: list[dict[str, Any]] = []
         plans: list[dict[str, Any]] = []
         light: list[Any] = []
@@ -229,6 +230,13 @@ def plan(
     depth_scale: float | None = DEPTH_SCALE,
     calibration: Path | None = CALIBRATION,
     no_bag: bool = typer.Option(False, "--no-bag", help="Skip the annotated bag."),
+    memory: bool = typer.Option(
+        False,
+        "--memory/--no-memory",
+        help="Plan on a map-frame memory of tracked obstacles (ids, velocities; kept when they "
+        "leave the view) instead of each frame's circles alone. For narrow sensors such as a "
+        "Kinect; in clutter it costs a few ms per frame.",
+    ),
 ) -> None:
     """Plan over a recording: obstacles.jsonl, plan.jsonl, joints.csv, figures, timing,
     the config used and an annotated bag, in OUT/<timestamp>/ (OUT/latest links it)."""
@@ -241,7 +249,7 @@ def plan(
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
-                          options=options, bag=not no_bag)  # fmt: skip
+                          options=options, bag=not no_bag, memory=memory)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:
         raise fail(exc) from None
     typer.echo(json.dumps({k: v for k, v in report.items() if k != "skipped_frames"}))

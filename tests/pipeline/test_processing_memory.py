@@ -37,7 +37,7 @@ def _frame(t: float, robot_x: float, pole_xy: tuple[float, float] | None) -> Fra
 
 
 def test_memory_keeps_what_left_the_view_and_drops_what_is_gone() -> None:
-    pipeline = Pipeline(load_robot(), load_config("vlp16"), target=None)
+    pipeline = Pipeline(load_robot(), load_config("vlp16"), target=None, memory=True)
     first = pipeline.process(_frame(0.0, 0.0, (5.0, 0.0)))
     assert len(first.obstacles_map) == 1 and first.memory is not None and len(first.memory) == 1
     pole = first.memory[0, :2]
@@ -54,7 +54,29 @@ def test_memory_keeps_what_left_the_view_and_drops_what_is_gone() -> None:
 
 
 def test_without_memory_the_planner_sees_only_this_frame() -> None:
-    pipeline = Pipeline(load_robot(), load_config("vlp16"), target=None, memory=False)
+    pipeline = Pipeline(load_robot(), load_config("vlp16"), target=None)  # the default
     pipeline.process(_frame(0.0, 0.0, (5.0, 0.0)))
     away = pipeline.process(_frame(1.0, -13.0, None))
     assert away.memory is not None and len(away.memory) == 0
+
+
+def test_plan_cli_with_memory_plans_on_tracked_obstacles(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from pipeline.cli import app
+
+    bag = Path(__file__).resolve().parents[2] / "datasets" / "samples" / "experiment1-kinect.bag"
+    result = CliRunner().invoke(
+        app,
+        ["plan", str(bag), "--target", "0", "8", "--frame", "odom", "--topic",
+         "/camera/depth/image_raw", "--config", "kinect-v1", "--memory", "--no-bag",
+         "--out", str(tmp_path)],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    lines = [json.loads(line) for line in (tmp_path / "latest" / "plan.jsonl").open()]
+    assert lines and all(len(o) == 5 for line in lines for o in line["obstacles"])  # x y r vx vy
+    first = np.array(lines[0]["obstacles"])[:, :2]
+    assert np.hypot(*(first - [0.463, 1.338]).T).min() < 0.05  # Table 1's obstacle 1, map frame
