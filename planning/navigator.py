@@ -236,7 +236,11 @@ class Navigator:
                     return self.route, ""
         offsets, radii = robot_circle_offsets(self.config, yaw)
         self._route_key = key
-        for clearance in (self.config.d_min + nav.route_margin_m, self.config.d_min):
+        # With the margin where there is room, else d_min; the wide area only at d_min.
+        for clearance, widen in (
+            (self.config.d_min + nav.route_margin_m, False),
+            (self.config.d_min, True),
+        ):
             self.route = plan_route(
                 position,
                 self.target,
@@ -245,6 +249,7 @@ class Navigator:
                 radii,
                 clearance=clearance,
                 resolution=nav.route_resolution_m,
+                widen=widen,
             )
             if self.route is not None:
                 return self.route, ""

@@ -92,12 +92,13 @@ def plan_route(
     resolution: float,
     margin: float = 2.5,
     max_cells: int = 400,
+    widen: bool = True,
 ) -> NDArray[np.float64] | None:
     """Route from `start` to `goal` (map metres) as an `(N, 2)` polyline, or None if none exists.
 
     First searched in the box around start and goal, widened by `margin` (or half their
-    distance, if more) on every side; if no route lies in it, in the box around every
-    obstacle too. Only obstacles reaching into the area count, and the grid is coarsened so
+    distance, if more) on every side; if no route lies in it and `widen`, in the box around
+    every obstacle too. Only obstacles reaching into the area count, and the grid is coarsened so
     that an area never has more than `max_cells` cells along a side (a 30 m LiDAR view must
     not cost seconds).
     """
@@ -108,7 +109,7 @@ def plan_route(
     route = _route_in_area(
         start, goal, obstacles, offsets, radii, clearance, resolution, max_cells, lo, hi
     )
-    if route is None and len(obstacles):
+    if route is None and widen and len(obstacles):
         wide_lo = np.minimum(lo, obstacles[:, :2].min(axis=0) - margin - body)
         wide_hi = np.maximum(hi, obstacles[:, :2].max(axis=0) + margin + body)
         if np.any(wide_lo < lo) or np.any(wide_hi > hi):
