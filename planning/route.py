@@ -113,8 +113,9 @@ def plan_route(
         wide_lo = np.minimum(lo, obstacles[:, :2].min(axis=0) - margin - body)
         wide_hi = np.maximum(hi, obstacles[:, :2].max(axis=0) + margin + body)
         if np.any(wide_lo < lo) or np.any(wide_hi > hi):
+            # A detour this wide only needs a coarse grid: half the cells along a side.
             route = _route_in_area(
-                start, goal, obstacles, offsets, radii, clearance, resolution, max_cells,
+                start, goal, obstacles, offsets, radii, clearance, resolution, max_cells // 2,
                 wide_lo, wide_hi,
             )  # fmt: skip
     return route
