@@ -3,8 +3,9 @@
 Where the paper's greedy optimiser (§3.2) makes progress, the navigator does exactly what it
 does. Beyond the paper: eq. (4) is a hard constraint (no candidate that breaks d_min is walked;
 none left → `blocked`); when no progress is made for `stuck_cycles` cycles, a route over the
-circle map hands the optimiser sub-goals, with candidates over the full circle; no progress over
-`circling_cycles` → `circling`.
+circle map hands out sub-goals: each cycle walks straight to the farthest route point one cycle
+reaches with d_min kept (the optimiser over the full circle when none is); no progress — along
+the route once routing — over `circling_cycles` → `circling`.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from numpy.typing import NDArray
 
 from planning.angles import heading_to_paper_deg
 from planning.config import PlannerConfig
-from planning.direction import Decision, choose_direction, target_direction, walking_capability
+from planning.direction import Decision, choose_direction, walking_capability
 from planning.geometry import as_circles, min_clearance, robot_circle_offsets
 from planning.route import plan_route, point_along
 
@@ -50,12 +51,8 @@ class CyclePlan:
         """Length walked in this cycle (metres)."""
         if len(self.steps) == 0 or self.decision is None:
             return 0.0
-        return float(len(self.steps) * self.decision.reach_m[self.decision.index] / self.n_t)
-
-    @property
-    def n_t(self) -> int:
-        """Time-steps of a full plan cycle."""
-        return self.full_steps
+        reach = self.decision.reach_m[self.decision.index]  # metres in a full cycle
+        return float(len(self.steps) * reach / self.full_steps)
 
 
 @dataclass
@@ -295,4 +292,13 @@ class Navigator:
         return point_along(route, self.config.navigator.lookahead_m), None
 
 
-__all__ = ["Navigator", "CyclePlan", "TERMINAL", "target_direction"]
+__all__ = [
+    "BLOCKED",
+    "CIRCLING",
+    "MAX_CYCLES",
+    "REACHED",
+    "TERMINAL",
+    "WALKING",
+    "CyclePlan",
+    "Navigator",
+]
