@@ -23,6 +23,7 @@ class ReplayStats:
     """What a replay sent."""
 
     packets: int = 0
+    refused: int = 0  # sends the host refused (nobody listening yet): dropped, as a sensor's are
     loops: int = 0
     seconds: float = 0.0
     recording_s: float = 0.0
@@ -110,6 +111,7 @@ class Sent:
     first: float
     last: float
     origin: float
+    refused: int = 0
 
 
 def send_packets(
@@ -122,7 +124,7 @@ def send_packets(
         raise ReplayError(f"--rate must be > 0, got {rate}")
     stop = stop or threading.Event()
     clock = time.monotonic
-    count, first, last = 0, first_stamp, first_stamp
+    count, refused, first, last = 0, 0, first_stamp, first_stamp
     with sending_socket(endpoint) as sock:
         for stamp, data in packets:
             if origin is None:
@@ -136,10 +138,12 @@ def send_packets(
             try:
                 sock.send(data)
             except ConnectionRefusedError:
-                pass  # nobody listening yet (ICMP port unreachable on a connected socket)
+                # Nobody listening yet (ICMP port unreachable on a connected socket): the
+                # packet is lost, as a sensor's would be; counted, and the pace goes on.
+                refused += 1
             count += 1
             last = stamp
-    return Sent(count, first or 0.0, last or 0.0, clock() if origin is None else origin)
+    return Sent(count, first or 0.0, last or 0.0, clock() if origin is None else origin, refused)
 
 
 def _caching(packets: Packets, cache: list[tuple[float, bytes]]) -> Iterator[tuple[float, bytes]]:
@@ -182,6 +186,7 @@ def replay(
             spacing = (sent.last - sent.first) / max(sent.count - 1, 1)
             stats.recording_s = sent.last - sent.first + spacing
         stats.packets += sent.count
+        stats.refused += sent.refused
         stats.loops += 1
         if not loop or (loops is not None and stats.loops >= loops):
             break

@@ -44,7 +44,7 @@ def replay(
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
-    typer.echo(json.dumps({"packets": stats.packets, "loops": stats.loops,
+    typer.echo(json.dumps({"packets": stats.packets, "refused": stats.refused, "loops": stats.loops,
                            "seconds": round(stats.seconds, 3),
                            "recording_s": round(stats.recording_s, 4)}))  # fmt: skip
 

@@ -147,3 +147,17 @@ def test_bag_packets_pick_the_scan_topic_beside_a_cloud(tmp_path: Path) -> None:
         bag.pointcloud("/velodyne_points", 1.0, cloud, frame_id="velodyne")
     with pytest.raises(ReplayError, match="no velodyne_msgs/VelodyneScan topic to replay"):
         list(recording_packets(tmp_path / "cloud"))
+
+
+def test_sends_nobody_receives_are_counted_not_fatal() -> None:
+    """To a closed port on 127.0.0.1 the host refuses sends: the replay goes on and counts them."""
+    from pipeline.replay import send_packets
+
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind((LOCALHOST, 0))
+    port = probe.getsockname()[1]
+    probe.close()  # nothing listens there now
+    packets = [(k * 0.002, bytes(1206)) for k in range(40)]
+    sent = send_packets(iter(packets), Endpoint(LOCALHOST, port), rate=1.0)
+    assert sent.count == len(packets)
+    assert 0 < sent.refused < len(packets)  # the first send gets through; its ICMP refuses the next
