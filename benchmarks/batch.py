@@ -23,10 +23,10 @@ from rich.table import Table
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from pipeline.bagio import BagWriter  # noqa: E402
-from pipeline.commands.batch import run_batch  # noqa: E402
-from pipeline.commands.plan import run_plan  # noqa: E402
-from pipeline.sources.rosbag import RosbagSource  # noqa: E402
+from octonav.cli.batch import run_batch  # noqa: E402
+from octonav.cli.plan import run_plan  # noqa: E402
+from octonav.sinks.bagio import BagWriter  # noqa: E402
+from octonav.sources.rosbag import RosbagSource  # noqa: E402
 
 REAL_BAG = REPO.parent / "shared" / "data" / "velodyne_vlp16_rosbag2" / "1673400471837873222"
 TARGET = (4.0, 0.0)
@@ -90,7 +90,7 @@ def _warm() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot  # noqa: F401
 
-    import pipeline.commands.plan  # noqa: F401
+    import octonav.cli.plan  # noqa: F401
 
 
 def dask_speedup(bags: list[Path], out: Path) -> dict[str, float]:

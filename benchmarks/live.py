@@ -29,12 +29,12 @@ from rich.table import Table
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from pipeline.live import Endpoint, LiveOptions, LiveRun  # noqa: E402
-from pipeline.live.status import percentiles  # noqa: E402
+from octonav.runs.live import Endpoint, LiveOptions, LiveRun  # noqa: E402
+from octonav.runs.live.status import percentiles  # noqa: E402
 
 RESULTS = REPO / "benchmarks" / "results"
 REAL_BAG = REPO.parent / "shared" / "data" / "velodyne_vlp16_rosbag2" / "1673400471837873222"
-OCTONAV = [sys.executable, "-c", "from pipeline.cli import main; main()"]
+OCTONAV = [sys.executable, "-c", "from octonav.cli import main; main()"]
 TARGET_P99_MS = 30.0
 
 
@@ -47,11 +47,11 @@ def rss_mb() -> float:
 
 def simulated_stream(folder: Path) -> Path:
     """A ROS 2 bag holding one simulated VLP-16 revolution of experiment 1 (looped: 10 Hz)."""
-    from pipeline.bagio import BagWriter
-    from pipeline.recording import record_walk
-    from pipeline.replay import recording_packets
-    from pipeline.robot_config import load_robot
-    from pipeline.scenario import load_scenario
+    from octonav.config import load_robot
+    from octonav.runs.replay import recording_packets
+    from octonav.sim.recording import record_walk
+    from octonav.sim.scenario import load_scenario
+    from octonav.sinks.bagio import BagWriter
 
     walk = folder / "experiment1"
     record_walk(load_scenario("experiment1").model_copy(update={"max_cycles": 1}), load_robot(),

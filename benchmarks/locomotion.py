@@ -25,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from locomotion import RobotModel, forward_kinematics, initial_state, walk_cycle  # noqa: E402
 from locomotion.walk import plan_steps, sample_step  # noqa: E402
+from octonav.config import load_robot  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -41,7 +42,7 @@ def main() -> None:
     args = parser.parse_args()
     number, repeat = (3, 5) if args.quick else (20, 15)
 
-    model = RobotModel.from_yaml()
+    model = RobotModel.from_config(load_robot().locomotion)  # type: ignore[arg-type]
     # A steady stance: walk one cycle forward first, then time a single full-length step.
     state = walk_cycle(model, initial_state(model), 0.0, 0.75).state
     u = np.array([1.0, 0.0])

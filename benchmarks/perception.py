@@ -29,7 +29,8 @@ import numpy as np  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from perception import Intrinsics, detect, load_config  # noqa: E402
+from octonav.config import load_sensor  # noqa: E402
+from perception import Intrinsics, detect  # noqa: E402
 from perception.evaluation import ground_score, read_semantic_labels  # noqa: E402
 from perception.io import read_depth_image, read_intrinsics, read_kitti_bin  # noqa: E402
 
@@ -73,7 +74,7 @@ def kinect_synthetic() -> tuple[np.ndarray, np.ndarray]:
     for x, y, r in ((2.0, 0.3, 0.15), (3.0, -0.6, 0.25), (2.6, 0.9, 0.2)):
         scene.add_cylinder(x, y, r)
     scene.add_box(3.5, 0.2, (0.6, 0.4, 0.5), 10.0)
-    depth, ids = depth_frame(scene, KINECT, load_config("kinect-v1").extrinsic)
+    depth, ids = depth_frame(scene, KINECT, load_sensor("kinect-v1").extrinsic)
     return depth, ids.ravel()
 
 
@@ -118,10 +119,10 @@ def bench_frames(repeats: int) -> list[dict]:
     rows: list[dict] = []
     tum_depth = read_depth_image(SHARED / "tum_rgbd_open3d/TUM_depth.png", depth_scale=5000)
     tum_intr = read_intrinsics(SHARED / "tum_rgbd_open3d/camera_primesense.json")
-    tum_cfg = load_config("kinect-v1").with_updates(
+    tum_cfg = load_sensor("kinect-v1").with_updates(
         mount={"xyz": [0, 0, 1.75], "rpy_deg": [0, 27, 0]}
     )
-    kinect_cfg = load_config("kinect-v1")
+    kinect_cfg = load_sensor("kinect-v1")
     synth_depth, synth_ids = kinect_synthetic()
     for name, depth, intr, cfg, ids in (
         ("Kinect 640×480 (TUM, real)", tum_depth, tum_intr, tum_cfg, None),
@@ -149,7 +150,7 @@ def bench_frames(repeats: int) -> list[dict]:
             )
         rows.append(row3)
     scan, ids = vlp16_scene()
-    cfg = load_config("vlp16")
+    cfg = load_sensor("vlp16")
     result = detect(scan, cfg)
     row = {"input": "VLP-16-like scan (raycast)", "method": "octonav detect", "points": len(scan)}
     row["ms"] = median_ms(lambda: detect(scan, cfg), repeats)
@@ -189,7 +190,7 @@ def bench_semantickitti(repeats: int) -> list[dict]:
         scans.append(
             (scan, read_semantic_labels(folder / f"labels/{frame}.label", count=len(scan)))
         )
-    cfg = load_config("kitti-hdl64")
+    cfg = load_sensor("kitti-hdl64")
     ground_only = cfg.with_updates(obstacles={"min_cluster_cells": 10**9})  # clusters dropped
     patchwork = Patchwork(sensor_height=1.73, min_range=2.7, max_range=80.0)
     methods: dict[str, Callable[[np.ndarray], np.ndarray]] = {

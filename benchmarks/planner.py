@@ -22,10 +22,10 @@ from rich.table import Table
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pipeline.closed_loop import run_closed_loop  # noqa: E402
-from pipeline.random_worlds import random_field  # noqa: E402
-from pipeline.robot_config import load_robot  # noqa: E402
-from pipeline.scenario import load_scenario  # noqa: E402
+from octonav.config import load_robot  # noqa: E402
+from octonav.runs.closed_loop import run_closed_loop  # noqa: E402
+from octonav.sim.random_worlds import random_field  # noqa: E402
+from octonav.sim.scenario import load_scenario  # noqa: E402
 from planning import choose_direction  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"

@@ -14,8 +14,6 @@ from locomotion.gait import GaitTable
 
 Array = NDArray[np.float64]
 
-DEFAULT_ROBOT = Path(__file__).resolve().parent.parent / "datasets" / "robots" / "octopus3.yaml"
-
 
 def _leg_frame(yaw: float) -> Array:
     """base_link <- L rotation: x_L points down, z_L outward along `yaw`, y_L = z_L x x_L."""
@@ -88,7 +86,7 @@ class RobotModel:
         )
 
     @classmethod
-    def from_yaml(cls, path: Path | str = DEFAULT_ROBOT) -> RobotModel:
+    def from_yaml(cls, path: Path | str) -> RobotModel:
         """Read a robot YAML's `locomotion:` section (raises pydantic's ValidationError if bad)."""
         data = yaml.safe_load(Path(path).read_text())
         return cls.from_config(LocomotionConfig.model_validate(data["locomotion"]))

@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -28,7 +30,8 @@ import numpy as np
 from matplotlib.patches import Circle
 
 import perception
-from perception import detect, load_config
+from octonav.config import load_sensor
+from perception import detect
 from perception.io import read_depth_image, read_intrinsics, read_kitti_bin
 
 DATA = Path(perception.__file__).resolve().parents[2] / "shared" / "data"
@@ -63,7 +66,7 @@ def show(result, title, extent_m):  # type: ignore[no-untyped-def]
 folder = DATA / "tum_rgbd_open3d"
 depth = read_depth_image(folder / "TUM_depth.png", depth_scale=5000)
 intrinsics = read_intrinsics(folder / "camera_primesense.json")
-config = load_config("kinect-v1").with_updates(mount={"xyz": [0, 0, 1.75], "rpy_deg": [0, 27, 0]})
+config = load_sensor("kinect-v1").with_updates(mount={"xyz": [0, 0, 1.75], "rpy_deg": [0, 27, 0]})
 kinect = detect(depth, config, intrinsics=intrinsics)
 print(
     kinect.status, f"ground tilt {kinect.ground.tilt_deg:.2f} deg", f"{len(kinect.circles)} circles"
@@ -90,7 +93,7 @@ from perception.evaluation import ground_score, read_semantic_labels  # noqa: E4
 
 folder = DATA / "semantickitti_seq00"
 scan = read_kitti_bin(folder / "velodyne/000000.bin")
-lidar = detect(scan, load_config("kitti-hdl64"))
+lidar = detect(scan, load_sensor("kitti-hdl64"))
 semantic = read_semantic_labels(folder / "labels/000000.label", count=len(scan))
 score = ground_score(lidar.labels == 1, semantic, scan[:, 2], protocol="patchwork++")
 print(f"{len(scan)} points, {len(lidar.circles)} circles, total {lidar.timing_ms['total']:.1f} ms")

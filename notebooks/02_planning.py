@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -23,9 +25,9 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from pipeline.closed_loop import run_closed_loop
-from pipeline.robot_config import load_robot
-from pipeline.scenario import load_scenario
+from octonav.config import load_robot
+from octonav.runs.closed_loop import run_closed_loop
+from octonav.sim.scenario import load_scenario
 from planning import penalty
 
 robot = load_robot()

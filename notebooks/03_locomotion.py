@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -35,8 +37,9 @@ from locomotion import (
     walk_cycle,
 )
 from locomotion.stability import stability_margin, support_polygon
+from octonav.config import load_robot
 
-model = RobotModel.from_yaml()
+model = RobotModel.from_config(load_robot().locomotion)
 delta_s = model.stability_margin_m
 direction = np.radians(30.0)  # base_link: 30 deg left of forward
 motion = walk_cycle(model, initial_state(model), direction, 0.6)

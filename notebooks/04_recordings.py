@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -30,9 +32,9 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 
-import pipeline
+import octonav
 
-REPO = Path(pipeline.__file__).resolve().parents[1]
+REPO = Path(octonav.__file__).resolve().parents[1]
 SAMPLE = REPO / "datasets" / "samples" / "experiment1-kinect.bag"
 TRUTH = SAMPLE.with_name("experiment1-kinect.truth.json")
 OCTONAV = str(Path(sys.executable).with_name("octonav"))

@@ -1,7 +1,6 @@
 """octonav perception: depth images and LiDAR scans → ground plane, obstacle circles, labels."""
 
 from perception.config import (
-    PRESETS,
     CircleConfig,
     DepthConfig,
     GridConfig,
@@ -30,7 +29,6 @@ __all__ = [
     "LABEL_GROUND",
     "LABEL_OBSTACLE",
     "LABEL_OTHER",
-    "PRESETS",
     "CircleConfig",
     "DepthConfig",
     "Detection",

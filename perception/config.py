@@ -1,4 +1,4 @@
-"""Validated perception configuration (pydantic) and the sensor presets in datasets/sensors."""
+"""Validated perception configuration (pydantic), read from a sensor YAML file."""
 
 from __future__ import annotations
 
@@ -10,9 +10,6 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from perception.errors import PerceptionError
-
-SENSORS_DIR = Path(__file__).resolve().parent.parent / "datasets" / "sensors"
-PRESETS = ("kinect-v1", "vlp16", "kitti-hdl64")
 
 # body axes (x forward, y left, z up) <- camera optical axes (x right, y down, z forward)
 BODY_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -187,7 +184,8 @@ class PerceptionConfig(_Frozen):
         return config_from_dict(data, source=f"{self.name} (updated)")
 
 
-def _format(error: ValidationError, source: str) -> str:
+def format_validation_error(error: ValidationError, source: str) -> str:
+    """One line per problem: `file: key.path: message`."""
     lines = []
     for item in error.errors():
         key = ".".join(str(part) for part in item["loc"]) or "<root>"
@@ -200,17 +198,12 @@ def config_from_dict(data: Any, *, source: str = "<dict>") -> PerceptionConfig:
     try:
         return PerceptionConfig.model_validate(data)
     except ValidationError as exc:
-        raise PerceptionError(_format(exc, source)) from None
+        raise PerceptionError(format_validation_error(exc, source)) from None
 
 
-def load_config(name_or_path: str | Path) -> PerceptionConfig:
-    """A preset name (`kinect-v1`, `vlp16`, `kitti-hdl64`) or a YAML file path."""
-    path = Path(name_or_path)
-    if path.suffix not in {".yaml", ".yml"} and not path.exists():
-        path = SENSORS_DIR / f"{name_or_path}.yaml"
-        if not path.is_file():
-            known = ", ".join(sorted(p.stem for p in SENSORS_DIR.glob("*.yaml")))
-            raise PerceptionError(f"unknown sensor preset '{name_or_path}' (known: {known})")
+def load_config(path: str | Path) -> PerceptionConfig:
+    """A sensor YAML file (named presets are resolved by the wiring, `octonav.config`)."""
+    path = Path(path)
     if not path.is_file():
         raise PerceptionError(f"{path}: no such file")
     try:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from locomotion import RobotModel, initial_state, walk_cycle
-from pipeline.joints_output import plot_joints, write_joints_csv
+from octonav.sinks.joints import plot_joints, write_joints_csv
 
 
 def test_csv_and_plot(model: RobotModel, tmp_path: Path) -> None:

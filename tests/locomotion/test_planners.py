@@ -24,9 +24,8 @@ from locomotion import (
     walk_cycle,
 )
 from locomotion.body_planner import step_is_feasible
-from locomotion.model import DEFAULT_ROBOT
 from locomotion.stability import stability_margin, support_polygon
-from pipeline.config import ConfigError, validate
+from octonav.config import ConfigError, preset_path, validate
 
 SETTINGS = settings(
     max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
@@ -121,7 +120,7 @@ def test_model_matches_the_papers_size(model: RobotModel) -> None:
 
 
 def _section() -> dict:
-    return yaml.safe_load(DEFAULT_ROBOT.read_text())["locomotion"]
+    return yaml.safe_load(preset_path("octopus3", "robots").read_text())["locomotion"]
 
 
 def test_config_loads_with_the_pipeline_loader() -> None:

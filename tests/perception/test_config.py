@@ -7,12 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception import PRESETS, PerceptionConfig, PerceptionError, config_from_dict, load_config
+from octonav.config import load_sensor, preset_names
+from perception import PerceptionConfig, PerceptionError, config_from_dict
 
 
-@pytest.mark.parametrize("name", PRESETS)
+@pytest.mark.parametrize("name", preset_names("sensors"))
 def test_presets_load(name: str) -> None:
-    config = load_config(name)
+    config = load_sensor(name)
     assert config.name == name
     matrix = config.extrinsic
     assert np.allclose(matrix[:3, :3] @ matrix[:3, :3].T, np.eye(3))
@@ -21,11 +22,11 @@ def test_presets_load(name: str) -> None:
 def test_kitti_preset_puts_base_link_under_the_sensor() -> None:
     expected = np.eye(4)
     expected[2, 3] = 1.73  # m: sensor above the road, nothing else
-    assert np.allclose(load_config("kitti-hdl64").extrinsic, expected)
+    assert np.allclose(load_sensor("kitti-hdl64").extrinsic, expected)
 
 
 def test_kinect_optical_axis_looks_forward_and_down() -> None:
-    matrix = load_config("kinect-v1").extrinsic
+    matrix = load_sensor("kinect-v1").extrinsic
     forward = matrix[:3, :3] @ np.array([0.0, 0.0, 1.0])  # optical z in base_link
     right = matrix[:3, :3] @ np.array([1.0, 0.0, 0.0])  # optical x
     assert forward[0] > 0.9 and forward[2] == pytest.approx(-np.sin(np.radians(20)))
@@ -51,13 +52,13 @@ def test_impossible_values_name_the_key() -> None:
 def test_yaml_file_and_unknown_preset(tmp_path: Path) -> None:
     path = tmp_path / "mine.yaml"
     path.write_text("name: mine\nmount: {xyz: [0, 0, 0.5]}\n")
-    assert load_config(path).extrinsic[2, 3] == 0.5
+    assert load_sensor(path).extrinsic[2, 3] == 0.5
     with pytest.raises(PerceptionError, match="known: kinect-v1, kitti-hdl64, vlp16"):
-        load_config("hokuyo")
+        load_sensor("hokuyo")
     broken = tmp_path / "broken.yaml"
     broken.write_text("grid: [1, 2\n")
     with pytest.raises(PerceptionError, match="not valid YAML"):
-        load_config(broken)
+        load_sensor(broken)
 
 
 def test_with_updates_validates() -> None:

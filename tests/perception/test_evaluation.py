@@ -10,7 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from perception import PerceptionError, detect, load_config
+from octonav.config import load_sensor
+from perception import PerceptionError, detect
 from perception.evaluation import VEGETATION_Z_M, ground_score, read_semantic_labels
 from perception.io import read_point_cloud
 
@@ -52,7 +53,7 @@ def test_depth_stride_keeps_per_pixel_labels() -> None:
     from tests.perception.test_synthetic import KINECT
 
     scene = Scene(ground_size_m=20.0).add_cylinder(2.2, 0.0, 0.2).add_box(3.0, 0.8, (0.4, 0.4, 0.6))
-    config = load_config("kinect-v1")
+    config = load_sensor("kinect-v1")
     depth, _ = depth_frame(scene, KINECT, config.extrinsic)
     full = detect(depth, config.with_updates(depth={"stride": 1}), intrinsics=KINECT)
     strided = detect(depth, config.with_updates(depth={"stride": 2}), intrinsics=KINECT)
@@ -91,7 +92,7 @@ def test_circles_cover_every_obstacle_point(
             )
         )
     cloud = np.vstack(parts).astype(np.float32)
-    result = detect(cloud, load_config("vlp16"))
+    result = detect(cloud, load_sensor("vlp16"))
     assert result.status == "ok"
     xy = cloud[result.labels == 2, :2].astype(np.float64)
     if len(xy):

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception import Detection, PerceptionConfig, detect, load_config, transform_points
+from octonav.config import load_sensor
+from perception import Detection, PerceptionConfig, detect, transform_points
 from perception.evaluation import ground_score, read_semantic_labels
 from perception.io import (
     depth_from_organized,
@@ -38,7 +39,7 @@ def test_semantickitti_ground_f1(shared_data: Path, frame: str) -> None:
     folder = shared_data / "semantickitti_seq00"
     scan = read_kitti_bin(folder / f"velodyne/{frame}.bin")
     semantic = read_semantic_labels(folder / f"labels/{frame}.label", count=len(scan))
-    result = detect(scan, load_config("kitti-hdl64"))
+    result = detect(scan, load_sensor("kitti-hdl64"))
     assert result.status == "ok" and result.labels.shape == (len(scan),)
     plus = ground_score(result.labels == 1, semantic, scan[:, 2], protocol="patchwork++")
     classic = ground_score(result.labels == 1, semantic, scan[:, 2], protocol="patchwork")
@@ -49,7 +50,7 @@ def test_semantickitti_ground_f1(shared_data: Path, frame: str) -> None:
 
 def result_extrinsic(preset: str) -> np.ndarray:
     """The preset's base_link ← sensor transform."""
-    return load_config(preset).extrinsic
+    return load_sensor(preset).extrinsic
 
 
 def test_kitti_object_pedestrian_circle(shared_data: Path) -> None:
@@ -68,7 +69,7 @@ def test_kitti_object_pedestrian_circle(shared_data: Path) -> None:
     h, _, _, x, y, z = map(float, fields[8:14])
     centre = np.linalg.inv(rect @ velo_to_cam) @ np.array([x, y - h / 2, z, 1.0])
     assert centre[:2] == pytest.approx([8.74, -1.87], abs=0.01)  # README's table
-    result = detect(read_kitti_bin(folder / "velodyne/000000.bin"), load_config("kitti-hdl64"))
+    result = detect(read_kitti_bin(folder / "velodyne/000000.bin"), load_sensor("kitti-hdl64"))
     distance = np.hypot(result.circles[:, 0] - centre[0], result.circles[:, 1] - centre[1])
     assert distance.min() < 0.5
     assert 0.2 < result.circles[np.argmin(distance), 2] < 0.9
@@ -76,7 +77,7 @@ def test_kitti_object_pedestrian_circle(shared_data: Path) -> None:
 
 def _five_people_config() -> PerceptionConfig:
     # The Kinect held level about 1.3 m up (a guess: PCL's floor is 1.27 m below it).
-    return load_config("kinect-v1").with_updates(mount={"xyz": [0, 0, 1.3], "rpy_deg": [0, 0, 0]})
+    return load_sensor("kinect-v1").with_updates(mount={"xyz": [0, 0, 1.3], "rpy_deg": [0, 0, 0]})
 
 
 def test_five_people_floor_and_five_obstacles(shared_data: Path) -> None:
@@ -103,7 +104,7 @@ def test_five_people_floor_and_five_obstacles(shared_data: Path) -> None:
 
 def _floor_objects_config() -> PerceptionConfig:
     # Hand-held, looking down at the carpet from about 0.9 m; objects at 0.7-1.7 m.
-    return load_config("kinect-v1").with_updates(
+    return load_sensor("kinect-v1").with_updates(
         mount={"xyz": [0, 0, 0.9], "rpy_deg": [0, 45, 0]},
         range={"min_m": 0.5, "max_m": 2.0},
         grid={"resolution_m": 0.02, "x_range_m": [0, 2.5], "y_range_m": [-1.5, 1.5]},
@@ -148,7 +149,7 @@ def test_tum_floor_and_chair_legs(shared_data: Path) -> None:
     depth = read_depth_image(folder / "TUM_depth.png", depth_scale=5000)
     intrinsics = read_intrinsics(folder / "camera_primesense.json")
     # Pose unknown upstream: about 1.75 m up, 27° down (what the floor plane says).
-    config = load_config("kinect-v1").with_updates(
+    config = load_sensor("kinect-v1").with_updates(
         mount={"xyz": [0, 0, 1.75], "rpy_deg": [0, 27, 0]}
     )
     result = detect(depth, config, intrinsics=intrinsics)
@@ -165,7 +166,7 @@ def test_tum_floor_and_chair_legs(shared_data: Path) -> None:
 
 def test_vlp16_reference_cloud_runs(shared_data: Path) -> None:
     cloud = read_point_cloud(shared_data / "velodyne_vlp16_rosbag2/1673400472138016708.pcd")
-    config = load_config("vlp16").with_updates(mount={"xyz": [0, 0, 0.7]})
+    config = load_sensor("vlp16").with_updates(mount={"xyz": [0, 0, 0.7]})
     result = detect(cloud, config)
     assert result.status in {"ok", "no_ground"} and result.labels.shape == (len(cloud),)
     # A cluttered room with little floor: obstacles either way, each inside a circle.

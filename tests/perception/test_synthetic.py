@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from perception import Detection, Intrinsics, detect, load_config
+from octonav.config import load_sensor
+from perception import Detection, Intrinsics, detect
 from tests.perception.scenes import Scene, depth_frame, lidar_scan
 
 KINECT = Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
@@ -41,7 +42,7 @@ def lidar_scene() -> LidarScene:
     scene.add_wall((8.0, -5.0), (8.0, 5.0))
     points, ids = lidar_scan(scene, height_m=1.1)
     ids[~_on_grid(points)] = -1
-    return detect(points, load_config("vlp16")), ids, points
+    return detect(points, load_sensor("vlp16")), ids, points
 
 
 def test_lidar_cylinders_found_within_3_cm(
@@ -60,7 +61,7 @@ def test_wall_becomes_a_chain(lidar_scene: LidarScene) -> None:
     on_wall = np.abs(result.circles[:, 0] - 8.0) < 0.4
     chain = result.circles[on_wall]
     assert len(chain) >= 8  # a 10 m wall
-    assert (chain[:, 2] <= load_config("vlp16").circles.max_radius_m + 1e-6).all()
+    assert (chain[:, 2] <= load_sensor("vlp16").circles.max_radius_m + 1e-6).all()
     assert (chain[:, 1] - chain[:, 2]).min() < -4.0 and (chain[:, 1] + chain[:, 2]).max() > 4.0
 
 
@@ -85,14 +86,14 @@ def test_lidar_labels_follow_the_geometry(lidar_scene: LidarScene) -> None:
 
 def test_flat_ground_has_no_obstacle() -> None:
     points, _ = lidar_scan(Scene(), height_m=1.1, noise_m=0.01)
-    result = detect(points, load_config("vlp16"))
+    result = detect(points, load_sensor("vlp16"))
     assert result.status == "ok" and len(result.circles) == 0
     assert (result.labels[_on_grid(points)] == 1).mean() > 0.99
 
 
 def test_fifteen_degree_slope_is_not_an_obstacle() -> None:
     points, _ = lidar_scan(Scene(slope_deg=15.0), height_m=1.1, max_range_m=20.0)
-    result = detect(points, load_config("vlp16"))
+    result = detect(points, load_sensor("vlp16"))
     assert result.status == "ok" and len(result.circles) == 0
     assert result.ground is not None and result.ground.tilt_deg == pytest.approx(15.0, abs=1.0)
     assert (result.labels[_on_grid(points)] == 1).mean() > 0.98
@@ -103,7 +104,7 @@ def kinect_scene() -> tuple[Detection, np.ndarray]:
     scene = Scene(ground_size_m=20.0)
     for x, y, r in KINECT_CYLINDERS:
         scene.add_cylinder(x, y, r)
-    config = load_config("kinect-v1")
+    config = load_sensor("kinect-v1")
     depth, ids = depth_frame(scene, KINECT, config.extrinsic)
     return detect(depth, config, intrinsics=KINECT), ids.ravel()
 

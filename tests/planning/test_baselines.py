@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.robot_config import load_robot
+from octonav.config import load_robot
 from planning import REACHED, WALKING, min_clearance, walking_capability
 from planning.angles import heading_to_paper_deg
 from planning.baselines import BASELINES, FollowTheGap, PotentialField, VfhPlus

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.robot_config import load_robot
+from octonav.config import load_robot
 from planning import (
     base_link_to_paper_deg,
     choose_direction,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.closed_loop import run_closed_loop
-from pipeline.robot_config import load_robot
-from pipeline.scenario import load_scenario
+from octonav.config import load_robot
+from octonav.runs.closed_loop import run_closed_loop
+from octonav.sim.scenario import load_scenario
 
 ROBOT = load_robot()
 

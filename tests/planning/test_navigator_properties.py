@@ -6,10 +6,10 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pipeline.closed_loop import run_closed_loop
-from pipeline.random_worlds import random_field
-from pipeline.robot_config import load_robot
-from pipeline.scenario import Cylinder, Scenario
+from octonav.config import load_robot
+from octonav.runs.closed_loop import run_closed_loop
+from octonav.sim.random_worlds import random_field
+from octonav.sim.scenario import Cylinder, Scenario
 from planning import Navigator, min_clearance
 
 ROBOT = load_robot()

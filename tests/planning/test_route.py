@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.robot_config import load_robot
+from octonav.config import load_robot
 from planning.geometry import robot_circle_offsets
 from planning.route import free_space, plan_route, point_along
 

@@ -1,0 +1,68 @@
+"""`octonav simulate`: walk a scenario with simulated sensors and record a ROS bag + truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from octonav.config import DEFAULT_ROBOT, ConfigError, load_robot
+from octonav.sim.scenario import load_scenario
+
+console = Console()
+
+
+def simulate(
+    scenario: str = typer.Argument(
+        ..., help="Scenario name in datasets/scenarios/ or a YAML path."
+    ),
+    out: Path = typer.Option(..., "--out", "-o", help="`.bag` = ROS1; a folder = ROS 2."),
+    storage: str | None = typer.Option(
+        None, "--storage", help="ROS 2 storage: sqlite3 (default) or mcap."
+    ),
+    perception: str | None = typer.Option(
+        None,
+        "--perception",
+        "-p",
+        help="Sensor the robot navigates by: kinect or vlp16 (default: the scenario's, "
+        "kinect when it is ideal). Both sensors are recorded.",
+    ),  # fmt: skip
+    max_cycles: int | None = typer.Option(
+        None, "--max-cycles", min=1, help="Stop after this many plan cycles (short samples)."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Sensor-noise seed."),
+    robot: str = typer.Option(DEFAULT_ROBOT, "--robot", help="Robot config name or YAML path."),
+) -> None:
+    """Walk SCENARIO in closed loop and record what the robot's drivers would.
+
+    Writes depth Image (16UC1, mm) + CameraInfo, PointCloud2 (x y z intensity ring),
+    VelodyneScan raw VLP-16 packets, /tf odom → base_link and /tf_static base_link → sensors,
+    and `<stem>.truth.json` beside the bag: the obstacles in the map frame at every frame time.
+    """
+    from octonav.sim.recording import RecordingError, is_storage, record_walk
+    from octonav.sim.sensing import is_sensor_mode
+
+    try:
+        robot_cfg = load_robot(robot)
+        scen = load_scenario(scenario)
+        mode = perception or (scen.perception if scen.perception != "ideal" else "kinect")
+        if not is_sensor_mode(mode):
+            raise ConfigError(f"--perception: unknown mode '{mode}' (kinect, vlp16)")
+        if storage is not None and not is_storage(storage):
+            raise ConfigError(f"--storage: unknown storage '{storage}' (sqlite3, mcap)")
+        if max_cycles is not None:
+            scen = scen.model_copy(update={"max_cycles": max_cycles})
+        summary = record_walk(scen, robot_cfg, out, mode=mode, storage=storage, seed=seed)
+    except (ConfigError, RecordingError) as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    console.print(
+        f"recorded {summary.frames} frames ({summary.fmt}) to {summary.bag}; "
+        f"truth in {summary.truth}; walk ended: {summary.status}"
+    )
+
+
+def register(app: typer.Typer) -> None:
+    """Add `simulate` to the CLI."""
+    app.command("simulate")(simulate)

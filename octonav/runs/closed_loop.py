@@ -1,0 +1,144 @@
+"""The closed loop: sense, plan a cycle, walk it, repeat; clearance checked against the truth."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from octonav.config import RobotConfig
+from octonav.sim.scenario import Scenario
+from planning import TERMINAL, CyclePlan, Navigator, min_clearance
+
+
+class Sensing(Protocol):
+    """What the robot perceives: map-frame circles `(M, 5)` from its pose at time t."""
+
+    def __call__(self, x: float, y: float, yaw: float, t: float) -> NDArray[np.float64]: ...
+
+    def report(self, truth: NDArray[np.float64]) -> dict[str, Any]: ...
+
+
+@dataclass(frozen=True)
+class WalkedCycle:
+    """How one plan cycle was walked: positions and times at every time-step (map frame)."""
+
+    positions: NDArray[np.float64]  # (n, 2)
+    times: NDArray[np.float64]  # (n,) s since the start of the walk
+    extras: dict[str, Any] = field(default_factory=dict)  # walker-specific (gait steps, joints...)
+
+
+Walker = Callable[[CyclePlan, float, float, float, float], WalkedCycle]
+
+
+def ideal_walker(plan: CyclePlan, x: float, y: float, yaw: float, t: float) -> WalkedCycle:
+    """Walk the planned time-steps exactly (no legs)."""
+    n = len(plan.steps)
+    return WalkedCycle(plan.steps, t + plan.step_s * np.arange(1, n + 1, dtype=np.float64))
+
+
+@dataclass
+class WalkResult:
+    """A whole walk: per-cycle plans and motion, status and clearance."""
+
+    scenario: str
+    status: str
+    reason: str
+    path: NDArray[np.float64]  # (C + 1, 2): start, then the position after every cycle
+    plans: list[CyclePlan]
+    walked: list[WalkedCycle]
+    min_clearance_m: float
+    decision_ms: list[float]
+    sensing_ms: list[float]
+    walking_ms: list[float]
+    perception: dict[str, Any] | None = None
+    final_plan: CyclePlan | None = None
+
+    @property
+    def reached(self) -> bool:
+        """The target was reached."""
+        return self.status == "reached"
+
+    @property
+    def collided(self) -> bool:
+        """The robot's envelope overlapped a true obstacle at some time-step."""
+        return self.min_clearance_m < 0.0
+
+
+def truth_clearance(
+    positions: NDArray[np.float64],
+    times: NDArray[np.float64],
+    yaw: float,
+    scenario: Scenario,
+    robot: RobotConfig,
+) -> float:
+    """Smallest eq. (1) distance between the robot and the true obstacles over the given samples."""
+    best = float("inf")
+    for p, t in zip(positions, times, strict=True):
+        best = min(best, min_clearance(p, yaw, scenario.circles_at(float(t)), robot.planner))
+    return best
+
+
+def run_closed_loop(
+    scenario: Scenario,
+    robot: RobotConfig,
+    *,
+    sensing: Sensing | None = None,
+    walker: Walker | None = None,
+) -> WalkResult:
+    """Walk `scenario` until the navigator reports a terminal status."""
+    walker = walker or ideal_walker
+    nav = Navigator(
+        robot.planner, np.array(scenario.target, dtype=np.float64), max_cycles=scenario.max_cycles
+    )
+    position = np.array(scenario.start, dtype=np.float64)
+    yaw, t = scenario.yaw, 0.0
+    path = [position.copy()]
+    plans: list[CyclePlan] = []
+    walked: list[WalkedCycle] = []
+    decision_ms: list[float] = []
+    sensing_ms: list[float] = []
+    walking_ms: list[float] = []
+    clearance = truth_clearance(position[None, :], np.array([0.0]), yaw, scenario, robot)
+    while True:
+        tic = time.perf_counter()
+        if sensing is None:
+            seen = scenario.circles_at(t)
+        else:
+            seen = sensing(float(position[0]), float(position[1]), yaw, t)
+        sensing_ms.append((time.perf_counter() - tic) * 1e3)
+        tic = time.perf_counter()
+        plan = nav.step(position, yaw, seen, t)
+        decision_ms.append((time.perf_counter() - tic) * 1e3)
+        if plan.status in TERMINAL:
+            break
+        tic = time.perf_counter()
+        cycle = walker(plan, float(position[0]), float(position[1]), yaw, t)
+        walking_ms.append((time.perf_counter() - tic) * 1e3)
+        clearance = min(
+            clearance, truth_clearance(cycle.positions, cycle.times, yaw, scenario, robot)
+        )
+        plans.append(plan)
+        walked.append(cycle)
+        position = cycle.positions[-1].copy()
+        t = float(cycle.times[-1])
+        path.append(position.copy())
+    report = sensing.report(scenario.circles_at(t)) if sensing is not None else None
+    return WalkResult(
+        scenario=scenario.name,
+        status=plan.status,
+        reason=plan.reason,
+        path=np.array(path),
+        plans=plans,
+        walked=walked,
+        min_clearance_m=clearance,
+        decision_ms=decision_ms,
+        sensing_ms=sensing_ms,
+        walking_ms=walking_ms,
+        perception=report,
+        final_plan=plan,
+    )

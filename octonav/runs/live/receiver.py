@@ -1,0 +1,167 @@
+"""Velodyne datagrams → complete scans: validation, StreamDecoder assembly, a receiver thread."""
+
+from __future__ import annotations
+
+import logging
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import velodyne_decoder as vd
+
+from octonav.runs.live.handoff import LatestSlot
+
+log = logging.getLogger(__name__)
+
+PACKET_BYTES = 1206
+BLOCK_FLAG = b"\xff\xee"
+BLOCK_OFFSETS = tuple(range(0, 1200, 100))
+MAX_DATAGRAM = 65535
+FULL_SWEEP = 35000  # hundredths of a degree: a pending revolution this wide is complete
+IDLE_FLUSH_S = 0.01  # a complete revolution is handed over after this long without packets
+
+
+@dataclass(frozen=True)
+class Scan:
+    """One assembled revolution with the arrival times of its packets (monotonic seconds)."""
+
+    index: int
+    stamp: float  # host wall-clock time (s) the decoder gives the scan
+    points: np.ndarray  # (N, 8) x y z intensity time column ring return_type, sensor frame
+    first_packet: float
+    last_packet: float
+    completed: float
+    packets: int
+
+
+def malformation(data: bytes) -> str | None:
+    """Why `data` is not a Velodyne data packet, or None if it looks like one."""
+    if len(data) != PACKET_BYTES:
+        kind = "truncated" if len(data) < PACKET_BYTES else "oversized"
+        return f"{kind} datagram of {len(data)} bytes (a data packet has {PACKET_BYTES})"
+    for offset in BLOCK_OFFSETS:
+        if data[offset : offset + 2] != BLOCK_FLAG:
+            return f"data block at byte {offset} lacks the 0xFFEE flag"
+    return None
+
+
+class ScanAssembler:
+    """Feeds valid packets to velodyne_decoder's StreamDecoder; counts what it rejects."""
+
+    def __init__(self, config: vd.Config, *, gap_s: float) -> None:
+        self.config = config
+        self.gap_s = gap_s
+        self.decoder = vd.StreamDecoder(config)
+        self.malformed = 0
+        self.packets = 0
+        self.scans = 0
+        self.partials_dropped = 0
+        self.last_reason = ""
+        self._first: float | None = None
+        self._last: float | None = None
+        self._count = 0
+        self._azimuth: int | None = None
+        self._sweep = 0
+
+    def feed(self, data: bytes, wall: float, now: float) -> Scan | None:
+        """Take one datagram received at `wall` (epoch s) / `now` (monotonic s)."""
+        reason = malformation(data)
+        if reason is not None:
+            self._reject(reason)
+            return None
+        if self._last is not None and now - self._last > self.gap_s:
+            self._restart()  # stale half-revolution from before an outage: never mixed in
+        try:
+            result = self.decoder.decode(wall, data)
+        except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
+            self._reject(f"packet does not decode: {exc}")
+            return None
+        self.packets += 1
+        scan = None
+        if result is not None and self._first is not None and self._last is not None:
+            scan = self._scan(*result)
+            self._first, self._count, self._sweep = now, 0, 0
+        azimuth = int.from_bytes(data[2:4], "little")
+        if self._azimuth is not None and self._count:
+            self._sweep += (azimuth - self._azimuth) % 36000
+        self._azimuth = azimuth
+        if self._first is None:
+            self._first = now
+        self._last = now
+        self._count += 1
+        return scan
+
+    def idle(self, now: float) -> Scan | None:
+        """The pending revolution, once packets have paused and it spans a full turn."""
+        if not self._count or self._last is None or now - self._last < IDLE_FLUSH_S:
+            return None
+        if self._sweep < FULL_SWEEP:
+            return None
+        result = self.decoder.finish()
+        scan = None if result is None else self._scan(*result)
+        self._restart()
+        return scan
+
+    def _scan(self, pair: Any, points: Any) -> Scan:
+        assert self._first is not None and self._last is not None
+        self.scans += 1
+        return Scan(
+            index=self.scans - 1, stamp=float(pair.host), points=np.asarray(points, np.float32),
+            first_packet=self._first, last_packet=self._last, completed=time.monotonic(),
+            packets=self._count,
+        )  # fmt: skip
+
+    def _reject(self, reason: str) -> None:
+        self.malformed += 1
+        self.last_reason = reason
+        if self.malformed <= 10 or self.malformed % 1000 == 0:
+            log.warning("malformed datagram #%d: %s", self.malformed, reason)
+
+    def _restart(self) -> None:
+        self.decoder = vd.StreamDecoder(self.config)
+        if self._count and self._sweep < FULL_SWEEP:
+            self.partials_dropped += 1
+        self._first, self._last, self._count = None, None, 0
+        self._azimuth, self._sweep = None, 0
+
+
+class Receiver(threading.Thread):
+    """Reads datagrams from a bound socket, assembles scans, offers each to a `LatestSlot`."""
+
+    def __init__(
+        self, sock: socket.socket, assembler: ScanAssembler, slot: LatestSlot[Scan],
+        stop: threading.Event,
+    ) -> None:  # fmt: skip
+        super().__init__(name="octonav-live-receiver", daemon=True)
+        self.sock = sock
+        self.assembler = assembler
+        self.slot = slot
+        self.stop = stop
+        self.datagrams = 0
+        self.last_complete: float | None = None
+        self.error: BaseException | None = None
+
+    def _offer(self, scan: Scan | None) -> None:
+        if scan is not None:
+            self.last_complete = scan.completed
+            self.slot.put(scan)
+
+    def run(self) -> None:
+        """Receive until `stop` is set (the socket's timeout bounds each wait)."""
+        try:
+            while not self.stop.is_set():
+                try:
+                    data = self.sock.recv(MAX_DATAGRAM)
+                except TimeoutError:
+                    self._offer(self.assembler.idle(time.monotonic()))
+                    continue
+                now, wall = time.monotonic(), time.time()
+                self.datagrams += 1
+                self._offer(self.assembler.feed(data, wall, now))
+        except BaseException as exc:  # handed to the processing thread, which re-raises
+            if not self.stop.is_set():
+                self.error = exc
+                log.error("receiver stopped: %s", exc)

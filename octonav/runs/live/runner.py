@@ -1,0 +1,264 @@
+"""The live loop: socket → scans → the shared `Pipeline` → outputs, with watchdog and status."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from rich.console import Console
+
+from octonav.runs.live.endpoint import Endpoint, bound_port, bound_socket
+from octonav.runs.live.errors import LiveError
+from octonav.runs.live.handoff import LatestSlot
+from octonav.runs.live.motion_commands import command_record, log_command, plan_command
+from octonav.runs.live.outputs import LiveOutputs
+from octonav.runs.live.receiver import IDLE_FLUSH_S, Receiver, Scan, ScanAssembler
+from octonav.runs.live.signals import stop_on_signals
+from octonav.runs.live.status import ScanRate, StatusLine, percentiles
+from octonav.runs.live.watchdog import Watchdog
+from octonav.sources import Frame
+
+log = logging.getLogger("octonav.runs.live")
+
+POLL_S = 0.02  # longest wait for a scan before the watchdog and the status are looked at
+DEFAULT_WATCHDOG_S = 0.3  # three VLP-16 revolutions at 10 Hz
+
+
+class FrameProcessor(Protocol):
+    """What the live loop needs of `octonav.runs.processing.Pipeline`."""
+
+    next_plan: float | None
+
+    def process(self, frame: Frame) -> Any:
+        """Perceive, plan and walk one frame."""
+
+
+@dataclass(frozen=True)
+class LiveOptions:
+    """A live run's set-up (the CLI's options)."""
+
+    endpoint: Endpoint
+    target: tuple[float, float]
+    out: Path
+    duration_s: float | None = None
+    watchdog_s: float = DEFAULT_WATCHDOG_S
+    robot: str = "octopus3"
+    perception: str = "vlp16"
+    frame: str = "odom"
+    calibration: Path | None = None
+    status: bool = True
+
+
+@dataclass
+class LiveSummary:
+    """Counters and latencies of a run; `live_json()` is the `live.json` content."""
+
+    scans_processed: int = 0
+    scans_skipped: int = 0
+    malformed_datagrams: int = 0
+    watchdog_stops: int = 0
+    plans: int = 0
+    latencies_ms: list[float] = field(default_factory=list)  # last packet → plan decided
+    joint_latencies_ms: list[float] = field(default_factory=list)  # ... → gait and joints done
+    scans_assembled: int = 0
+    datagrams: int = 0
+    partial_scans_dropped: int = 0
+    commands: int = 0
+    seconds: float = 0.0
+    stopped_by: str = ""
+
+    def live_json(self) -> dict[str, Any]:
+        """The `live.json` fields."""
+        return {
+            "scans_processed": self.scans_processed, "scans_skipped": self.scans_skipped,
+            "malformed_datagrams": self.malformed_datagrams,
+            "watchdog_stops": self.watchdog_stops, "latency_ms": percentiles(self.latencies_ms),
+            "plans": self.plans,
+        }  # fmt: skip
+
+
+def build_pipeline(options: LiveOptions) -> Any:
+    """The same `Pipeline` that `octonav plan` uses, for the robot and sensor of `options`."""
+    from octonav.config import load_robot, load_sensor
+    from octonav.runs.processing import Pipeline
+
+    robot = load_robot(options.robot)
+    # A live run has no end of recording: it plans until stopped, not for max_cycles cycles.
+    return Pipeline(robot, load_sensor(options.perception), options.target, options.frame,
+                    max_cycles=10**9)  # fmt: skip
+
+
+class LiveRun:
+    """One live run; `run()` blocks until the duration passes or `request_stop` is called."""
+
+    def __init__(
+        self, options: LiveOptions, *, pipeline: FrameProcessor | None = None,
+        console: Console | None = None,
+    ) -> None:  # fmt: skip
+        from octonav.sources.velodyne import decoder_config
+
+        self.options = options
+        self.pipeline = pipeline if pipeline is not None else build_pipeline(options)
+        self.decoder = decoder_config(calibration=options.calibration)
+        self.console = console or Console(stderr=True)
+        self.ready = threading.Event()
+        self.port: int | None = None
+        self.summary = LiveSummary()
+        self.state = "waiting"
+        self._stop = threading.Event()
+        self._stop_reason = ""
+        self._obstacles = 0
+        self._rate = ScanRate()
+
+    def request_stop(self, reason: str = "requested") -> None:
+        """End the run at the next poll (safe from signal handlers and other threads)."""
+        self._stop_reason = self._stop_reason or reason
+        self._stop.set()
+
+    def run(self) -> LiveSummary:
+        """Listen, process and write until stopped; return the summary (also in live.json)."""
+        options = self.options
+        began = time.monotonic()
+        with bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock:
+            self.port = bound_port(sock)
+            slot: LatestSlot[Scan] = LatestSlot()
+            assembler = ScanAssembler(self.decoder, gap_s=options.watchdog_s)
+            receiving = threading.Event()
+            receiver = Receiver(sock, assembler, slot, receiving)
+            with (
+                LiveOutputs(options.out) as outputs,
+                StatusLine(self.console, enabled=options.status) as status,
+                stop_on_signals(self.request_stop),
+            ):
+                receiver.start()
+                self.ready.set()
+                try:
+                    self._loop(slot, receiver, outputs, status, began)
+                finally:
+                    receiving.set()
+                    receiver.join(timeout=2.0)
+                ended = f"run ended ({self._stop_reason})"
+                self._issue(outputs, command_record("stop", source="shutdown", reason=ended))
+                self._finish(slot, assembler, receiver, began)
+                self._refresh_final(status)
+            outputs.write_summary(self.summary.live_json())
+        return self.summary
+
+    def _loop(
+        self, slot: LatestSlot[Scan], receiver: Receiver, outputs: LiveOutputs,
+        status: StatusLine, began: float,
+    ) -> None:  # fmt: skip
+        options = self.options
+        watchdog = Watchdog(options.watchdog_s)
+        end = None if options.duration_s is None else began + options.duration_s
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if end is not None and now >= end:
+                self.request_stop(f"duration {options.duration_s:g} s")
+                break
+            if receiver.error is not None:
+                raise LiveError(f"{options.endpoint.url}: receiver failed: {receiver.error}")
+            waits = [POLL_S] + [t - now for t in (watchdog.deadline(), end) if t is not None]
+            scan = slot.take(timeout=max(0.0, min(waits)))
+            watchdog.saw_scan(receiver.last_complete)
+            if scan is not None:
+                self._handle(scan, slot, watchdog, outputs)
+            event = watchdog.check(time.monotonic())
+            if event is not None:
+                self.state = "stopped"
+                self._issue(outputs, command_record(
+                    "stop", source="watchdog",
+                    reason=f"no complete scan for {event.silence_s:.3f} s "
+                           f"(watchdog {options.watchdog_s:g} s)"))  # fmt: skip
+            self.summary.watchdog_stops = watchdog.stops
+            self.summary.malformed_datagrams = receiver.assembler.malformed
+            self._refresh(status, slot)
+
+    def _handle(
+        self, scan: Scan, slot: LatestSlot[Scan], watchdog: Watchdog, outputs: LiveOutputs
+    ) -> None:
+        from octonav.runs.processing import Pipeline, detection_record
+        from perception import PerceptionError
+
+        if not watchdog.is_fresh(scan.first_packet):
+            slot.count_skipped()  # begun before the watchdog stop: stale, never acted upon
+            return
+        event = watchdog.fresh_scan(scan.completed)
+        if event is not None:
+            self._issue(outputs, command_record(
+                "resume", source="watchdog",
+                reason=f"fresh scan after {event.silence_s:.3f} s stopped"))  # fmt: skip
+            self.pipeline.next_plan = None  # plan on this fresh scan, not on the old schedule
+        frame = Frame(
+            stamp=scan.stamp, source=self.options.endpoint.url, topic="", frame_id="velodyne",
+            points=scan.points, index=scan.index, meta={"packets": scan.packets},
+        )  # fmt: skip
+        try:
+            result = self.pipeline.process(frame)
+        except PerceptionError as exc:  # one unusable scan: reported and counted, not fatal
+            log.warning("scan %d not processed: %s", scan.index, exc)
+            slot.count_skipped()
+            return
+        outputs.obstacles.write(detection_record(frame, result.detection))
+        self._obstacles = len(result.obstacles_map)
+        if result.plan is not None:
+            line = Pipeline.plan_record(result)
+            outputs.plan.write(line)
+            self.summary.plans += 1
+            command = plan_command(line)
+            self.state = "walking" if command["command"] == "walk" else line["status"]
+            self._issue(outputs, command)
+        elif self.state in ("waiting", "stopped"):
+            self.state = "running"
+        done = time.monotonic()
+        self.summary.latencies_ms.append((result.decided_at - scan.last_packet) * 1e3)
+        self.summary.joint_latencies_ms.append((done - scan.last_packet) * 1e3)
+        self.summary.scans_processed += 1
+        self._rate.tick(done)
+
+    def _issue(self, outputs: LiveOutputs, record: dict[str, Any]) -> None:
+        outputs.commands.write(record)
+        self.summary.commands += 1
+        log_command(record)
+
+    def _refresh(self, status: StatusLine, slot: LatestSlot[Scan]) -> None:
+        latencies = self.summary.latencies_ms
+        status.update(
+            url=self.options.endpoint.url, state=self.state,
+            rate=self._rate.rate(time.monotonic()), latency_ms=latencies[-1] if latencies else None,
+            obstacles=self._obstacles, processed=self.summary.scans_processed,
+            skipped=slot.skipped, malformed=self.summary.malformed_datagrams,
+            stops=self.summary.watchdog_stops,
+        )  # fmt: skip
+
+    def _finish(
+        self, slot: LatestSlot[Scan], assembler: ScanAssembler, receiver: Receiver, began: float
+    ) -> None:
+        slot.drop()  # a scan that arrived as the run ended: counted, not processed
+        summary = self.summary
+        summary.scans_skipped = slot.skipped
+        summary.scans_assembled = assembler.scans
+        summary.malformed_datagrams = assembler.malformed
+        summary.partial_scans_dropped = assembler.partials_dropped
+        summary.datagrams = receiver.datagrams
+        summary.seconds = time.monotonic() - began
+        summary.stopped_by = self._stop_reason
+
+    def _refresh_final(self, status: StatusLine) -> None:
+        summary = self.summary
+        status.update(
+            url=self.options.endpoint.url, state="ended",
+            rate=summary.scans_processed / max(summary.seconds, 1e-9),
+            latency_ms=percentiles(summary.latencies_ms)["p50"], obstacles=self._obstacles,
+            processed=summary.scans_processed, skipped=summary.scans_skipped,
+            malformed=summary.malformed_datagrams, stops=summary.watchdog_stops,
+        )  # fmt: skip
+
+
+def run_live(options: LiveOptions, **kwargs: Any) -> LiveSummary:
+    """Run live until the duration passes or SIGINT/SIGTERM; see `LiveRun`."""
+    return LiveRun(options, **kwargs).run()

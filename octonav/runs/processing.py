@@ -1,0 +1,211 @@
+"""The per-frame pipeline: perception → map-frame obstacles → planner → locomotion."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from octonav.sources import Frame
+from perception.errors import PerceptionError
+from perception.memory import observe, view_of
+from perception.tracking import Tracker
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """What one frame produced: obstacles (base_link and map), and a plan cycle when one ran."""
+
+    frame: Frame
+    detection: Any  # perception.Detection
+    obstacles_map: np.ndarray  # (M, 3) x, y, r in the plan frame: this frame's detections
+    pose: tuple[float, float, float]  # robot x, y, yaw in the plan frame
+    plan: Any = None  # planning.CyclePlan, on plan-cycle frames
+    motion: Any = None  # locomotion.CycleMotion, when the cycle walked
+    locomotion_error: str = ""
+    timing_ms: dict[str, float] = field(default_factory=dict)
+    decided_at: float = 0.0  # time.monotonic() when obstacles and plan were known (before the gait)
+    memory: np.ndarray | None = None  # (K, 5) x, y, r, vx, vy: tracked obstacles the planner saw
+
+
+def yaw_of(matrix: np.ndarray) -> float:
+    """Heading (rad) of a 4×4 pose about z."""
+    return math.atan2(matrix[1, 0], matrix[0, 0])
+
+
+def circles_to_frame(circles: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
+    """Circles `(M, 3+)` from base_link into the frame of `pose` (x, y, yaw)."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = np.array(circles, dtype=np.float64).reshape(-1, circles.shape[-1] if circles.size else 3)
+    bx, by = out[:, 0].copy(), out[:, 1].copy()
+    out[:, 0], out[:, 1] = x + c * bx - s * by, y + s * bx + c * by
+    return out
+
+
+def detect_frame(frame: Frame, config: Any) -> Any:
+    """`perception.detect` on a frame: its points (x, y, z, intensity) or depth, its extrinsic."""
+    from perception import detect
+
+    if frame.points is not None:
+        return detect(frame.points[:, :4], config, extrinsic=frame.extrinsic)
+    if frame.depth is None:
+        raise ValueError(f"{frame.source}: {frame.topic}: frame holds neither points nor depth")
+    return detect(frame.depth, config, intrinsics=frame.intrinsics, extrinsic=frame.extrinsic)
+
+
+def detect_record_and_labels(frame: Frame, config: Any) -> tuple[dict[str, Any], np.ndarray]:
+    """The JSON line and per-point labels of one frame."""
+    detection = detect_frame(frame, config)
+    return detection_record(frame, detection), detection.labels
+
+
+def detection_record(frame: Frame, detection: Any) -> dict[str, Any]:
+    """The `octonav detect` JSON line of one frame."""
+    ground = detection.ground
+    return {
+        "stamp": frame.stamp,
+        "source": frame.source,
+        "topic": frame.topic,
+        "frame_id": "base_link",
+        "status": detection.status,
+        "obstacles": [
+            {"x": round(float(x), 4), "y": round(float(y), 4), "r": round(float(r), 4)}
+            for x, y, r in np.asarray(detection.circles)[:, :3]
+        ],
+        "ground": None
+        if ground is None
+        else {"normal": [round(float(v), 6) for v in ground.normal],
+              "offset": round(float(ground.offset), 6)},
+        "timing_ms": {k: round(float(v), 3) for k, v in detection.timing_ms.items()},
+    }  # fmt: skip
+
+
+def _planned_obstacles(result: FrameResult) -> np.ndarray:
+    """What the planner saw: the memory `(K, 5)` when kept, else this frame's circles."""
+    return result.obstacles_map[:, :3] if result.memory is None else result.memory
+
+
+class Pipeline:
+    """One code path for `plan` and `live`: call `process(frame)` per frame, in time order.
+
+    The robot pose comes from the frame (`/tf` or Odometry: `map ← base_link`, else
+    `odom ← base_link`, so map and odom coincide when a recording has only one of them),
+    else it stays at `start` (a sensor that did not move). The planner runs once per plan
+    cycle (`planner.cycle_s` of frame time); each cycle's direction is walked by the tripod
+    gait (`locomotion.walk_cycle`) when the robot config has a locomotion section.
+    """
+
+    def __init__(
+        self, robot: Any, perception_config: Any, target: tuple[float, float] | None,
+        frame: str = "odom", *, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        max_cycles: int = 100, walk: bool = True, memory: bool = False,
+    ) -> None:  # fmt: skip
+        if frame not in ("map", "odom"):
+            raise ValueError(f"plan frame must be 'map' or 'odom', not {frame!r}")
+        self.robot = robot
+        self.config = perception_config
+        self.frame = frame
+        self.start = start
+        self.navigator = None
+        self.model: Any = None
+        self.gait: Any = None
+        self.next_plan: float | None = None
+        # Tracks give ids and velocities across frames; the memory keeps what left the view.
+        self.tracker = Tracker() if memory else None
+        if target is not None:
+            from planning import Navigator
+
+            self.navigator = Navigator(robot.planner, np.asarray(target, float), max_cycles)
+        if target is not None and walk and robot.locomotion:
+            from locomotion import LocomotionConfig, RobotModel, initial_state
+
+            self.model = RobotModel.from_config(LocomotionConfig.model_validate(robot.locomotion))
+            self.gait = initial_state(self.model)
+
+    def pose_of(self, frame: Frame) -> tuple[float, float, float]:
+        """Robot x, y, yaw in the plan frame."""
+        if frame.pose is None:
+            return self.start
+        return float(frame.pose[0, 3]), float(frame.pose[1, 3]), yaw_of(frame.pose)
+
+    def remember(
+        self, frame: Frame, obstacles: np.ndarray, pose: tuple[float, float, float]
+    ) -> np.ndarray:
+        """This frame's circles folded into the map-frame memory: `(K, 5)` x, y, r, vx, vy."""
+        if self.tracker is None:
+            return np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
+        extrinsic = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
+        intrinsics = frame.intrinsics if frame.depth is not None else None
+        view = view_of(self.config, extrinsic, intrinsics=intrinsics)
+        x, y, yaw = pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        sensor_xy = np.array([x + c * extrinsic[0, 3] - s * extrinsic[1, 3],
+                              y + s * extrinsic[0, 3] + c * extrinsic[1, 3]])  # fmt: skip
+        try:
+            return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
+        except PerceptionError:  # time went back (a looped or re-stamped source): start afresh
+            self.tracker = Tracker(self.tracker.config)
+            return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
+
+    def process(self, frame: Frame) -> FrameResult:
+        """Perceive, and on plan-cycle frames plan and walk."""
+        clock = time.perf_counter
+        t0 = clock()
+        detection = detect_frame(frame, self.config)
+        t1 = clock()
+        pose = self.pose_of(frame)
+        obstacles = circles_to_frame(detection.circles, pose)
+        remembered = self.remember(frame, obstacles, pose)
+        timing = {"perception": (t1 - t0) * 1e3, "transform": (clock() - t1) * 1e3}
+        plan = motion = None
+        error = ""
+        decided_at = time.monotonic()
+        due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
+        if self.navigator is not None and due:
+            t2 = clock()
+            plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered, frame.stamp)
+            self.next_plan = frame.stamp + self.robot.planner.cycle_s
+            t3 = clock()
+            timing["planning"] = (t3 - t2) * 1e3
+            decided_at = time.monotonic()
+            if self.model is not None and plan.decision is not None and plan.distance_m > 0:
+                from locomotion import LocomotionError, walk_cycle
+
+                heading = plan.decision.heading - pose[2]
+                try:
+                    motion = walk_cycle(self.model, self.gait, heading, plan.distance_m)
+                    self.gait = motion.state
+                except LocomotionError as exc:
+                    error = str(exc)
+                timing["locomotion"] = (clock() - t3) * 1e3
+        timing["total"] = (clock() - t0) * 1e3
+        return FrameResult(
+            frame, detection, obstacles, pose, plan, motion, error, timing, decided_at, remembered
+        )
+
+    @staticmethod
+    def plan_record(result: FrameResult) -> dict[str, Any]:
+        """The `plan.jsonl` line of a plan-cycle frame."""
+        plan = result.plan
+        decision = plan.decision
+        heading = None if decision is None or decision.index < 0 else decision.heading
+        return {
+            "stamp": result.frame.stamp,
+            "cycle": plan.cycle,
+            "status": plan.status,
+            "mode": plan.mode,
+            "reason": plan.reason,
+            "pose": {"x": result.pose[0], "y": result.pose[1], "yaw": result.pose[2]},
+            "direction_rad": heading,
+            "direction_base_link_rad": None if heading is None else heading - result.pose[2],
+            "distance_m": plan.distance_m,
+            "goal": [float(v) for v in plan.goal],
+            "path": [[round(float(x), 4), round(float(y), 4)] for x, y in plan.steps],
+            "obstacles": [[round(float(v), 4) for v in c] for c in _planned_obstacles(result)],
+            "gait_steps": None if result.motion is None else result.motion.gait_steps,
+            "locomotion_error": result.locomotion_error or None,
+        }

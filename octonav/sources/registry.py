@@ -1,0 +1,79 @@
+"""Guess a recording's format from its path and open the matching source (as KISS-ICP does)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from octonav.sources.base import Source, SourceError
+from octonav.sources.cloudfile import PointCloudFileSource
+from octonav.sources.depthfile import DepthImageSource
+from octonav.sources.kitti import KittiBinSource
+from octonav.sources.pcap import VelodynePcapSource
+from octonav.sources.rosbag import RosbagSource
+
+SOURCES: dict[str, type[Source]] = {
+    cls.name: cls
+    for cls in (RosbagSource, KittiBinSource, PointCloudFileSource, DepthImageSource,
+                VelodynePcapSource)
+}  # fmt: skip
+BAG_OPTIONS = {"velodyne_model", "velodyne_calibration"}
+FILE_OPTIONS = {"period"}
+DEPTH_OPTIONS = {"intrinsics", "depth_scale", "period"}
+
+
+def guess_source(path: Path | str) -> type[Source]:
+    """The source class for `path`: by suffix for files, by content for folders."""
+    path = Path(path)
+    if not path.exists():
+        raise SourceError(f"{path}: no such file or folder")
+    if path.is_dir():
+        if (path / "metadata.yaml").is_file():
+            return RosbagSource
+        suffixes = {p.suffix.lower() for p in path.iterdir() if p.is_file()}
+        for cls in (KittiBinSource, PointCloudFileSource, DepthImageSource, VelodynePcapSource):
+            if suffixes & set(cls.suffixes):
+                return cls
+        raise SourceError(f"{path}: folder holds no recording octonav reads ({known()})")
+    suffix = path.suffix.lower()
+    if path.name == "metadata.yaml" or suffix in {".bag", ".mcap", ".db3"}:
+        return RosbagSource
+    for source in SOURCES.values():
+        if suffix in source.suffixes and source is not RosbagSource:
+            return source
+    raise SourceError(f"{path}: unknown recording format {suffix!r} ({known()})")
+
+
+def known() -> str:
+    """The formats, for error messages."""
+    return (
+        "known: .bag, ROS2 bag folder or metadata.yaml, .mcap, KITTI .bin, .pcd, .ply, "
+        "depth .png/.tif(f), Velodyne .pcap"
+    )
+
+
+def open_source(
+    path: Path | str,
+    *,
+    topic: str | None = None,
+    n_frames: int | None = None,
+    skip: int = 0,
+    start: float | None = None,
+    end: float | None = None,
+    kind: str | None = None,
+    **options: Any,
+) -> Source:
+    """A `Source` for `path` (format guessed unless `kind`); use it as a context manager.
+
+    `options` go to the source that accepts them (`intrinsics`, `depth_scale`, `period`,
+    `velodyne_model`, `velodyne_calibration`); options for other formats are ignored.
+    """
+    if kind is not None and kind not in SOURCES:
+        raise SourceError(f"{path}: unknown source kind {kind!r} (known: {', '.join(SOURCES)})")
+    cls = SOURCES[kind] if kind else guess_source(path)
+    accepted = (
+        BAG_OPTIONS if cls in (RosbagSource, VelodynePcapSource)
+        else DEPTH_OPTIONS if cls is DepthImageSource else FILE_OPTIONS
+    )  # fmt: skip
+    chosen = {k: v for k, v in options.items() if k in accepted and v is not None}
+    return cls(path, topic=topic, n_frames=n_frames, skip=skip, start=start, end=end, **chosen)
