@@ -23,8 +23,8 @@ from rich.table import Table
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from octonav.cli.batch import run_batch  # noqa: E402
-from octonav.cli.plan import run_plan  # noqa: E402
+from octonav.runs.batch import run_batch  # noqa: E402
+from octonav.runs.plan import run_plan  # noqa: E402
 from octonav.sinks.bagio import BagWriter  # noqa: E402
 from octonav.sources.rosbag import RosbagSource  # noqa: E402
 
@@ -90,7 +90,7 @@ def _warm() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot  # noqa: F401
 
-    import octonav.cli.plan  # noqa: F401
+    import octonav.runs.plan  # noqa: F401
 
 
 def dask_speedup(bags: list[Path], out: Path) -> dict[str, float]:

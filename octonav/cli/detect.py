@@ -3,99 +3,38 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.markup import escape
 
+from octonav.cli._options import (
+    CALIBRATION,
+    CONFIG,
+    DEPTH_SCALE,
+    END,
+    EXPECTED,
+    INPUT_HELP,
+    INTRINSICS,
+    N_FRAMES,
+    SKIP,
+    START,
+    TOPIC,
+    fail,
+    source_options,
+)
+from octonav.runs.progress import err, progress
+from octonav.runs.sensor_choice import load_perception
 from octonav.sinks.atomic import atomic_path
-from octonav.sources import Source, SourceError, open_source
-from octonav.sources.depthfile import DepthImageSource
-from octonav.sources.kitti import KittiBinSource
-
-err = Console(stderr=True)
-
-
-class SourceOptions(dict[str, Any]):
-    """The `open_source` keyword options shared by detect, plan and batch."""
-
-
-def source_options(
-    topic: str | None, n_frames: int | None, skip: int, start: float | None, end: float | None,
-    intrinsics: str | None, depth_scale: float | None, calibration: Path | None,
-) -> SourceOptions:  # fmt: skip
-    """Collect the options (`intrinsics` as a file or `'fx fy cx cy'`)."""
-    if intrinsics is not None and not Path(intrinsics).exists():
-        try:
-            intrinsics = tuple(float(v) for v in intrinsics.replace(",", " ").split())  # type: ignore[assignment]
-        except ValueError:
-            raise SourceError(
-                f"--intrinsics {intrinsics!r}: neither a file nor 'fx fy cx cy'"
-            ) from None
-    return SourceOptions(topic=topic, n_frames=n_frames, skip=skip, start=start, end=end,
-                         intrinsics=intrinsics, depth_scale=depth_scale,
-                         velodyne_calibration=calibration)  # fmt: skip
-
-
-def default_preset(source: Source) -> str:
-    """The sensor preset to use when `--config` is not given."""
-    if isinstance(source, DepthImageSource) or getattr(source, "info", None) is not None:
-        return "kinect-v1"
-    return "kitti-hdl64" if isinstance(source, KittiBinSource) else "vlp16"
-
-
-def load_perception(config: str | None, source: Source) -> Any:
-    """The perception config: `--config` (preset or YAML), else the source's default preset."""
-    from octonav.config import load_sensor
-
-    return load_sensor(config or default_preset(source))
-
-
-@contextmanager
-def progress(total: int | None, label: str, *, enabled: bool = True) -> Iterator[Any]:
-    """A rich progress bar on stderr; `advance()` per frame."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
-
-    columns = (BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(
-        "{task.description}", *columns, console=err, transient=True, disable=not enabled
-    ) as bar:
-        task = bar.add_task(label, total=total)
-        yield lambda: bar.advance(task)
+from octonav.sources import SourceError, open_source
 
 
 def labels_name(frame: Any, multi: bool) -> str:
     """`<input stem>.npy`, with the frame index for bags and captures."""
     stem = Path(frame.source).stem or Path(frame.source).name
     return f"{stem}_{frame.index:06d}.npy" if multi else f"{stem}.npy"
-
-
-def fail(exc: Exception) -> typer.Exit:
-    """Print an error (no traceback) and return the exit to raise."""
-    err.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True)
-    return typer.Exit(2)
-
-
-EXPECTED = (SourceError, ValueError, OSError)
-
-
-CONFIG = typer.Option(
-    None, "--config", help="Sensor preset (kinect-v1, vlp16, kitti-hdl64) or YAML."
-)
-TOPIC = typer.Option(None, "--topic", help="Bag topic (default: found by message type).")
-N_FRAMES = typer.Option(None, "--n-frames", min=1, help="At most this many frames.")
-SKIP = typer.Option(0, "--skip", min=0, help="Frames to skip first.")
-START = typer.Option(None, "--start", help="Seconds from the recording's start.")
-END = typer.Option(None, "--end", help="Seconds from the recording's start.")
-INTRINSICS = typer.Option(None, "--intrinsics", help="Depth images: file or 'fx fy cx cy'.")
-DEPTH_SCALE = typer.Option(None, "--depth-scale", help="Depth PNG/TIFF units per metre.")
-CALIBRATION = typer.Option(None, "--calibration", help="Velodyne calibration YAML.")
-INPUT_HELP = "Bag, ROS2 bag folder, .mcap, .bin, .pcd, .ply, depth image, .pcap, or a folder."
 
 
 def detect(

@@ -201,9 +201,9 @@ def planner(
     plots: Path | None = PLOTS,
 ) -> None:
     """Closed-loop runs of the paper's planner and the baselines over obstacle worlds."""
-    from octonav.cli.detect import progress
     from octonav.config import ConfigError, load_robot
     from octonav.evaluation.planner_runs import PLANNERS, evaluate_planners
+    from octonav.runs.progress import progress
     from octonav.sim.planner_worlds import make_worlds
     from octonav.sim.scenario import load_scenario
 

@@ -2,30 +2,21 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from octonav.config import RobotConfig
-from octonav.runs.closed_loop import ideal_walker, truth_clearance
+from octonav.runs.closed_loop import Stepper, run_closed_loop
 from octonav.sim.scenario import Scenario
-from planning import TERMINAL, CyclePlan, Navigator
+from planning import Navigator
 from planning.baselines import BASELINES
 
 DESIGN_SPEED_MPS = 0.3  # Octopus-III's design speed: OT = straight-line length / 0.3 m/s
 PLANNERS = ("paper", *BASELINES)
-
-
-class Stepper(Protocol):
-    """Anything stepped like `planning.Navigator`."""
-
-    def step(
-        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64], t: float
-    ) -> CyclePlan: ...
 
 
 NavigatorFactory = Callable[[Scenario, RobotConfig], Stepper]
@@ -78,36 +69,11 @@ class Run:
 
 
 def run_world(scenario: Scenario, robot: RobotConfig, planner: str, *, kind: str = "") -> Run:
-    """`octonav.runs.closed_loop.run_closed_loop` with ideal perception, for any navigator.
-
-    A cycle with no time-step (a baseline standing still) lasts one plan cycle.
-    """
-    nav = navigator_factory(planner)(scenario, robot)
-    position = np.array(scenario.start, dtype=np.float64)
-    yaw, t = scenario.yaw, 0.0
-    path = [position.copy()]
-    decision_ms = []
-    clearance = truth_clearance(position[None, :], np.array([0.0]), yaw, scenario, robot)
-    while True:
-        seen = scenario.circles_at(t)
-        tic = time.perf_counter()
-        plan = nav.step(position, yaw, seen, t)
-        decision_ms.append((time.perf_counter() - tic) * 1e3)
-        if plan.status in TERMINAL:
-            break
-        if len(plan.steps) == 0:
-            t += robot.planner.cycle_s
-            continue
-        cycle = ideal_walker(plan, float(position[0]), float(position[1]), yaw, t)
-        clearance = min(
-            clearance, truth_clearance(cycle.positions, cycle.times, yaw, scenario, robot)
-        )
-        path.extend(cycle.positions)
-        position = cycle.positions[-1].copy()
-        t = float(cycle.times[-1])
+    """The one closed loop (`run_closed_loop`) with ideal perception, for any navigator."""
+    walk = run_closed_loop(scenario, robot, navigator=navigator_factory(planner)(scenario, robot))
     straight = float(np.hypot(*(np.array(scenario.target) - np.array(scenario.start))))
-    return Run(planner, scenario.name, kind, plan.status, clearance < 0.0, np.array(path), t,
-               clearance, decision_ms, straight)  # fmt: skip
+    return Run(planner, scenario.name, kind, walk.status, walk.collided, walk.walked_path,
+               walk.end_time_s, walk.min_clearance_m, walk.decision_ms, straight)  # fmt: skip
 
 
 def _mean(values: Sequence[float]) -> float | None:

@@ -15,6 +15,14 @@ from octonav.sim.scenario import Scenario
 from planning import TERMINAL, CyclePlan, Navigator, min_clearance
 
 
+class Stepper(Protocol):
+    """Anything stepped like `planning.Navigator` (the paper's navigator or a baseline)."""
+
+    def step(
+        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64], t: float
+    ) -> CyclePlan: ...
+
+
 class Sensing(Protocol):
     """What the robot perceives: map-frame circles `(M, 5)` from its pose at time t."""
 
@@ -57,6 +65,12 @@ class WalkResult:
     walking_ms: list[float]
     perception: dict[str, Any] | None = None
     final_plan: CyclePlan | None = None
+    end_time_s: float = 0.0  # walked time when the navigator stopped
+
+    @property
+    def walked_path(self) -> NDArray[np.float64]:
+        """Every walked time-step, the start first `(n, 2)`."""
+        return np.vstack([self.path[:1], *[cycle.positions for cycle in self.walked]])
 
     @property
     def reached(self) -> bool:
@@ -89,10 +103,15 @@ def run_closed_loop(
     *,
     sensing: Sensing | None = None,
     walker: Walker | None = None,
+    navigator: Stepper | None = None,
 ) -> WalkResult:
-    """Walk `scenario` until the navigator reports a terminal status."""
+    """Walk `scenario` until the navigator reports a terminal status.
+
+    `navigator` defaults to the paper's; a cycle with no time-step (a baseline standing still)
+    lasts one plan cycle.
+    """
     walker = walker or ideal_walker
-    nav = Navigator(
+    nav = navigator or Navigator(
         robot.planner, np.array(scenario.target, dtype=np.float64), max_cycles=scenario.max_cycles
     )
     position = np.array(scenario.start, dtype=np.float64)
@@ -116,6 +135,9 @@ def run_closed_loop(
         decision_ms.append((time.perf_counter() - tic) * 1e3)
         if plan.status in TERMINAL:
             break
+        if len(plan.steps) == 0:
+            t += robot.planner.cycle_s
+            continue
         tic = time.perf_counter()
         cycle = walker(plan, float(position[0]), float(position[1]), yaw, t)
         walking_ms.append((time.perf_counter() - tic) * 1e3)
@@ -141,4 +163,5 @@ def run_closed_loop(
         walking_ms=walking_ms,
         perception=report,
         final_plan=plan,
+        end_time_s=t,
     )

@@ -1,8 +1,9 @@
-"""Figures like the paper's: the trajectory among obstacles (Fig. 18)."""
+"""Figures like the paper's: the trajectory among obstacles (Fig. 18); a recording's path, grids."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -63,4 +64,63 @@ def plot_trajectory(
     ax.legend(loc="lower right", fontsize=8)
     with atomic_path(path_out) as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format=path_out.suffix.lstrip(".") or "png")
+    plt.close(fig)
+
+
+def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None) -> None:
+    """The robot's poses, each plan cycle's predicted path and the last obstacles (Fig. 18)."""
+    from matplotlib.collections import EllipseCollection
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    cycles = [r for r in results if r.plan is not None]
+    seen = np.vstack([np.zeros((0, 3))] + [r.obstacles_map[:, :3] for r in cycles])
+    for circles, alpha in ((seen, 0.15), (results[-1].obstacles_map[:, :3], 0.5)):
+        # what each plan cycle saw, faint; the last frame's, stronger
+        ax.add_collection(
+            EllipseCollection(
+                2 * circles[:, 2],
+                2 * circles[:, 2],
+                0.0,
+                units="xy",
+                offsets=circles[:, :2],
+                offset_transform=ax.transData,
+                facecolors="tab:red",
+                alpha=alpha,
+                linewidths=0,
+            )
+        )
+    if len(seen):
+        ax.update_datalim(np.r_[seen[:, :2] - seen[:, 2:], seen[:, :2] + seen[:, 2:]])
+    poses = np.array([r.pose[:2] for r in results])
+    ax.plot(poses[:, 0], poses[:, 1], "k.-", label="robot")
+    for r in results:
+        if r.plan is not None and len(r.plan.steps):
+            line = np.vstack([r.pose[:2], r.plan.steps])
+            ax.plot(line[:, 0], line[:, 1], "-", color="tab:blue", alpha=0.7)
+    if target is not None:
+        ax.plot(*target, "g*", markersize=14, label="target")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(loc="best")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_grids(path: Path, grids: list[tuple[float, Any]]) -> None:
+    """Height-grid snapshots (mean height per cell) at the first plan cycles, one colour scale."""
+    means = [np.asarray(grid.mean, dtype=float) for _, grid in grids]
+    finite = np.concatenate([m[np.isfinite(m)] for m in means] + [np.zeros(1)])
+    low, high = np.percentile(finite, [1, 99])
+    fig, axes = plt.subplots(1, len(grids), figsize=(3.6 * len(grids) + 1, 3.6), squeeze=False)
+    for ax, (t, grid), mean in zip(axes[0], grids, means, strict=True):
+        extent = (grid.x_min, grid.x_min + mean.shape[0] * grid.resolution,
+                  grid.y_min, grid.y_min + mean.shape[1] * grid.resolution)  # fmt: skip
+        image = ax.imshow(mean.T, origin="lower", extent=extent, cmap="viridis", vmin=low,
+                          vmax=high, interpolation="nearest")  # fmt: skip
+        ax.set_title(f"t = {t:.2f} s", fontsize=9)
+        ax.set_xlabel("x (m, base_link)", fontsize=8)
+    axes[0][0].set_ylabel("y (m)", fontsize=8)
+    fig.colorbar(image, ax=list(axes[0]), label="mean height (m)", shrink=0.8)
+    fig.savefig(path, dpi=80)
     plt.close(fig)

@@ -10,7 +10,7 @@ from dask.distributed import LocalCluster
 from typer.testing import CliRunner
 
 from octonav.cli import app
-from octonav.cli.batch import folder_name
+from octonav.runs.batch import folder_name
 from octonav.sinks.bagio import pose_matrix, write_frames
 from octonav.sources import Frame
 

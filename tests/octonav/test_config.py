@@ -10,7 +10,9 @@ import yaml
 from octonav.config import ConfigError, load_robot
 from octonav.sim.scenario import load_scenario
 
-ROBOT_YAML = Path(__file__).resolve().parents[2] / "octonav" / "presets" / "robots" / "octopus3.yaml"
+ROBOT_YAML = (
+    Path(__file__).resolve().parents[2] / "octonav" / "presets" / "robots" / "octopus3.yaml"
+)
 
 
 def _robot_with(tmp_path: Path, edit) -> Path:  # type: ignore[no-untyped-def]

@@ -1,0 +1,56 @@
+"""Options and error handling shared by the commands that read recordings (detect, plan, batch)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.markup import escape
+
+from octonav.runs.progress import err
+from octonav.sources import SourceError
+
+
+class SourceOptions(dict[str, Any]):
+    """The `open_source` keyword options shared by detect, plan and batch."""
+
+
+def source_options(
+    topic: str | None, n_frames: int | None, skip: int, start: float | None, end: float | None,
+    intrinsics: str | None, depth_scale: float | None, calibration: Path | None,
+) -> SourceOptions:  # fmt: skip
+    """Collect the options (`intrinsics` as a file or `'fx fy cx cy'`)."""
+    if intrinsics is not None and not Path(intrinsics).exists():
+        try:
+            intrinsics = tuple(float(v) for v in intrinsics.replace(",", " ").split())  # type: ignore[assignment]
+        except ValueError:
+            raise SourceError(
+                f"--intrinsics {intrinsics!r}: neither a file nor 'fx fy cx cy'"
+            ) from None
+    return SourceOptions(topic=topic, n_frames=n_frames, skip=skip, start=start, end=end,
+                         intrinsics=intrinsics, depth_scale=depth_scale,
+                         velodyne_calibration=calibration)  # fmt: skip
+
+
+def fail(exc: Exception) -> typer.Exit:
+    """Print an error (no traceback) and return the exit to raise."""
+    err.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True)
+    return typer.Exit(2)
+
+
+EXPECTED = (SourceError, ValueError, OSError)
+
+
+CONFIG = typer.Option(
+    None, "--config", help="Sensor preset (kinect-v1, vlp16, kitti-hdl64) or YAML."
+)
+TOPIC = typer.Option(None, "--topic", help="Bag topic (default: found by message type).")
+N_FRAMES = typer.Option(None, "--n-frames", min=1, help="At most this many frames.")
+SKIP = typer.Option(0, "--skip", min=0, help="Frames to skip first.")
+START = typer.Option(None, "--start", help="Seconds from the recording's start.")
+END = typer.Option(None, "--end", help="Seconds from the recording's start.")
+INTRINSICS = typer.Option(None, "--intrinsics", help="Depth images: file or 'fx fy cx cy'.")
+DEPTH_SCALE = typer.Option(None, "--depth-scale", help="Depth PNG/TIFF units per metre.")
+CALIBRATION = typer.Option(None, "--calibration", help="Velodyne calibration YAML.")
+INPUT_HELP = "Bag, ROS2 bag folder, .mcap, .bin, .pcd, .ply, depth image, .pcap, or a folder."
