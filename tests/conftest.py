@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-SHARED_DATA = REPO.parent / "shared" / "data"
+# OCTONAV_SHARED_DATA points elsewhere (a git worktree's parent holds no shared/ folder).
+SHARED_DATA = Path(os.environ.get("OCTONAV_SHARED_DATA", REPO.parent / "shared" / "data"))
 
 
 @pytest.fixture(scope="session")

@@ -21,13 +21,48 @@ def _random_feet(model: RobotModel, n: int, seed: int) -> np.ndarray:
     return model.feet_in_leg_frames(feet_b)
 
 
+def _naive_lengths(model: RobotModel, feet_l: np.ndarray) -> np.ndarray:
+    """Eq. (19) read literally, one foot at a time: R = R_y(a) R_z(b) from eqs. (20)-(22),
+    S = L_F T F_S = foot + R s_f, p = |S - U|; written here, not taken from the module."""
+    out = np.empty(feet_l.shape)
+    for idx in np.ndindex(feet_l.shape[:-1]):
+        x, y, z = feet_l[idx]
+        p_i = float(np.sqrt(x * x + y * y + z * z))
+        a, b = np.arctan2(-z, x), np.arcsin(y / p_i)
+        r_y = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+        r_z = np.array([[np.cos(b), -np.sin(b), 0], [np.sin(b), np.cos(b), 0], [0, 0, 1]])
+        rot = r_y @ r_z
+        assert np.allclose(p_i * rot[:, 0], feet_l[idx])  # eq. (19)'s translation is the foot
+        out[idx] = [
+            p_i,
+            np.linalg.norm(feet_l[idx] + rot @ model.s2_f - model.u2_l),
+            np.linalg.norm(feet_l[idx] + rot @ model.s3_f - model.u3_l),
+        ]
+    return out
+
+
+def test_ik_matches_the_literal_eq19_on_every_leg(model: RobotModel) -> None:
+    feet_l = _random_feet(model, 40, seed=5)
+    assert np.abs(inverse_kinematics(model, feet_l) - _naive_lengths(model, feet_l)).max() < 1e-12
+    # Hand-computed: a foot straight down its leg frame's x axis (alpha = beta = 0, R = I)
+    # puts S at p_i e_x + s_f, so p_j = |p_i e_x + s2_f - u2| with no trigonometry at all.
+    p_i = 0.5 * (model.strokes[0, 0] + model.strokes[0, 1])
+    lengths = inverse_kinematics(model, np.array([[p_i, 0.0, 0.0]]))[0]
+    axis = np.array([p_i, 0.0, 0.0])
+    expected = [p_i, *(np.linalg.norm(axis + s - u) for s, u in
+                       ((model.s2_f, model.u2_l), (model.s3_f, model.u3_l)))]  # fmt: skip
+    assert np.allclose(lengths, expected, atol=1e-12)
+
+
 def test_ik_then_fk_round_trip_every_leg(model: RobotModel) -> None:
     feet_l = _random_feet(model, 2000, seed=1)
     lengths = inverse_kinematics(model, feet_l)
     check_strokes(model, lengths, np.arange(len(lengths)) * 1e-3)  # all feasible
     back = forward_kinematics(model, lengths)
-    assert np.abs(back - feet_l).max() < 1e-6
-    assert np.abs(back - feet_l).max(axis=(0, 2)).shape == (6,)  # every leg checked
+    per_leg = np.abs(back - feet_l).max(axis=(0, 2))  # worst error of each of the six legs
+    assert per_leg.shape == (6,) and (per_leg < 1e-6).all(), per_leg
+    # Each leg's feet really span its workspace (a round trip of one repeated foot proves little).
+    assert (np.ptp(feet_l, axis=0) > 0.05).all()
 
 
 def test_eq19_transform_reproduces_the_foot(model: RobotModel) -> None:

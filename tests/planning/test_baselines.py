@@ -89,13 +89,27 @@ def test_the_guard_stops_before_d_min() -> None:
     assert min(min_clearance(q, YAW, pillar, CONFIG) for q in unguarded.steps) < 0.0
 
 
-def test_moving_obstacles_are_predicted() -> None:
-    # A pillar crossing the path from the right at 0.3 m/s is seen where it will be.
-    moving = np.array([[1.5, 1.5, 0.3, -0.3, 0.0]])
-    status, _, _ = walk(FollowTheGap(CONFIG, TARGET), moving[:, :3] * [1, 1, 1], 60)
-    assert status == REACHED
-    plan = VfhPlus(CONFIG, TARGET).step(START, YAW, moving, 0.0)
-    assert plan.status == WALKING
+@pytest.mark.parametrize("name", sorted(BASELINES))
+def test_moving_obstacles_are_predicted(name: str) -> None:
+    # A pillar 1.5 m to the right walks into the robot's straight path at 0.3 m/s: at the end of
+    # the 3.75 s cycle it is at x = 0.375 m, where the straight walk (y = 0.75 m) would hit it.
+    # The truth is the pillar's own trajectory, x(t) = x0 + v t, computed here.
+    moving = np.array([[1.5, 0.5, 0.2, -0.3, 0.0]])
+    dt = CONFIG.cycle_s / CONFIG.n_t
+
+    def clearances(steps: np.ndarray) -> np.ndarray:
+        """Eq. (1) from each time-step's position to where the pillar really is then."""
+        at = [moving[:, :3] + [*(moving[0, 3:5] * dt * (k + 1)), 0.0] for k in range(len(steps))]
+        return np.array([min_clearance(q, YAW, o, CONFIG) for q, o in zip(steps, at, strict=True)])
+
+    predicted = BASELINES[name](CONFIG, TARGET).step(START, YAW, moving, 0.0)
+    assert predicted.status == WALKING and len(predicted.steps) > 0
+    assert clearances(predicted.steps).min() > CONFIG.d_min  # never within d_min of the pillar
+    # Without its velocity the same pillar looks static and off the path: the robot walks the
+    # full straight cycle and runs into it. So the first assertion needs the prediction.
+    static = BASELINES[name](CONFIG, TARGET).step(START, YAW, moving[:, :3], 0.0)
+    assert len(static.steps) == CONFIG.n_t and np.allclose(static.steps[-1], [0.0, 0.75])
+    assert clearances(static.steps).min() < 0.0
 
 
 def test_blocked_directions_follow_the_two_circle_envelope() -> None:
