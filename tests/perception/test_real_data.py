@@ -166,8 +166,27 @@ def test_tum_floor_and_chair_legs(shared_data: Path) -> None:
 
 def test_vlp16_reference_cloud_runs(shared_data: Path) -> None:
     cloud = read_point_cloud(shared_data / "velodyne_vlp16_rosbag2/1673400472138016708.pcd")
-    config = load_sensor("vlp16").with_updates(mount={"xyz": [0, 0, 0.7]})
+    # The README: the -15° laser returns nothing, the -13° one 36 points: no floor in view.
+    # Checked on the raw cloud with the test's mount guess (0.7 m up, level): a floor seen by
+    # even one of the 16 lasers would put ~1/16 (6 %) of the returns near z = 0; under 0.5 %
+    # lie within 0.15 m of it, so there is no ground to find, whatever the detector says.
+    config = load_sensor("vlp16").with_updates(
+        mount={"xyz": [0, 0, 0.7]},
+        # Issue 13's plausibility (the floor within 5° and 0.15 m of the mount's floor): the
+        # preset's wider 20° / 0.5 m accept a 15°-tilted plane 0.48 m up in this room.
+        ground={"max_tilt_deg": 5.0, "height_tolerance_m": 0.15},
+    )
+    base = transform_points(cloud, config.extrinsic)
+    assert (base[:, 2] < 0.15).mean() < 0.005
     result = detect(cloud, config)
-    assert result.status in {"ok", "no_ground"} and result.labels.shape == (len(cloud),)
-    # A cluttered room with little floor: obstacles either way, each inside a circle.
-    assert_circles_cover_obstacles(result, transform_points(cloud, config.extrinsic))
+    assert result.status == "no_ground" and result.ground is None
+    assert result.labels.shape == (len(cloud),)
+    # Obstacles are then measured from the mount's floor (z = 0): the obstacle band is a band
+    # of base_link z. Nothing outside it is an obstacle; inside it, only points of cells with
+    # fewer than min_points_per_cell points may be left out (isolated returns).
+    band = config.obstacles
+    z = base[:, 2]
+    inside = (z >= band.min_height_m) & (z <= band.max_height_m)
+    assert not (result.labels[~inside] == 2).any()
+    assert (result.labels[inside] == 2).mean() > 0.95
+    assert_circles_cover_obstacles(result, base)
