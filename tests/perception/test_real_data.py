@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.optimize import least_squares
 
 from octonav.config import load_sensor
 from perception import Detection, PerceptionConfig, detect, transform_points
@@ -148,12 +149,30 @@ def test_tum_floor_and_chair_legs(shared_data: Path) -> None:
     folder = shared_data / "tum_rgbd_open3d"
     depth = read_depth_image(folder / "TUM_depth.png", depth_scale=5000)
     intrinsics = read_intrinsics(folder / "camera_primesense.json")
-    # Pose unknown upstream: about 1.75 m up, 27° down (what the floor plane says).
-    config = load_sensor("kinect-v1").with_updates(
-        mount={"xyz": [0, 0, 1.75], "rpy_deg": [0, 27, 0]}
-    )
+    # Pose unknown upstream. Measured here, not taken from the detector: roll, pitch and height
+    # that put a floor patch picked by eye (bottom left, rows 440-475, columns 240-330, between
+    # the red chair's wheels and the desk leg) at z = 0. The regions scored below are others.
+    def config_of(mount: np.ndarray) -> PerceptionConfig:
+        roll, pitch, height = (float(v) for v in mount)
+        return load_sensor("kinect-v1").with_updates(
+            mount={"xyz": [0, 0, height], "rpy_deg": [roll, pitch, 0]}
+        )
+
+    def patch_z(mount: np.ndarray) -> np.ndarray:
+        base = depth_to_points(depth, intrinsics, extrinsic=config_of(mount).extrinsic)
+        z = base.reshape(480, 640, 3)[440:475, 240:330, 2].ravel()
+        return z[np.isfinite(z)]
+
+    fit = least_squares(patch_z, [0.0, 30.0, 1.5])
+    # The patch is flat to the Kinect's depth noise (sigma ~ 1.5 mm z^2 = 7 mm at its 2.2 m).
+    assert np.sqrt(np.mean(fit.fun**2)) < 0.01
+    config = config_of(fit.x)
     result = detect(depth, config, intrinsics=intrinsics)
-    assert result.status == "ok" and result.ground is not None and result.ground.tilt_deg < 3.0
+    assert result.status == "ok" and result.ground is not None
+    # Issue 13's plausibility: the floor within 5° and 0.15 m of the mount's floor. (Patches
+    # elsewhere in this frame give mounts up to 11° apart: the depth is not calibrated.)
+    assert result.ground.tilt_deg < 5.0
+    assert abs(result.ground.offset / result.ground.normal[2]) < 0.15
     labels = result.labels.reshape(480, 640)
     assert (labels[430:455, 330:420] == 1).mean() > 0.98  # floor between the chairs
     assert (labels[368:378, 436:456] == 2).mean() > 0.85  # the right chair's star base
