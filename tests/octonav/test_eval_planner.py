@@ -7,12 +7,12 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from octonav.cli import app
 from octonav.config import load_robot
 from octonav.evaluation.planner_runs import run_world
-from octonav.runs.closed_loop import run_closed_loop
 from octonav.sim.planner_worlds import make_worlds
 from octonav.sim.scenario import load_scenario
 
@@ -57,14 +57,50 @@ def test_scenario_folder(tmp_path: Path) -> None:
     assert data["planners"]["paper"]["success_rate"] == 1.0
 
 
-def test_runner_walks_the_paper_navigator_as_run_closed_loop_does() -> None:
+def naive_clearance(path: np.ndarray, yaw: float, circles: np.ndarray) -> float:
+    """Eq. (1) by hand: the envelope's two 0.45 m circles at +-0.325 m along the body axis."""
+    best = np.inf
+    for x, y in path:
+        for along in (0.325, -0.325):
+            cx, cy = x + along * np.cos(yaw), y + along * np.sin(yaw)
+            for ox, oy, r in circles[:, :3]:
+                best = min(best, float(np.hypot(cx - ox, cy - oy)) - 0.45 - r)
+    return best
+
+
+def test_run_world_walks_experiment1_as_the_paper_printed_it() -> None:
+    # run_world steps run_closed_loop, so comparing the two proves nothing: the expectation is
+    # the paper's own Table 2 (its 13 plan-cycle ends) within PAPER-FACTS.md's tolerance.
     robot = load_robot()
     scenario = load_scenario("experiment1")
-    ours = run_world(scenario, robot, "paper")
-    theirs = run_closed_loop(scenario, robot)
-    assert ours.status == theirs.status == "reached"
-    assert np.allclose(ours.path[-1], theirs.path[-1])
-    assert ours.min_clearance_m == theirs.min_clearance_m
+    run = run_world(scenario, robot, "paper")
+    assert run.status == "reached" and not run.collided and run.success
+    table2 = np.array(scenario.reference_path)
+    gaps = np.array([np.hypot(*(run.path - p).T).min() for p in table2])
+    assert np.sqrt(np.mean(gaps**2)) <= 0.005 and gaps.max() <= 0.010
+    assert np.allclose(run.path[0], scenario.start) and np.allclose(run.path[-1], table2[-1], atol=0.01)
+    # The figures recomputed by hand from the walked path.
+    assert run.min_clearance_m == pytest.approx(
+        naive_clearance(run.path, scenario.yaw, scenario.circles_at(0.0)), abs=1e-9
+    )
+    dt = robot.planner.cycle_s / robot.planner.n_t
+    assert run.time_s == pytest.approx((len(run.path) - 1) * dt)  # never stood still
+    assert run.length_m == pytest.approx(float(np.sum(np.hypot(*np.diff(run.path, axis=0).T))))
+    # BARN: OT = 8 m / 0.3 m/s = 26.7 s; AT = 47.75 s < 2 OT, so the score is OT / 2 OT = 0.5.
+    assert run.straight_m == 8.0 and run.barn_score == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("planner", ["vfh+", "ftg", "apf"])
+def test_run_world_measures_a_baseline_against_the_true_obstacles(planner: str) -> None:
+    robot = load_robot()
+    scenario = load_scenario("experiment1")
+    run = run_world(scenario, robot, planner)
+    assert np.allclose(run.path[0], scenario.start)
+    naive = naive_clearance(run.path, scenario.yaw, scenario.circles_at(0.0))
+    assert run.min_clearance_m == pytest.approx(naive, abs=1e-9)
+    assert run.collided == (naive < 0.0)
+    if run.status == "reached":
+        assert np.hypot(*(run.path[-1] - scenario.target)) <= robot.planner.target_tolerance_m
 
 
 def test_worlds_are_reproducible_and_start_free() -> None:
