@@ -209,3 +209,63 @@ def test_vlp16_reference_cloud_runs(shared_data: Path) -> None:
     assert not (result.labels[~inside] == 2).any()
     assert (result.labels[inside] == 2).mean() > 0.95
     assert_circles_cover_obstacles(result, base)
+
+
+def _kitti_boxes(folder: Path, stem: str) -> list[tuple[str, np.ndarray, float]]:
+    """KITTI label_2 boxes as (kind, band-point mask, range) for that frame's scan, by hand:
+    points into the rectified camera frame (R0_rect Tr_velo_to_cam), into the box's own axes
+    (rotation_y about the camera's y, location at the bottom centre), then inside l x w and
+    between 0.25 m above the bottom (the preset's min_height_m) and min(h, 2.5 m)."""
+    calib = {}
+    for line in (folder / f"calib/{stem}.txt").read_text().splitlines():
+        if ":" in line:
+            key, values = line.split(":", 1)
+            calib[key] = np.array(values.split(), dtype=float)
+    rect = np.eye(4)
+    rect[:3, :3] = calib["R0_rect"].reshape(3, 3)
+    velo_to_cam = np.eye(4)
+    velo_to_cam[:3, :] = calib["Tr_velo_to_cam"].reshape(3, 4)
+    scan = read_kitti_bin(folder / f"velodyne/{stem}.bin")
+    cam = (rect @ velo_to_cam @ np.column_stack([scan[:, :3], np.ones(len(scan))]).T).T
+    boxes = []
+    for line in (folder / f"label_2/{stem}.txt").read_text().splitlines():
+        fields = line.split()
+        if fields[0] == "DontCare":
+            continue
+        h, w, length, x, y, z, rot = map(float, fields[8:15])
+        d = cam[:, :3] - [x, y, z]
+        along = np.cos(rot) * d[:, 0] - np.sin(rot) * d[:, 2]
+        across = np.sin(rot) * d[:, 0] + np.cos(rot) * d[:, 2]
+        up = -d[:, 1]
+        mask = (np.abs(along) <= length / 2) & (np.abs(across) <= w / 2)
+        mask &= (up > 0.25) & (up <= min(h, 2.5))
+        boxes.append((fields[0], mask, float(np.hypot(x, z))))
+    return boxes
+
+
+@pytest.mark.parametrize("stem", ["000000", "000002"])
+def test_kitti_hdl64_preset_on_frames_it_was_not_tuned_on(shared_data: Path, stem: str) -> None:
+    # kitti-hdl64 was tuned on SemanticKITTI seq 00 scans 000000-000001; these KITTI object
+    # frames come from other drives. Truth: the KITTI set-up (Velodyne 1.73 m above the road)
+    # and the label_2 boxes, read here.
+    folder = shared_data / "kitti_object"
+    scan = read_kitti_bin(folder / f"velodyne/{stem}.bin")
+    result = detect(scan, load_sensor("kitti-hdl64"))
+    assert result.status == "ok" and result.ground is not None
+    # Issue 13's plausibility: the road within 5° and 0.15 m of the mount's floor.
+    assert result.ground.tilt_deg < 5.0
+    assert abs(result.ground.offset / result.ground.normal[2]) < 0.15
+    boxes = _kitti_boxes(folder, stem)
+    assert boxes
+    for kind, mask, distance in boxes:
+        xy = scan[mask, :2]
+        inside = np.zeros(len(xy), dtype=bool)
+        for cx, cy, r in result.circles:
+            inside |= np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) <= r + 1e-6
+        assert mask.sum() >= 20 and inside.any(), kind  # every labelled object is touched
+        if distance <= 20.0:
+            # Issue 14's cover target (>= 95 % of obstacle points inside circles), within the
+            # 20 m the pole evaluation uses; beyond it the 0.5 m cells hold single returns.
+            assert (result.labels[mask] == 2).mean() >= 0.95, kind
+            assert inside.mean() >= 0.95, kind
+    assert_circles_cover_obstacles(result, transform_points(scan, result_extrinsic("kitti-hdl64")))
