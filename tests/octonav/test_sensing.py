@@ -46,6 +46,17 @@ def test_experiment4_weaves_through_rods_with_vlp16() -> None:
     assert xs.max() > 0.3  # it goes round the rods on the line x = 0 instead of through them
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_experiment4_for_other_noise_seeds(seed: int) -> None:
+    # A short sweep of the simulated range noise (the long one: benchmarks/seed_sweep.py).
+    scenario = load_scenario("experiment4")
+    robot = load_robot()
+    sensing = make_sensing(scenario, "vlp16", robot, seed=seed)
+    result = run_closed_loop(scenario, robot, sensing=sensing)
+    assert result.reached and result.min_clearance_m > robot.planner.d_min
+    assert result.perception["matched"] == 3
+
+
 def test_unknown_mode_raises() -> None:
     with pytest.raises(SensingError):
         Sensing(build_world(load_scenario("experiment1")), "sonar")  # type: ignore[arg-type]

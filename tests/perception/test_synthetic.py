@@ -124,3 +124,26 @@ def test_kinect_labels_per_pixel(kinect_scene: tuple[Detection, np.ndarray]) -> 
     assert (result.labels[(ids == 0) & seen] == 1).mean() > 0.99
     assert (result.labels[(ids > 0) & seen] == 2).mean() > 0.95
     assert result.ground is not None and result.ground.tilt_deg < 0.5
+
+
+# A short seed sweep: the sensor noise and the RANSAC draw both change with the seed (the long
+# sweep, 200 seeds, is benchmarks/seed_sweep.py). Seed 0 is the fixtures' scene above.
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+def test_cylinders_found_within_3_cm_for_any_noise_seed(seed: int) -> None:
+    lidar = Scene()
+    for x, y, r in LIDAR_CYLINDERS:
+        lidar.add_cylinder(x, y, r)
+    points, _ = lidar_scan(lidar, height_m=1.1, seed=seed)
+    result = detect(points, load_sensor("vlp16").with_updates(ground={"seed": seed}))
+    kinect = Scene(ground_size_m=20.0)
+    for x, y, r in KINECT_CYLINDERS:
+        kinect.add_cylinder(x, y, r)
+    config = load_sensor("kinect-v1").with_updates(ground={"seed": seed})
+    depth, _ = depth_frame(kinect, KINECT, config.extrinsic, seed=seed)
+    depth_result = detect(depth, config, intrinsics=KINECT)
+    for found, truth in ((result, LIDAR_CYLINDERS), (depth_result, KINECT_CYLINDERS)):
+        assert found.status == "ok" and found.ground is not None and found.ground.tilt_deg < 0.5
+        assert len(found.circles) == len(truth)  # nothing else stands in these scenes
+        for x, y, r in truth:
+            cx, cy, cr = _nearest(found, x, y)
+            assert np.hypot(cx - x, cy - y) < 0.03 and abs(cr - r) < 0.03, (seed, x, y, cx, cy, cr)
