@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from locomotion import RobotModel, UnreachableError, forward_kinematics, inverse_kinematics
-from locomotion.kinematics import check_strokes, leg_angles, leg_rotation
+from locomotion.kinematics import _rotation_derivatives, check_strokes, leg_angles, leg_rotation
 
 
 def _random_feet(model: RobotModel, n: int, seed: int) -> np.ndarray:
@@ -52,6 +54,28 @@ def test_ik_matches_the_literal_eq19_on_every_leg(model: RobotModel) -> None:
     expected = [p_i, *(np.linalg.norm(axis + s - u) for s, u in
                        ((model.s2_f, model.u2_l), (model.s3_f, model.u3_l)))]  # fmt: skip
     assert np.allclose(lengths, expected, atol=1e-12)
+    # The shipped S joints sit in the leg's x-y plane (z = 0), which hides the e3 column of R:
+    # a mechanism with them off that plane must follow eq. (19) as well.
+    skewed = replace(model, s2_f=model.s2_f + [0, 0, 0.04], s3_f=model.s3_f - [0, 0, 0.03])
+    assert np.abs(inverse_kinematics(skewed, feet_l) - _naive_lengths(skewed, feet_l)).max() < 1e-12
+
+
+def test_rotation_derivatives_are_the_derivatives(model: RobotModel) -> None:
+    # Central differences of eq. (19)'s rotation: the Jacobian FK's Newton steps rely on.
+    alpha, beta = np.array([0.3, -1.1, 2.0]), np.array([0.2, -0.4, 0.7])
+    d_a, d_b = _rotation_derivatives(alpha, beta)
+    h = 1e-6
+    num_a = (leg_rotation(alpha + h, beta) - leg_rotation(alpha - h, beta)) / (2 * h)
+    num_b = (leg_rotation(alpha, beta + h) - leg_rotation(alpha, beta - h)) / (2 * h)
+    assert np.abs(d_a - num_a).max() < 1e-8 and np.abs(d_b - num_b).max() < 1e-8
+
+
+def test_fk_newton_converges_quadratically(model: RobotModel) -> None:
+    # With the exact Jacobian, Newton from alpha = beta = 0 is at machine precision within a few
+    # steps over the whole workspace; a wrong Jacobian still converges, but linearly.
+    feet_l = _random_feet(model, 500, seed=6)
+    back = forward_kinematics(model, inverse_kinematics(model, feet_l), iterations=6)
+    assert np.abs(back - feet_l).max() < 1e-9
 
 
 def test_ik_then_fk_round_trip_every_leg(model: RobotModel) -> None:
