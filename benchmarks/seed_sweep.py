@@ -78,7 +78,8 @@ def perception_sweep(seeds: int) -> list[dict]:
                 truth = KINECT_CYLINDERS
             tilt = result.ground.tilt_deg if result.ground is not None else np.inf
             per_seed.append((*errors(result, truth), tilt))
-        centre, radius, count, tilt = (np.array(v, dtype=float) for v in zip(*per_seed, strict=True))
+        columns = zip(*per_seed, strict=True)
+        centre, radius, count, tilt = (np.array(v, dtype=float) for v in columns)
         ok = (centre < TOLERANCE_M) & (radius < TOLERANCE_M) & (count > 0) & (tilt < 0.5)
         rows.append({
             "case": name, "seeds": seeds, "pass_rate": float(ok.mean()),
@@ -121,7 +122,8 @@ def main() -> None:
               "seconds": time.perf_counter() - start}  # fmt: skip
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(report, indent=1) + "\n")
-    table = Table(title=f"seed sweep ({report['seconds']:.0f} s, load {report['load_avg_1min']:.1f})")
+    title = f"seed sweep ({report['seconds']:.0f} s, load {report['load_avg_1min']:.1f})"
+    table = Table(title=title)
     for col in ("case", "seeds", "pass rate", "failing seeds", "worst"):
         table.add_column(col)
     for row in rows:

@@ -78,7 +78,8 @@ def test_run_world_walks_experiment1_as_the_paper_printed_it() -> None:
     table2 = np.array(scenario.reference_path)
     gaps = np.array([np.hypot(*(run.path - p).T).min() for p in table2])
     assert np.sqrt(np.mean(gaps**2)) <= 0.005 and gaps.max() <= 0.010
-    assert np.allclose(run.path[0], scenario.start) and np.allclose(run.path[-1], table2[-1], atol=0.01)
+    assert np.allclose(run.path[0], scenario.start)
+    assert np.allclose(run.path[-1], table2[-1], atol=0.01)
     # The figures recomputed by hand from the walked path.
     assert run.min_clearance_m == pytest.approx(
         naive_clearance(run.path, scenario.yaw, scenario.circles_at(0.0)), abs=1e-9

@@ -149,6 +149,7 @@ def test_tum_floor_and_chair_legs(shared_data: Path) -> None:
     folder = shared_data / "tum_rgbd_open3d"
     depth = read_depth_image(folder / "TUM_depth.png", depth_scale=5000)
     intrinsics = read_intrinsics(folder / "camera_primesense.json")
+
     # Pose unknown upstream. Measured here, not taken from the detector: roll, pitch and height
     # that put a floor patch picked by eye (bottom left, rows 440-475, columns 240-330, between
     # the red chair's wheels and the desk leg) at z = 0. The regions scored below are others.

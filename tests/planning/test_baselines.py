@@ -8,7 +8,7 @@ import pytest
 from octonav.config import load_robot
 from planning import REACHED, WALKING, min_clearance, walking_capability
 from planning.angles import heading_to_paper_deg
-from planning.baselines import BASELINES, FollowTheGap, PotentialField, VfhPlus
+from planning.baselines import BASELINES, PotentialField, VfhPlus
 from planning.baselines.base import blocked_directions
 from planning.baselines.vfh import free_valleys
 

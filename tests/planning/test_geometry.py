@@ -20,9 +20,7 @@ def test_off_axis_envelope_circle_is_rotated_with_the_yaw() -> None:
     d = circle_distance(np.zeros(2), np.pi / 2, obstacle, cfg)
     assert d.shape == (1, 1) and d[0, 0] == pytest.approx(1.0 - 0.3 - 0.1)
     # Facing +x the same circle is at (0, 0.2): hypot(0.8, 0.2) from the obstacle.
-    assert min_clearance(np.zeros(2), 0.0, obstacle, cfg) == pytest.approx(
-        np.hypot(0.8, 0.2) - 0.4
-    )
+    assert min_clearance(np.zeros(2), 0.0, obstacle, cfg) == pytest.approx(np.hypot(0.8, 0.2) - 0.4)
 
 
 def test_as_circles_shapes() -> None:
