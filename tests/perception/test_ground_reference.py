@@ -1,0 +1,67 @@
+"""Ground stage against closed forms: the plane's height, the least-squares refinement, and the
+terrain-following surface on a ramp beside a wall (independent of test_ground.py's RANSAC)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception import GroundConfig
+from perception.config import GridConfig
+from perception.grid import build_grid, cell_index
+from perception.ground import fit_ground_plane, ground_height_map, plane_height
+from perception.results import GroundPlane
+
+
+def test_plane_height_is_the_plane_equation() -> None:
+    # z = 0.5 + 0.1 x - 0.2 y, i.e. n ∝ (-0.1, 0.2, 1), offset = -n·(0, 0, 0.5).
+    n = np.array([-0.1, 0.2, 1.0]) / np.linalg.norm([-0.1, 0.2, 1.0])
+    plane = GroundPlane(n, -0.5 * n[2], 1.0)
+    x, y = np.array([0.0, 3.0, -2.5, 7.0]), np.array([0.0, 1.0, 4.0, -3.3])
+    assert np.allclose(plane_height(plane, x, y), 0.5 + 0.1 * x - 0.2 * y, atol=1e-12)
+
+
+def test_refined_plane_is_the_total_least_squares_fit_of_its_inliers() -> None:
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(-10, 10, (3000, 2))
+    z = 0.05 * xy[:, 0] + rng.normal(0, 0.02, 3000)
+    z[2000:] += rng.uniform(0.3, 2.0, 1000)  # clutter above a third of the cells
+    points = np.column_stack([xy, z])
+    config = GroundConfig(distance_threshold_m=0.06, refine_iterations=5, expected_height_m=None)
+    plane = fit_ground_plane(points, config)
+    assert plane is not None
+    inliers = points[np.abs(points @ plane.normal + plane.offset) < config.distance_threshold_m]
+    centre = inliers.mean(axis=0)
+    normal = np.linalg.svd(inliers - centre)[2][2]
+    normal *= np.sign(normal[2])
+    assert np.degrees(np.arccos(min(1.0, normal @ plane.normal))) < 1e-3
+    assert plane.offset == pytest.approx(-normal @ centre, abs=1e-6)
+    assert plane.inlier_fraction == pytest.approx(len(inliers) / len(points))
+
+
+def test_terrain_follows_a_ramp_but_not_a_wall() -> None:
+    # Floor z = 0 for x < 2 m, then a 10° ramp; a 2 m wall block at y = -3 whose cells hold
+    # points from 0.3 m up only (its far slice: the lowest point is not the floor).
+    grid_cfg = GridConfig(resolution_m=0.25, x_range_m=(0.0, 6.0), y_range_m=(-4.0, 4.0))
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(0.0, 6.0, 40_000), rng.uniform(-2.5, 4.0, 40_000)
+    z = np.where(x > 2.0, np.tan(np.radians(10.0)) * (x - 2.0), 0.0) + rng.normal(0, 0.005, x.size)
+    wx, wy = rng.uniform(0.0, 1.5, 4000), rng.uniform(-3.5, -3.0, 4000)
+    wz = rng.uniform(0.3, 2.0, 4000)
+    xs, ys = np.concatenate([x, wx]), np.concatenate([y, wy])
+    zs = np.concatenate([z, wz]).astype(np.float32)
+    grid = build_grid(
+        zs, cell_index(xs.astype(np.float32), ys.astype(np.float32), grid_cfg), grid_cfg
+    )
+    flat = GroundPlane(np.array([0.0, 0.0, 1.0]), 0.0, 1.0)
+    config = GroundConfig(distance_threshold_m=0.05, local_window_m=1.0, max_slope_deg=15.0)
+    surface = ground_height_map(grid, flat, config)
+    cx, cy = grid.cell_centres()
+    ramp = (cx > 3.5) & (cx < 5.5) & (cy > -2.0)
+    expected = np.tan(np.radians(10.0)) * (cx[ramp] - 2.0)
+    assert np.abs(surface[ramp] - expected).max() < 0.05  # follows the ramp within 5 cm
+    wall = (cx < 1.5) & (cy < -3.0)
+    assert np.abs(surface[wall]).max() < 0.05  # the wall's lowest points do not lift it
+    # Without terrain following the same grid keeps the plane everywhere.
+    plane_only = ground_height_map(grid, flat, config.model_copy(update={"local_window_m": 0.0}))
+    assert np.allclose(plane_only, 0.0)
