@@ -65,3 +65,22 @@ def test_terrain_follows_a_ramp_but_not_a_wall() -> None:
     # Without terrain following the same grid keeps the plane everywhere.
     plane_only = ground_height_map(grid, flat, config.model_copy(update={"local_window_m": 0.0}))
     assert np.allclose(plane_only, 0.0)
+
+
+def test_ransac_hypothesis_through_three_floor_points_is_the_floor() -> None:
+    # Noise-free: any three floor points span the floor exactly, so without refinement the best
+    # hypothesis is z = 0.1 x + 0.2 to rounding. 10 % of the cells are clutter 0.3-2 m above
+    # it, so 6 hypotheses hold an all-floor triple with probability 1 - (1 - 0.9^3)^6 > 0.999.
+    rng = np.random.default_rng(5)
+    xy = rng.uniform(-8, 8, (2000, 2))
+    z = 0.1 * xy[:, 0] + 0.2
+    z[1800:] += rng.uniform(0.3, 2.0, 200)
+    config = GroundConfig(
+        distance_threshold_m=0.01, refine_iterations=0, expected_height_m=0.2, hypotheses=6
+    )
+    plane = fit_ground_plane(np.column_stack([xy, z]), config)
+    assert plane is not None
+    expected = np.array([-0.1, 0.0, 1.0]) / np.hypot(0.1, 1.0)
+    assert np.abs(plane.normal - expected).max() < 1e-9
+    assert plane_height(plane, np.array([3.0]), np.array([-2.0]))[0] == pytest.approx(0.5)
+    assert plane.inlier_fraction == pytest.approx(0.9)
