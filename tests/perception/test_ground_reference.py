@@ -84,3 +84,21 @@ def test_ransac_hypothesis_through_three_floor_points_is_the_floor() -> None:
     assert np.abs(plane.normal - expected).max() < 1e-9
     assert plane_height(plane, np.array([3.0]), np.array([-2.0]))[0] == pytest.approx(0.5)
     assert plane.inlier_fraction == pytest.approx(0.9)
+
+
+def test_terrain_window_is_the_configured_width() -> None:
+    # One point per 0.25 m cell on a flat floor, one cell 0.15 m lower (still ground-like: the
+    # band is 0.05 + tan 15° · 0.5 m = 0.18 m). A 1 m window is 5 cells (odd, centred), so the
+    # surface is the plain mean -0.15/25 m within 2 cells of the pit and exactly 0 beyond.
+    cfg = GridConfig(resolution_m=0.25, x_range_m=(0.0, 5.0), y_range_m=(0.0, 5.0))
+    ix, iy = np.meshgrid(np.arange(20), np.arange(20), indexing="ij")
+    x = ((ix + 0.5) * 0.25).ravel().astype(np.float32)
+    y = ((iy + 0.5) * 0.25).ravel().astype(np.float32)
+    z = np.where((ix == 10) & (iy == 10), -0.15, 0.0).ravel().astype(np.float32)
+    grid = build_grid(z, cell_index(x, y, cfg), cfg)
+    config = GroundConfig(distance_threshold_m=0.05, local_window_m=1.0, max_slope_deg=15.0)
+    flat = GroundPlane(np.array([0.0, 0.0, 1.0]), 0.0, 1.0)
+    surface = ground_height_map(grid, flat, config)
+    ring = np.maximum(np.abs(ix - 10), np.abs(iy - 10))  # Chebyshev distance to the pit (cells)
+    assert np.allclose(surface[ring <= 2], -0.15 / 25, atol=1e-6)
+    assert np.allclose(surface[ring > 2], 0.0, atol=1e-6)
