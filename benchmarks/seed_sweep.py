@@ -1,6 +1,6 @@
 """Seed sweep: the randomised parts (sensor noise, RANSAC draws) over many seeds, not one.
 
-Run: `python benchmarks/seed_sweep.py [--seeds 200] [--loops 30]`. The tests hold a short sweep
+Run: `python benchmarks/seed_sweep.py [--seeds 200] [--loops 30] [--quick]`. The tests hold a short sweep
 (5 perception seeds, 3 closed-loop seeds); this is the long one. For each seed the raycast scenes
 of `tests/perception/test_synthetic.py` get fresh sensor noise and a fresh RANSAC seed; the
 closed loop walks experiment 4 with the simulated VLP-16's range noise. Writes
@@ -76,10 +76,10 @@ def perception_sweep(seeds: int) -> list[dict]:
                 depth, _ = depth_frame(kinect, KINECT, cfg.extrinsic, seed=seed)
                 result = detect(depth, cfg, intrinsics=KINECT)
                 truth = KINECT_CYLINDERS
-            tilt = result.ground.tilt_deg if result.ground is not None else np.inf
-            per_seed.append((*errors(result, truth), tilt))
-        columns = zip(*per_seed, strict=True)
-        centre, radius, count, tilt = (np.array(v, dtype=float) for v in columns)
+            tilt_deg = result.ground.tilt_deg if result.ground is not None else np.inf
+            per_seed.append((*errors(result, truth), tilt_deg))
+        table = np.array(per_seed, dtype=float)  # (seeds, 4): centre, radius, count ok, tilt
+        centre, radius, count, tilt = table.T
         ok = (centre < TOLERANCE_M) & (radius < TOLERANCE_M) & (count > 0) & (tilt < 0.5)
         rows.append({
             "case": name, "seeds": seeds, "pass_rate": float(ok.mean()),
@@ -101,7 +101,8 @@ def closed_loop_sweep(loops: int) -> dict:
         )
         reached.append(bool(result.reached and not result.collided))
         clearance.append(result.min_clearance_m)
-        matched.append(result.perception["matched"] == 3)
+        perception = result.perception or {}
+        matched.append(perception.get("matched") == 3)
     ok = np.array(reached) & (np.array(clearance) > robot.planner.d_min) & np.array(matched)
     return {
         "case": "experiment 4 closed loop, simulated VLP-16", "seeds": loops,
@@ -115,7 +116,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=200, help="perception seeds per scene")
     parser.add_argument("--loops", type=int, default=30, help="closed-loop seeds")
+    parser.add_argument("--quick", action="store_true", help="20 seeds and 5 loops")
     args = parser.parse_args()
+    if args.quick:
+        args.seeds, args.loops = 20, 5
     start = time.perf_counter()
     rows = [*perception_sweep(args.seeds), closed_loop_sweep(args.loops)]
     report = {"rows": rows, "load_avg_1min": os.getloadavg()[0],
