@@ -1,10 +1,10 @@
 """Seed sweep: the randomised parts (sensor noise, RANSAC draws) over many seeds, not one.
 
-Run: `python benchmarks/seed_sweep.py [--seeds 200] [--loops 30] [--quick]`. The tests hold a
-short sweep (5 perception seeds, 3 closed-loop seeds); this is the long one. For each seed the raycast scenes
-of `tests/perception/test_synthetic.py` get fresh sensor noise and a fresh RANSAC seed; the
-closed loop walks experiment 4 with the simulated VLP-16's range noise. Writes
-`benchmarks/results/seed_sweep.json` and prints a table.
+Run: `python benchmarks/seed_sweep.py [--seeds 200] [--loops 30] [--quick]`. The tests hold
+a short sweep (5 perception seeds, 3 closed-loop seeds); this is the long one. For each seed
+the raycast scenes of `tests/perception/test_synthetic.py` get fresh sensor noise and a fresh
+RANSAC seed; the closed loop walks experiment 4 with the simulated VLP-16's range noise.
+Writes `benchmarks/results/seed_sweep.json` and prints a table.
 """
 
 from __future__ import annotations
