@@ -26,6 +26,19 @@ VEGETATION_Z_M = -0.75 * 1.73  # Patchwork: low vegetation counts as ground (LiD
 Protocol = Literal["patchwork", "patchwork++"]
 
 
+def precision_recall_f1(
+    tp: int, fp: int, fn: int
+) -> tuple[float | None, float | None, float | None]:
+    """Precision, recall and F1 from confusion counts; None where a ratio is 0/0."""
+    precision = tp / (tp + fp) if tp + fp else None
+    recall = tp / (tp + fn) if tp + fn else None
+    if precision is None or recall is None or precision + recall == 0.0:
+        f1 = 0.0 if (precision == 0.0 or recall == 0.0) else None
+    else:
+        f1 = 2.0 * precision * recall / (precision + recall)
+    return precision, recall, f1
+
+
 @dataclass(frozen=True)
 class GroundScore:
     """Precision, recall and F1 of ground labels, with the confusion counts."""
@@ -64,10 +77,8 @@ def ground_score(
     tp = int((predicted & truth & scored).sum())
     fp = int((predicted & ~truth & scored).sum())
     fn = int((~predicted & truth & scored).sum())
-    precision = tp / (tp + fp) if tp + fp else 0.0
-    recall = tp / (tp + fn) if tp + fn else 0.0
-    f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
-    return GroundScore(precision, recall, f1, tp, fp, fn)
+    precision, recall, f1 = precision_recall_f1(tp, fp, fn)
+    return GroundScore(precision or 0.0, recall or 0.0, f1 or 0.0, tp, fp, fn)
 
 
 def read_semantic_labels(path: str | os.PathLike[str], *, count: int | None = None) -> np.ndarray:

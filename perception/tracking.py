@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from perception.errors import PerceptionError
+from perception.matching import match_centres
 
 Visibility = Callable[[NDArray[np.float64]], NDArray[np.bool_]]  # (K, 3) x y r → (K,) in view
 
@@ -73,21 +74,8 @@ def _transition(dt: float, accel_sigma: float) -> tuple[NDArray[np.float64], NDA
 def _associate(
     predicted: NDArray[np.float64], detected: NDArray[np.float64], gate: float
 ) -> list[tuple[int, int]]:
-    # Greedy, nearest pairs first; each track and detection used once; none beyond the gate.
-    if len(predicted) == 0 or len(detected) == 0:
-        return []
-    distance = np.hypot(*(predicted[:, None, :] - detected[None, :, :]).transpose(2, 0, 1))
-    pairs: list[tuple[int, int]] = []
-    used_t, used_d = set(), set()
-    for flat in np.argsort(distance, axis=None):
-        i, j = divmod(int(flat), distance.shape[1])
-        if distance[i, j] > gate:
-            break
-        if i not in used_t and j not in used_d:
-            pairs.append((i, j))
-            used_t.add(i)
-            used_d.add(j)
-    return pairs
+    # Each track and detection used once; none beyond the gate (the shared matcher).
+    return [(int(i), int(j)) for i, j in match_centres(predicted, detected, gate).pairs]
 
 
 class Tracker:

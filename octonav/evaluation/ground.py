@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from perception.evaluation import precision_recall_f1
+
 GROUND_CLASSES = (
     40,
     44,
@@ -76,12 +78,10 @@ def ground_scores(
         raise ValueError(f"{len(predicted)} predictions for {len(semantic)} labels")
     truth, ignored = protocol.truth(semantic, z)
     tp = int((predicted & truth).sum())
-    scored = int((predicted & ~ignored).sum())  # predicted ground that counts
-    positives = int(truth.sum())
-    precision = tp / scored if scored else 0.0
-    recall = tp / positives if positives else 0.0
-    f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
-    return {"precision": precision, "recall": recall, "f1": f1}
+    fp = int((predicted & ~ignored).sum()) - tp  # predicted ground that counts, not ground
+    fn = int(truth.sum()) - tp
+    precision, recall, f1 = precision_recall_f1(tp, fp, fn)
+    return {"precision": precision or 0.0, "recall": recall or 0.0, "f1": f1 or 0.0}
 
 
 def protocol_block(

@@ -7,7 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linear_sum_assignment
+
+from perception.evaluation import precision_recall_f1
+from perception.matching import match_centres
 
 DEFAULT_GATE_M = 0.5
 DEFAULT_RANGE_BINS_M = (0.0, 5.0, 10.0, 20.0, 40.0, 80.0)
@@ -41,14 +43,10 @@ def match_frame(
     """
     det = np.asarray(detections, dtype=np.float64).reshape(-1, 3)
     tru = np.asarray(truth, dtype=np.float64).reshape(-1, 3)
-    # Centre distances (m), detections × truths.
-    dist = np.hypot(det[:, None, 0] - tru[None, :, 0], det[:, None, 1] - tru[None, :, 1])
-    big = 1e6  # cost of a gated-out pair: never preferred to a real one
-    cost = np.where(dist <= gate_m, dist, big)
-    rows, cols = linear_sum_assignment(cost) if dist.size else (np.zeros(0, int), np.zeros(0, int))
-    keep = dist[rows, cols] <= gate_m if dist.size else np.zeros(0, bool)
-    rows, cols = rows[keep], cols[keep]
-    pairs = np.column_stack([rows, cols]).astype(np.int64).reshape(-1, 2)
+    match = match_centres(det, tru, gate_m)
+    dist = match.centre_distance_m  # (m) detections × truths
+    pairs = match.pairs
+    rows, cols = pairs[:, 0], pairs[:, 1]
     ox, oy = origin
     inside = (dist + tru[None, :, 2] <= det[:, None, 2] + 0.1).any(axis=0) if dist.size else False
     covered = np.zeros(len(tru), dtype=bool) | inside
@@ -80,12 +78,7 @@ def error_summary(errors: NDArray[np.float64]) -> dict[str, float | int | None]:
 
 def prf(tp: int, fp: int, fn: int) -> dict[str, float | int | None]:
     """Precision, recall and F1 from counts (None where undefined: 0/0)."""
-    precision = tp / (tp + fp) if tp + fp else None
-    recall = tp / (tp + fn) if tp + fn else None
-    if precision is None or recall is None or precision + recall == 0.0:
-        f1 = 0.0 if (precision == 0.0 or recall == 0.0) else None
-    else:
-        f1 = 2.0 * precision * recall / (precision + recall)
+    precision, recall, f1 = precision_recall_f1(tp, fp, fn)
     return {"tp": tp, "fp": fp, "fn": fn, "precision": precision, "recall": recall, "f1": f1}
 
 

@@ -14,6 +14,7 @@ from octonav.sim.scenario import Scenario
 from octonav.sim.sensors import DepthCamera, Lidar, LidarScan, pose_matrix
 from octonav.sim.world import World, build_world
 from perception import Detection, PerceptionConfig, detect
+from perception.matching import match_centres
 from perception.memory import ViewLimits, observe
 from perception.tracking import Tracker, TrackerConfig
 
@@ -166,21 +167,9 @@ def match_report(
     detected: NDArray[np.float64], truth: NDArray[np.float64], *, gate_m: float = MATCH_GATE_M
 ) -> dict[str, Any]:
     """Pair detected and true circles (nearest first, within the gate); centre and radius errors."""
-    pairs: list[tuple[int, int, float]] = []
-    if len(detected) and len(truth):
-        distance = np.hypot(*(detected[:, None, :2] - truth[None, :, :2]).transpose(2, 0, 1))
-        used_d: set[int] = set()
-        used_t: set[int] = set()
-        for flat in np.argsort(distance, axis=None):
-            i, j = divmod(int(flat), distance.shape[1])
-            if distance[i, j] > gate_m:
-                break
-            if i not in used_d and j not in used_t:
-                pairs.append((i, j, float(distance[i, j])))
-                used_d.add(i)
-                used_t.add(j)
-    centre = np.array([p[2] for p in pairs])
-    radius = np.array([abs(detected[i, 2] - truth[j, 2]) for i, j, _ in pairs])
+    match = match_centres(detected, truth, gate_m)
+    centre = match.distance_m
+    radius = np.abs(detected[match.pairs[:, 0], 2] - truth[match.pairs[:, 1], 2])
 
     def stats(values: NDArray[np.float64]) -> dict[str, float | None]:
         if values.size == 0:
@@ -196,7 +185,7 @@ def match_report(
     return {
         "detected": rows(detected),
         "truth": rows(truth),
-        "matched": len(pairs),
+        "matched": len(match.pairs),
         "centre_error_m": stats(centre),
         "radius_error_m": stats(radius),
     }
