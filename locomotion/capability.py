@@ -34,20 +34,23 @@ def steady_step(model: RobotModel, direction: Array, *, warmup_steps: int = 6) -
         support = model.gait.stages[state.stage % len(model.gait.stages)].support
         length = max(max_body_step(model, state.feet_xy, support, direction), 0.0)
         plans = plan_steps(model, state, direction, [length])
-        assert plans is not None  # the step is the planner's own maximum
+        if plans is None:  # the step is the planner's own maximum: infeasible is a bug
+            raise RuntimeError(f"derive_capability: warm-up step {length:.3f} m infeasible")
         state = GaitState(feet_xy=plans[0].end_feet_xy, stage=state.stage + 1)
         lengths.append(length)
     return float(min(lengths[-2:]))
 
 
-def derive_capability(model: RobotModel, *, step_deg: float = 15.0) -> tuple[Array, Array]:
+def derive_capability(
+    model: RobotModel, *, plan_cycle_s: float, step_deg: float = 15.0
+) -> tuple[Array, Array]:
     """(paper_deg (K,), metres (K,)): |w(theta)| per plan cycle for theta = 0, step_deg, ..., 180.
 
     Paper directions: 0 = right, 90 = forward, 180 = left (base_link angle = theta - 90 deg).
-    One plan cycle holds plan_cycle_s / step_time_s steady steps.
+    One plan cycle (the planner's `cycle_s`, s) holds plan_cycle_s / step_time_s steady steps.
     """
     paper_deg = np.arange(0.0, 180.0 + 1e-9, step_deg)
-    steps_per_cycle = model.plan_cycle_s / model.step_time_s
+    steps_per_cycle = plan_cycle_s / model.step_time_s
     metres = np.empty_like(paper_deg)
     for i, theta in enumerate(paper_deg):
         heading = math.radians(theta - 90.0)

@@ -79,7 +79,6 @@ class GaitConfig(_Frozen):
     step_time_s: float = Field(gt=0.0)  # T_S: one walking stage (WS-I or WS-II)
     lift_height_m: float = Field(gt=0.0)  # semi-ellipse height of the swing foot
     stability_margin_m: float = Field(ge=0.0)  # delta_S, eqs. (9) and (15)
-    plan_cycle_s: float = Field(gt=0.0)  # one direction-planner cycle, for |w(theta)|
     foothold_reference: Literal["neutral", "start"] = "neutral"
     rate_hz: float = Field(default=1000.0, gt=0.0)  # the robot's 1 ms control cycle
 

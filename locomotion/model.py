@@ -46,7 +46,6 @@ class RobotModel:
     step_time_s: float
     lift_height_m: float
     stability_margin_m: float
-    plan_cycle_s: float
     rate_hz: float
     foothold_reference: str
 
@@ -80,7 +79,6 @@ class RobotModel:
             step_time_s=cfg.gait.step_time_s,
             lift_height_m=cfg.gait.lift_height_m,
             stability_margin_m=cfg.gait.stability_margin_m,
-            plan_cycle_s=cfg.gait.plan_cycle_s,
             rate_hz=cfg.gait.rate_hz,
             foothold_reference=cfg.gait.foothold_reference,
         )

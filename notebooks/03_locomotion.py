@@ -116,7 +116,7 @@ assert round_trip < 1e-6
 # ## Walking capability: the model against the paper's Table 2 fit
 
 # %%
-deg, metres = derive_capability(model)
+deg, metres = derive_capability(model, plan_cycle_s=load_robot().planner.cycle_s)
 fig, ax = plt.subplots(figsize=(6, 3))
 ax.plot(deg, metres, "o-", label="derived from the model")
 ax.plot(deg, paper_capability(deg), "--", label="paper (Table 2 fit)")

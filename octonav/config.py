@@ -131,7 +131,8 @@ def with_derived_capability(robot: RobotConfig) -> RobotConfig:
 
     if robot.locomotion is None:
         raise ConfigError(f"robot '{robot.name}': no locomotion section to derive |w(θ)| from")
-    degrees, metres = derive_capability(RobotModel.from_config(robot.locomotion))
+    model = RobotModel.from_config(robot.locomotion)
+    degrees, metres = derive_capability(model, plan_cycle_s=robot.planner.cycle_s)
     table = [(float(d), float(m)) for d, m in zip(degrees, metres, strict=True)]
     planner = robot.planner.model_validate(
         robot.planner.model_dump() | {"walking_capability": table}

@@ -76,9 +76,11 @@ class Navigator:
         position: NDArray[np.float64],
         yaw: float,
         obstacles: NDArray[np.float64],
-        t: float = 0.0,
     ) -> CyclePlan:
-        """Decide the next plan cycle from the robot's map position and heading."""
+        """Decide the next plan cycle from the robot's map position and heading.
+
+        Moving obstacles carry their velocities (`(M, 5)`: x, y, r, vx, vy at this moment).
+        """
         position = np.asarray(position, dtype=np.float64)
         obstacles = as_circles(obstacles)
         dt = self.config.cycle_s / self.config.n_t
@@ -190,7 +192,8 @@ class Navigator:
                 )
                 if decision.status == "ok":
                     return decision
-        assert decision is not None
+        if decision is None:  # the loop above runs at least once
+            raise RuntimeError("navigator: no candidate grid was tried")
         return decision
 
     def _walk(
@@ -206,7 +209,7 @@ class Navigator:
         heading = decision.heading
         r = np.arange(1, n_t + 1)[:, None]
         steps = position[None, :] + r * step * np.array([np.cos(heading), np.sin(heading)])[None, :]
-        if decision.toward_goal[decision.index] and goal is self.target:
+        if decision.toward_goal[decision.index] and np.array_equal(goal, self.target):
             d = np.hypot(*(steps - self.target).T)
             d_prev = np.concatenate([[np.hypot(*(position - self.target))], d[:-1]])
             farther = np.nonzero(d > d_prev)[0]

@@ -27,7 +27,8 @@ def print_summary(summary: dict[str, object], out: Path, extra: dict[str, object
     """The end-of-run table on stderr."""
     table = Table(title=f"octonav live → {out}", show_header=False)
     latency = summary["latency_ms"]
-    assert isinstance(latency, dict)
+    if not isinstance(latency, dict):
+        raise TypeError(f"live summary: latency_ms is {type(latency).__name__}, not a mapping")
     rows = {
         "scans processed": summary["scans_processed"], "scans skipped": summary["scans_skipped"],
         "malformed datagrams": summary["malformed_datagrams"],

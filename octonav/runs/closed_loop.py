@@ -19,7 +19,7 @@ class Stepper(Protocol):
     """Anything stepped like `planning.Navigator` (the paper's navigator or a baseline)."""
 
     def step(
-        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64], t: float
+        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64]
     ) -> CyclePlan: ...
 
 
@@ -131,7 +131,7 @@ def run_closed_loop(
             seen = sensing(float(position[0]), float(position[1]), yaw, t)
         sensing_ms.append((time.perf_counter() - tic) * 1e3)
         tic = time.perf_counter()
-        plan = nav.step(position, yaw, seen, t)
+        plan = nav.step(position, yaw, seen)
         decision_ms.append((time.perf_counter() - tic) * 1e3)
         if plan.status in TERMINAL:
             break

@@ -37,7 +37,8 @@ class GaitWalker:
 
     def __call__(self, plan: CyclePlan, x: float, y: float, yaw: float, t: float) -> WalkedCycle:
         """Walk the plan's distance along its direction; positions in the map frame."""
-        assert plan.decision is not None
+        if plan.decision is None:
+            raise ValueError("gait walker: a plan cycle to walk has a decision")
         direction = plan.decision.heading - yaw  # base_link direction (heading is kept)
         motion = walk_cycle(self.model, self.state, direction, plan.distance_m)
         self.state = motion.state

@@ -167,7 +167,7 @@ class Pipeline:
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
         if self.navigator is not None and due:
             t2 = clock()
-            plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered, frame.stamp)
+            plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered)
             self.next_plan = frame.stamp + self.robot.planner.cycle_s
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3

@@ -52,7 +52,8 @@ def bag_packets(path: Path) -> Iterator[tuple[float, bytes]]:
 
     with RosbagSource(path, topic=scan_topic(path)) as source:
         reader, connection = source.reader, source.connection
-        assert reader is not None
+        if reader is None:
+            raise ReplayError(f"{path}: the recording could not be opened")
         for conn, _, raw in reader.messages(connections=[connection]):
             message: Any = reader.deserialize(raw, conn.msgtype)
             for packet in message.packets:

@@ -33,7 +33,8 @@ def _wrap_deg(angle: float) -> float:
 def cycle_record(plan: CyclePlan, start: np.ndarray, yaw: float, t: float) -> dict[str, Any]:
     """One plan.jsonl line: the chosen direction, every candidate's score, the predicted path."""
     decision = plan.decision
-    assert decision is not None
+    if decision is None:
+        raise ValueError("cycle_record: a walked plan cycle has a decision")
     chosen_bl = decision.heading - yaw
     return {
         "cycle": plan.cycle,

@@ -91,7 +91,8 @@ class RosbagSource(Source):
 
     def topics(self) -> dict[str, str]:
         """Topic → message type, for every connection in the bag."""
-        assert self.reader is not None
+        if self.reader is None:
+            raise SourceError(f"{self.path}: not open (use the source in a `with` block)")
         return {c.topic: c.msgtype for c in self.reader.connections}
 
     def _listing(self) -> str:
@@ -99,7 +100,8 @@ class RosbagSource(Source):
         return f"topics found: {found or 'none'}"
 
     def _choose_topic(self) -> Any:
-        assert self.reader is not None
+        if self.reader is None:
+            raise SourceError(f"{self.path}: not open (use the source in a `with` block)")
         conns = self.reader.connections
         if self.topic is not None:
             chosen = [c for c in conns if c.topic == self.topic]
@@ -128,7 +130,8 @@ class RosbagSource(Source):
         )
 
     def _first(self, conn: Any) -> Any:
-        assert self.reader is not None
+        if self.reader is None:
+            raise SourceError(f"{self.path}: not open (use the source in a `with` block)")
         for c, _, raw in self.reader.messages(connections=[conn]):
             return self.reader.deserialize(raw, c.msgtype)
         return None
@@ -138,7 +141,8 @@ class RosbagSource(Source):
         return None if msg is None else msg.encoding
 
     def _read_context(self) -> None:
-        assert self.reader is not None
+        if self.reader is None:
+            raise SourceError(f"{self.path}: not open (use the source in a `with` block)")
         conns = self.reader.connections
         context = [c for c in conns if c.msgtype in (TF, ODOM)]
         for conn, _, raw in self.reader.messages(connections=context) if context else ():
@@ -155,7 +159,8 @@ class RosbagSource(Source):
             self.info = self._camera_info()
 
     def _camera_info(self) -> Any:
-        assert self.reader is not None
+        if self.reader is None:
+            raise SourceError(f"{self.path}: not open (use the source in a `with` block)")
         topic = self.connection.topic
         infos = [c for c in self.reader.connections if c.msgtype == INFO]
         namespace = topic.rsplit("/", 1)[0]
@@ -190,7 +195,8 @@ class RosbagSource(Source):
 
     def items(self) -> Iterator[tuple[float, Loader]]:
         """Messages of the sensor topic, deserialised only when loaded."""
-        assert self.reader is not None
+        if self.reader is None:
+            raise SourceError(f"{self.path}: not open (use the source in a `with` block)")
         start_ns = self.reader.start_time
         topic, msgtype = self.connection.topic, self.connection.msgtype
         last = start_ns
@@ -210,7 +216,8 @@ class RosbagSource(Source):
 
     def _loader(self, conn: Any, time_ns: int, raw: bytes, index: int) -> Loader:
         def load() -> Frame:
-            assert self.reader is not None
+            if self.reader is None:
+                raise SourceError(f"{self.path}: not open (use the source in a `with` block)")
             where = f"{self.path}: {conn.topic} at t={time_ns * 1e-9:.3f} s"
             try:
                 msg: Any = self.reader.deserialize(raw, conn.msgtype)
@@ -237,7 +244,8 @@ class RosbagSource(Source):
 
     def raw_messages(self) -> Iterator[tuple[Any, int, bytes]]:
         """Every message of the bag, raw: `(connection, bag time ns, bytes)`."""
-        assert self.reader is not None
+        if self.reader is None:
+            raise SourceError(f"{self.path}: not open (use the source in a `with` block)")
         yield from self.reader.messages()
 
 

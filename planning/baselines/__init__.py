@@ -2,7 +2,7 @@
 
 Each uses the paper's robot model (the envelope circles of eq. 1) and walking capability (Fig. 6),
 decides once per plan cycle and is stepped like `planning.Navigator`:
-`nav.step(position_xy, yaw, obstacles, t) -> CyclePlan`.
+`nav.step(position_xy, yaw, obstacles) -> CyclePlan`.
 """
 
 from planning.baselines.apf import PotentialField

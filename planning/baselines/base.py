@@ -87,9 +87,11 @@ class BaselineNavigator(ABC):
         position: NDArray[np.float64],
         yaw: float,
         obstacles: NDArray[np.float64],
-        t: float = 0.0,
     ) -> CyclePlan:
-        """Decide the next plan cycle from the robot's map position and heading."""
+        """Decide the next plan cycle from the robot's map position and heading.
+
+        Moving obstacles carry their velocities (`(M, 5)`: x, y, r, vx, vy at this moment).
+        """
         position = np.asarray(position, dtype=np.float64)
         obstacles = as_circles(obstacles)
         cfg = self.config

@@ -101,8 +101,12 @@ def test_gait_table_rejects_impossible_gaits(model: RobotModel) -> None:
 
 
 def test_derived_capability_sideways_slower_than_forward(model: RobotModel) -> None:
-    paper_deg, metres = derive_capability(model)
+    two_stages = 2.0 * model.step_time_s  # steady walking: one stage of each tripod
+    paper_deg, metres = derive_capability(model, plan_cycle_s=two_stages)
     assert paper_deg[0] == 0.0 and paper_deg[-1] == 180.0 and len(paper_deg) == 13
+    # a longer plan cycle holds proportionally more steady steps
+    _, longer = derive_capability(model, plan_cycle_s=1.5 * two_stages)
+    assert np.allclose(longer, 1.5 * metres)
     forward = metres[paper_deg == 90.0][0]
     assert metres[0] < forward and metres[-1] < forward
     assert np.allclose(metres, metres[::-1], atol=1e-9)  # left-right symmetric robot

@@ -24,7 +24,7 @@ def walk(nav: object, obstacles: np.ndarray, cycles: int = 60) -> tuple[str, np.
     path = [p]
     clearance = np.inf
     for _ in range(cycles):
-        plan = nav.step(p, YAW, obstacles, 0.0)  # type: ignore[attr-defined]
+        plan = nav.step(p, YAW, obstacles)  # type: ignore[attr-defined]
         if plan.status != WALKING:
             return plan.status, np.array(path), clearance
         for q in plan.steps:
@@ -38,7 +38,7 @@ def walk(nav: object, obstacles: np.ndarray, cycles: int = 60) -> tuple[str, np.
 @pytest.mark.parametrize("name", sorted(BASELINES))
 def test_open_field_walks_straight_at_the_walking_capability(name: str) -> None:
     nav = BASELINES[name](CONFIG, TARGET, max_cycles=50)
-    plan = nav.step(START, YAW, np.zeros((0, 3)), 0.0)
+    plan = nav.step(START, YAW, np.zeros((0, 3)))
     assert plan.status == WALKING and len(plan.steps) == CONFIG.n_t
     # Forward (paper 90°) is 0.75 m per plan cycle.
     assert np.allclose(plan.steps[-1], [0.0, 0.75])
@@ -60,7 +60,7 @@ def test_sideways_steps_are_shorter() -> None:
     # A wall straight ahead: the chosen direction is sideways, walked at |w(θ)| < 0.75 m.
     wall = np.array([[x, 1.2, 0.2] for x in np.arange(-3.0, 0.4, 0.3)])
     nav = VfhPlus(CONFIG, np.array([0.0, 5.0]))
-    plan = nav.step(START, YAW, wall, 0.0)
+    plan = nav.step(START, YAW, wall)
     step = np.diff(np.vstack([START, plan.steps]), axis=0)
     heading = np.arctan2(step[0, 1], step[0, 0])
     expected = walking_capability(heading_to_paper_deg(heading, YAW), CONFIG) / CONFIG.n_t
@@ -82,10 +82,10 @@ def test_the_guard_stops_before_d_min() -> None:
     # Heading straight at a pillar with the guard: the cycle ends before coming within d_min.
     nav = PotentialField(CONFIG, TARGET, k_rep=0.0)  # no repulsion: walks straight at it
     pillar = np.array([[0.0, 1.5, 0.2]])
-    plan = nav.step(START, YAW, pillar, 0.0)
+    plan = nav.step(START, YAW, pillar)
     assert 0 < len(plan.steps) < CONFIG.n_t
     assert all(min_clearance(q, YAW, pillar, CONFIG) > CONFIG.d_min for q in plan.steps)
-    unguarded = PotentialField(CONFIG, TARGET, k_rep=0.0, guard=False).step(START, YAW, pillar, 0.0)
+    unguarded = PotentialField(CONFIG, TARGET, k_rep=0.0, guard=False).step(START, YAW, pillar)
     assert min(min_clearance(q, YAW, pillar, CONFIG) for q in unguarded.steps) < 0.0
 
 
@@ -94,7 +94,7 @@ def test_moving_obstacles_are_predicted() -> None:
     moving = np.array([[1.5, 1.5, 0.3, -0.3, 0.0]])
     status, _, _ = walk(FollowTheGap(CONFIG, TARGET), moving[:, :3] * [1, 1, 1], 60)
     assert status == REACHED
-    plan = VfhPlus(CONFIG, TARGET).step(START, YAW, moving, 0.0)
+    plan = VfhPlus(CONFIG, TARGET).step(START, YAW, moving)
     assert plan.status == WALKING
 
 

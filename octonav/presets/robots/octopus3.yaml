@@ -20,7 +20,7 @@ planner:
   d_min: 0.05            # eq. (4): minimum acceptable distance to an obstacle
   d_max: 0.20            # eq. (5): beyond this the penalty is zero
   n_t: 15                # look-ahead time-steps per plan cycle
-  cycle_s: 3.75          # one plan cycle as the gait walks it: 0.75 m forward in 3 tripod steps of 1.25 s
+  cycle_s: 3.75          # THE plan-cycle duration (s): 3 tripod stages of T_S = 1.25 s (experiment 4: ~0.2 m/s)
   candidates_deg: [0, 15, 30, 45, 60, 75, 90, 105, 120, 135, 150, 165, 180]   # + u_T
   include_target_direction: true
   penalty: graded        # graded (reproduces Table 2) | printed (eq. 5 as printed)
@@ -81,6 +81,5 @@ locomotion:
     step_time_s: 1.25        # T_S: one walking stage
     lift_height_m: 0.10      # swing semi-ellipse height
     stability_margin_m: 0.05 # delta_S
-    plan_cycle_s: 2.5        # for |w(theta)| per plan cycle (the planner's cycle_s)
     foothold_reference: neutral   # neutral (no drift) | start (eq. 14 literally)
     rate_hz: 1000.0          # 1 ms control cycle

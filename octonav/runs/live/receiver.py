@@ -106,7 +106,8 @@ class ScanAssembler:
         return scan
 
     def _scan(self, pair: Any, points: Any) -> Scan:
-        assert self._first is not None and self._last is not None
+        if self._first is None or self._last is None:
+            raise RuntimeError("receiver: a scan ended before any packet was added")
         self.scans += 1
         return Scan(
             index=self.scans - 1, stamp=float(pair.host), points=np.asarray(points, np.float32),

@@ -44,7 +44,8 @@ class Watchdog:
         deadline = self.deadline()
         if deadline is None or now <= deadline:
             return None
-        assert self.last_scan is not None
+        if self.last_scan is None:  # deadline() is None until a scan arrives
+            return None
         self.stopped_at = now
         self.stops += 1
         return WatchdogEvent("stop", now, now - self.last_scan)
