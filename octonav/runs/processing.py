@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,17 +14,23 @@ from perception.errors import PerceptionError
 from perception.memory import observe, view_of
 from perception.tracking import Tracker
 
+if TYPE_CHECKING:  # types only: the stages are imported when a pipeline needs them
+    from locomotion import CycleMotion, GaitState, RobotModel
+    from octonav.config import RobotConfig
+    from perception import Detection, PerceptionConfig
+    from planning import CyclePlan, Navigator
+
 
 @dataclass(frozen=True)
 class FrameResult:
     """What one frame produced: obstacles (base_link and map), and a plan cycle when one ran."""
 
     frame: Frame
-    detection: Any  # perception.Detection
+    detection: Detection
     obstacles_map: np.ndarray  # (M, 3) x, y, r in the plan frame: this frame's detections
     pose: tuple[float, float, float]  # robot x, y, yaw in the plan frame
-    plan: Any = None  # planning.CyclePlan, on plan-cycle frames
-    motion: Any = None  # locomotion.CycleMotion, when the cycle walked
+    plan: CyclePlan | None = None  # on plan-cycle frames
+    motion: CycleMotion | None = None  # when the cycle walked
     locomotion_error: str = ""
     timing_ms: dict[str, float] = field(default_factory=dict)
     decided_at: float = 0.0  # time.monotonic() when obstacles and plan were known (before the gait)
@@ -46,7 +52,7 @@ def circles_to_frame(circles: np.ndarray, pose: tuple[float, float, float]) -> n
     return out
 
 
-def detect_frame(frame: Frame, config: Any) -> Any:
+def detect_frame(frame: Frame, config: PerceptionConfig) -> Detection:
     """`perception.detect` on a frame: its points (x, y, z, intensity) or depth, its extrinsic."""
     from perception import detect
 
@@ -57,13 +63,15 @@ def detect_frame(frame: Frame, config: Any) -> Any:
     return detect(frame.depth, config, intrinsics=frame.intrinsics, extrinsic=frame.extrinsic)
 
 
-def detect_record_and_labels(frame: Frame, config: Any) -> tuple[dict[str, Any], np.ndarray]:
+def detect_record_and_labels(
+    frame: Frame, config: PerceptionConfig
+) -> tuple[dict[str, Any], np.ndarray]:
     """The JSON line and per-point labels of one frame."""
     detection = detect_frame(frame, config)
     return detection_record(frame, detection), detection.labels
 
 
-def detection_record(frame: Frame, detection: Any) -> dict[str, Any]:
+def detection_record(frame: Frame, detection: Detection) -> dict[str, Any]:
     """The `octonav detect` JSON line of one frame."""
     ground = detection.ground
     return {
@@ -100,7 +108,8 @@ class Pipeline:
     """
 
     def __init__(
-        self, robot: Any, perception_config: Any, target: tuple[float, float] | None,
+        self, robot: RobotConfig, perception_config: PerceptionConfig,
+        target: tuple[float, float] | None,
         frame: str = "odom", *, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
         max_cycles: int = 100, walk: bool = True, memory: bool = False,
     ) -> None:  # fmt: skip
@@ -110,9 +119,9 @@ class Pipeline:
         self.config = perception_config
         self.frame = frame
         self.start = start
-        self.navigator = None
-        self.model: Any = None
-        self.gait: Any = None
+        self.navigator: Navigator | None = None
+        self.model: RobotModel | None = None
+        self.gait: GaitState | None = None
         self.next_plan: float | None = None
         # Tracks give ids and velocities across frames; the memory keeps what left the view.
         self.tracker = Tracker() if memory else None
@@ -172,10 +181,11 @@ class Pipeline:
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3
             decided_at = time.monotonic()
-            if self.model is not None and plan.decision is not None and plan.distance_m > 0:
+            decision, walking = plan.decision, plan.distance_m > 0
+            if self.model is not None and self.gait is not None and decision is not None and walking:
                 from locomotion import LocomotionError, walk_cycle
 
-                heading = plan.decision.heading - pose[2]
+                heading = decision.heading - pose[2]
                 try:
                     motion = walk_cycle(self.model, self.gait, heading, plan.distance_m)
                     self.gait = motion.state
@@ -191,6 +201,8 @@ class Pipeline:
     def plan_record(result: FrameResult) -> dict[str, Any]:
         """The `plan.jsonl` line of a plan-cycle frame."""
         plan = result.plan
+        if plan is None:
+            raise ValueError(f"plan_record: frame at {result.frame.stamp} s ran no plan cycle")
         decision = plan.decision
         heading = None if decision is None or decision.index < 0 else decision.heading
         return {
