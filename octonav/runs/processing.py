@@ -181,13 +181,13 @@ class Pipeline:
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3
             decided_at = time.monotonic()
-            decision, walking = plan.decision, plan.distance_m > 0
-            if self.model is not None and self.gait is not None and decision is not None and walking:
+            model, gait, decision = self.model, self.gait, plan.decision
+            if model is not None and gait is not None and decision is not None and plan.distance_m:
                 from locomotion import LocomotionError, walk_cycle
 
                 heading = decision.heading - pose[2]
                 try:
-                    motion = walk_cycle(self.model, self.gait, heading, plan.distance_m)
+                    motion = walk_cycle(model, gait, heading, plan.distance_m)
                     self.gait = motion.state
                 except LocomotionError as exc:
                     error = str(exc)
