@@ -1,1 +1,1 @@
-"""X"""
+"""Simulation: worlds, simulated sensors, scenarios, random worlds, recordings with truth."""

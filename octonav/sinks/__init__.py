@@ -1,1 +1,1 @@
-"""X"""
+"""Sinks: bag writers, markers, results folders, joints, plots, atomic writes."""

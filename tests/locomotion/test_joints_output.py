@@ -1,4 +1,4 @@
-"""pipeline/joints_output.py: joints.csv columns and values, joints.png, atomic writes."""
+"""octonav/sinks/joints.py: joints.csv columns and values, joints.png, atomic writes."""
 
 from __future__ import annotations
 
