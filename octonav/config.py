@@ -11,7 +11,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from locomotion.config import LocomotionConfig
-from perception.config import PerceptionConfig, format_validation_error, load_config
+from perception.config import PerceptionConfig, format_validation_error
 from perception.errors import PerceptionError
 from planning.config import PlannerConfig
 
@@ -107,17 +107,144 @@ def load_robot(name_or_path: str | Path = DEFAULT_ROBOT) -> RobotConfig:
     return _load_named(RobotConfig, name_or_path, "robots")
 
 
-def load_sensor(name_or_path: str | Path) -> PerceptionConfig:
-    """A sensor config by preset name (`kinect-v1`, `vlp16`, `kitti-hdl64`) or by path."""
+# A sensor YAML without `extends:` must give these sections itself: generic defaults for them
+# (0-100 m range, 0.1 m cells, a 25° ground) would run silently and wrongly on any real sensor.
+SENSOR_ESSENTIAL = ("mount", "range", "grid", "ground", "obstacles")
+
+Layer = tuple[str, dict[str, Any]]  # (file, its own keys)
+
+
+def _sensor_entry(
+    name_or_path: str | Path, relative_to: Path | None
+) -> tuple[str, Path | Traversable | None]:
+    # (label, file) of a sensor preset name or YAML path; a relative path is taken from the
+    # folder of the file that names it. An unknown preset gives file None.
     if is_path(name_or_path):
-        return load_config(Path(name_or_path))
+        path = Path(name_or_path)
+        if relative_to is not None and not path.is_absolute():
+            path = relative_to / path
+        return str(path), path
+    entry = preset_folder("sensors") / f"{name_or_path}.yaml"
+    return str(name_or_path), entry if entry.is_file() else None
+
+
+def _read_sensor_yaml(label: str, entry: Path | Traversable) -> dict[str, Any]:
+    if not entry.is_file():
+        raise PerceptionError(f"{label}: no such file")
     try:
-        entry = preset_path(str(name_or_path), "sensors")
-    except ConfigError:
+        data = yaml.safe_load(entry.read_text())
+    except yaml.YAMLError as exc:
+        raise PerceptionError(f"{label}: not valid YAML: {exc}") from None
+    if isinstance(data, dict) and "perception" in data and len(data) == 1:
+        data = data["perception"]
+    if not isinstance(data, dict):
+        raise PerceptionError(f"{label}: expected a mapping at the top level")
+    return data
+
+
+def _identity(entry: Path | Traversable) -> str:
+    return str(entry.resolve()) if isinstance(entry, Path) else f"preset:{entry}"
+
+
+def sensor_layers(name_or_path: str | Path) -> list[Layer]:
+    """The file and every file it `extends`, child first; cycles and bad parents are errors."""
+    label, entry = _sensor_entry(name_or_path, None)
+    if entry is None:
         known = ", ".join(preset_names("sensors"))
-        raise PerceptionError(f"unknown sensor preset '{name_or_path}' (known: {known})") from None
-    with as_file(entry) as path:
-        return load_config(path)
+        raise PerceptionError(f"unknown sensor preset '{name_or_path}' (known: {known})")
+    layers: list[Layer] = []
+    seen: list[str] = []
+    while True:
+        data = _read_sensor_yaml(label, entry)
+        seen.append(_identity(entry))
+        parent = data.pop("extends", None)
+        layers.append((label, data))
+        if parent is None:
+            return layers
+        if not isinstance(parent, str) or not parent.strip():
+            raise PerceptionError(
+                f"{label}: extends: expected a sensor preset name or a YAML path, got {parent!r}"
+            )
+        folder = entry.parent if isinstance(entry, Path) else None
+        parent_label, parent_entry = _sensor_entry(parent, folder)
+        if parent_entry is None:
+            known = ", ".join(preset_names("sensors"))
+            raise PerceptionError(
+                f"{label}: extends: unknown sensor preset '{parent}' (known: {known})"
+            )
+        if not parent_entry.is_file():
+            raise PerceptionError(f"{label}: extends: {parent_label}: no such file")
+        if _identity(parent_entry) in seen:
+            chain = " → ".join([lab for lab, _ in layers] + [parent_label])
+            raise PerceptionError(f"{label}: extends: {parent!r} makes a cycle ({chain})")
+        label, entry = parent_label, parent_entry
+
+
+def merge_sections(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    """`override` on top of `base`: keys given replace, nested mappings merge key by key."""
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge_sections(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _origin(loc: tuple[Any, ...], layers: list[Layer]) -> str:
+    # The file (child first) that sets the longest prefix of the key path `loc`.
+    best, depth = layers[0][0], 0
+    for label, data in layers:
+        node: Any = data
+        for level, part in enumerate(loc, start=1):
+            if not isinstance(node, dict) or part not in node:
+                break
+            node = node[part]
+            if level > depth:
+                best, depth = label, level
+    return best
+
+
+def _merged(layers: list[Layer]) -> dict[str, Any]:
+    merged: dict[str, Any] = {}
+    for _, data in reversed(layers):
+        merged = merge_sections(merged, data)
+    if len(layers) > 1 and "name" not in layers[0][1]:
+        # A derived file is not its parent: it is named after itself unless it says otherwise.
+        merged["name"] = Path(layers[0][0]).stem
+    missing = [key for key in SENSOR_ESSENTIAL if key not in merged]
+    if missing:
+        presets = ", ".join(preset_names("sensors"))
+        raise PerceptionError(
+            f"{layers[-1][0]}: no {', '.join(missing)} section and no 'extends:': start from a "
+            f"preset with e.g. 'extends: vlp16' (presets: {presets}), or give every section "
+            f"({', '.join(SENSOR_ESSENTIAL)}); generic defaults fit no real sensor"
+        )
+    return merged
+
+
+def sensor_data(name_or_path: str | Path) -> dict[str, Any]:
+    """The merged mapping of a sensor YAML and the presets or files it `extends`, unvalidated."""
+    return _merged(sensor_layers(name_or_path))
+
+
+def load_sensor(name_or_path: str | Path) -> PerceptionConfig:
+    """A sensor config by preset name (`kinect-v1`, `vlp16`, `kitti-hdl64`) or by path.
+
+    A YAML may start from a preset or another file with `extends: NAME-or-PATH` (a relative
+    path is taken from its own folder): the keys it gives override, nested sections merge.
+    Without `extends:` it must give every section of SENSOR_ESSENTIAL. Errors name the file
+    that set the key.
+    """
+    layers = sensor_layers(name_or_path)
+    try:
+        return PerceptionConfig.model_validate(_merged(layers))
+    except ValidationError as exc:
+        lines = []
+        for item in exc.errors():
+            key = ".".join(str(part) for part in item["loc"]) or "<root>"
+            lines.append(f"{_origin(tuple(item['loc']), layers)}: {key}: {item['msg']}")
+        raise PerceptionError("\n".join(lines)) from None
 
 
 def load_scenario_file(name_or_path: str | Path, model: type[ModelT]) -> ModelT:

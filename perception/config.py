@@ -94,18 +94,37 @@ class GridConfig(_Frozen):
 
 
 class GroundConfig(_Frozen):
-    """RANSAC ground plane and the local ground-height refinement."""
+    """RANSAC ground plane and the local ground-height refinement.
+
+    Planes are searched within `search_tilt_deg` and `height_tolerance_m`, wide enough to see
+    a floor that a wrong mount tilts or shifts; the one found is the ground only within
+    `max_tilt_deg` and `max_height_m` of the mount's floor (else status `no_ground`).
+    """
 
     distance_threshold_m: float = Field(0.08, gt=0.0, description="plane inlier band (m)")
     obstacle_cell_threshold_m: float | None = Field(
         None, gt=0.0, description="tighter ground band in obstacle cells (wall bases); null = same"
     )
-    hypotheses: int = Field(200, ge=1, description="RANSAC planes scored at once")
+    hypotheses: int = Field(
+        64, ge=1, description="RANSAC planes in the first batch (drawn and scored at once)"
+    )
+    confidence: float = Field(
+        0.999, gt=0.0, lt=1.0, description="batches follow until P(an all-ground triple) ≥ this"
+    )
+    max_hypotheses: int = Field(2048, ge=1, description="cap on the planes drawn in all")
     sample_points: int = Field(2048, ge=16, description="points scored per hypothesis")
-    max_tilt_deg: float = Field(25.0, gt=0.0, le=90.0, description="normal vs base_link +z")
+    max_tilt_deg: float = Field(
+        5.0, gt=0.0, le=90.0, description="the ground's normal within this of base_link +z"
+    )
+    max_height_m: float | None = Field(
+        0.15, gt=0.0, description="|ground z at the feet - expected_height_m| within this (m)"
+    )
+    search_tilt_deg: float = Field(
+        30.0, gt=0.0, lt=90.0, description="planes fitted up to this tilt (walls never)"
+    )
     expected_height_m: float | None = Field(0.0, description="ground z under base_link (m)")
     height_tolerance_m: float | None = Field(
-        0.5, gt=0.0, description="accepted |plane z at origin - expected| (m); null = any"
+        0.5, gt=0.0, description="planes fitted within this of expected_height_m (m); null = any"
     )
     min_inlier_fraction: float = Field(0.05, gt=0.0, lt=1.0)
     fallback_to_expected: bool = Field(
@@ -214,4 +233,6 @@ def load_config(path: str | Path) -> PerceptionConfig:
         data = data["perception"]
     if not isinstance(data, dict):
         raise PerceptionError(f"{path}: expected a mapping at the top level")
+    if "extends" in data:  # presets live in the wiring; perception knows none of them
+        raise PerceptionError(f"{path}: extends: load it with octonav.config.load_sensor")
     return config_from_dict(data, source=str(path))

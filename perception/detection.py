@@ -11,7 +11,7 @@ import numpy as np
 from perception.config import PerceptionConfig
 from perception.errors import PerceptionError
 from perception.grid import build_grid, cell_index
-from perception.ground import fit_ground_plane, grid_candidates, ground_height_map
+from perception.ground import grid_candidates, ground_height_map, search_ground
 from perception.obstacles import cluster_cells, envelope, in_band, obstacle_cells
 from perception.points import check_extrinsic, pixel_rays
 from perception.results import LABEL_GROUND, LABEL_OBSTACLE, Detection, GroundPlane, Intrinsics
@@ -109,7 +109,8 @@ def detect(
     `data` is an `(N, 3+)` point array in the sensor frame or an `(H, W)` depth image (with
     `intrinsics`): float in metres, or integer raw units divided by `config.depth.depth_scale`.
     `extrinsic` (4×4 base_link ← sensor) overrides the config's mount. No usable point gives
-    status "empty", no ground plane "no_ground"; neither raises.
+    status "empty", no ground plane "no_ground" (also a plane outside the ground's limits: the
+    message names its tilt and height); neither raises.
     Every array below has one entry per input point (pixel), invalid ones NaN: no gathers.
     """
     clock = time.perf_counter
@@ -144,13 +145,17 @@ def detect(
     no_circles = np.zeros((0, 3))
     if not grid.count.any():
         return finish("empty", no_circles, None, "no valid point inside the range and grid")
-    ground = fit_ground_plane(grid_candidates(grid), config.ground)
+    search = search_ground(grid_candidates(grid), config.ground)
+    ground = search.plane
     timing["ground"] = (clock() - mark) * 1e3
     mark = clock()
     status, message, assumed = "ok", "", False
     if ground is None:
-        status, message = "no_ground", "no plane within the tilt/height limits"
-        if config.ground.expected_height_m is None or not config.ground.fallback_to_expected:
+        status, message = "no_ground", search.message
+        fallback = config.ground.fallback_to_expected and config.ground.expected_height_m is not None
+        # A floor seen outside the limits means the mount is off: heights measured from the
+        # mount's floor would make that floor an obstacle. Only an unseen floor is assumed.
+        if search.rejected is not None or not fallback:
             return finish(status, no_circles, None, message)
         # Obstacles still matter without visible ground: measure them from the mount's floor.
         message += "; obstacles measured from the expected ground height"

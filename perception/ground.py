@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy import ndimage
 
@@ -20,13 +22,104 @@ def _plane_from_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np
     return normal, offset, valid
 
 
-def _acceptable(normal: np.ndarray, offset: np.ndarray, config: GroundConfig) -> np.ndarray:
-    # Normal within max_tilt of +z; plane height at the origin near the expected ground height.
-    ok = normal[:, 2] >= np.cos(np.radians(config.max_tilt_deg))
-    if config.expected_height_m is not None and config.height_tolerance_m is not None:
-        z0 = -offset / np.maximum(normal[:, 2], 1e-9)
-        ok &= np.abs(z0 - config.expected_height_m) <= config.height_tolerance_m
-    return ok
+@dataclass(frozen=True)
+class _Limits:
+    """A plane's normal within `tilt_deg` of +z and its z at the origin within `height_m`."""
+
+    tilt_deg: float
+    height_m: float | None
+    expected_m: float | None
+
+    def accept(self, normal: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        ok = normal[:, 2] >= np.cos(np.radians(self.tilt_deg))
+        if self.expected_m is not None and self.height_m is not None:
+            z0 = -offset / np.maximum(normal[:, 2], 1e-9)
+            ok &= np.abs(z0 - self.expected_m) <= self.height_m
+        return ok
+
+
+def search_limits(config: GroundConfig) -> _Limits:
+    """Where planes are looked for: wide, so that a floor a wrong mount tilts is still seen."""
+    tolerance = config.height_tolerance_m
+    if tolerance is not None and config.max_height_m is not None:
+        tolerance = max(tolerance, config.max_height_m)
+    tilt = max(config.search_tilt_deg, config.max_tilt_deg)
+    return _Limits(tilt, tolerance, config.expected_height_m)
+
+
+def ground_limits(config: GroundConfig) -> _Limits:
+    """Where the ground must be: within a few degrees and centimetres of the mount's floor."""
+    return _Limits(config.max_tilt_deg, config.max_height_m, config.expected_height_m)
+
+
+def hypotheses_needed(inlier_share: float, confidence: float, cap: int) -> int:
+    """Triples to draw so that one is all-inlier with probability `confidence` (capped).
+
+    The standard RANSAC count log(1 − p) / log(1 − w³) for an inlier share w.
+    """
+    if inlier_share <= 0.0:
+        return cap
+    if inlier_share >= 1.0:
+        return 1
+    miss = np.log1p(-(inlier_share**3))
+    return int(min(cap, np.ceil(np.log1p(-confidence) / miss))) if miss < 0 else cap
+
+
+def _ransac(
+    sample: np.ndarray, rng: np.random.Generator, limits: _Limits, config: GroundConfig
+) -> tuple[np.ndarray, float, int] | None:
+    # The best-supported plane within `limits`: batches of hypotheses (each drawn and scored
+    # at once) until the count for the best support so far is reached, or the cap.
+    threshold = config.distance_threshold_m
+    cap = config.max_hypotheses
+    best: tuple[np.ndarray, float] | None = None
+    best_score, drawn, needed = 0, 0, min(config.hypotheses, cap)
+    while drawn < needed:
+        # Batches double (64, 64, 128, …) so a plane found early stops the search early.
+        batch = min(needed - drawn, max(config.hypotheses, drawn), cap - drawn)
+        picks = rng.integers(0, len(sample), size=(batch, 3))
+        normal, offset, valid = _plane_from_triples(
+            sample[picks[:, 0]], sample[picks[:, 1]], sample[picks[:, 2]]
+        )
+        drawn += batch
+        valid &= limits.accept(normal, offset)
+        if valid.any():
+            normal, offset = normal[valid], offset[valid]
+            residual = np.abs(sample @ normal.T + offset)  # (S, H) point-to-plane distances (m)
+            score = (residual < threshold).sum(axis=0)
+            k = int(np.argmax(score))
+            if score[k] > best_score:
+                best_score, best = int(score[k]), (normal[k], float(offset[k]))
+        needed = hypotheses_needed(best_score / len(sample), config.confidence, cap)
+    if best is None:
+        return None
+    return best[0], best[1], drawn
+
+
+def _refined(
+    candidates: np.ndarray, plane: tuple[np.ndarray, float], limits: _Limits, config: GroundConfig
+) -> tuple[np.ndarray, float]:
+    # Least squares on the inliers, while the refined plane stays within the limits.
+    n_best, d_best = plane
+    for _ in range(config.refine_iterations):
+        inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
+        if inliers.sum() < 3:
+            break
+        n_new, d_new = _least_squares_plane(candidates[inliers])
+        if not limits.accept(n_new[None], np.array([d_new]))[0]:
+            break
+        n_best, d_best = n_new, d_new
+    return n_best, d_best
+
+
+@dataclass(frozen=True)
+class GroundSearch:
+    """The ground (or None), the dominant plane rejected as implausible, and why."""
+
+    plane: GroundPlane | None
+    rejected: GroundPlane | None = None
+    message: str = ""
+    hypotheses: int = 0  # planes drawn in all
 
 
 def _least_squares_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -37,45 +130,97 @@ def _least_squares_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
     return normal, float(-normal @ centre)
 
 
-def fit_ground_plane(candidates: np.ndarray, config: GroundConfig) -> GroundPlane | None:
-    """RANSAC plane through `(K, 3)` candidate points (m); None when no acceptable plane exists.
+def _best_plane(
+    candidates: np.ndarray,
+    sample: np.ndarray,
+    rng: np.random.Generator,
+    limits: _Limits,
+    config: GroundConfig,
+    total: int,
+) -> tuple[GroundPlane | None, np.ndarray, int]:
+    # RANSAC + least squares within `limits`; the plane (if its inlier share of `total` cells
+    # is enough), its inlier mask over `candidates`, and the hypotheses drawn.
+    found = _ransac(sample, rng, limits, config) if len(sample) >= 3 else None
+    if found is None:
+        return None, np.zeros(len(candidates), dtype=bool), 0
+    normal, offset = _refined(candidates, (found[0], found[1]), limits, config)
+    inliers = np.abs(candidates @ normal + offset) < config.distance_threshold_m
+    fraction = float(inliers.sum()) / total
+    if fraction < config.min_inlier_fraction or inliers.sum() < 3:
+        return None, inliers, found[2]
+    return GroundPlane(normal=normal, offset=offset, inlier_fraction=fraction), inliers, found[2]
 
-    All hypotheses are drawn and scored at once against a random sample of the candidates;
-    the best is refined by least squares on its inliers. The plane's normal must stay within
-    `max_tilt_deg` of +z, so a wall, however large, is never the ground.
+
+def _sample(candidates: np.ndarray, rng: np.random.Generator, size: int) -> np.ndarray:
+    if len(candidates) <= size:
+        return candidates
+    return candidates[rng.choice(len(candidates), size, replace=False)]
+
+
+def describe_limits(config: GroundConfig) -> str:
+    """'5° and 0.15 m' (the ground's limits, as a message says them)."""
+    height = "any height" if config.max_height_m is None else f"{config.max_height_m:g} m"
+    return f"{config.max_tilt_deg:g}° and {height}"
+
+
+def search_ground(candidates: np.ndarray, config: GroundConfig) -> GroundSearch:
+    """The ground plane through `(K, 3)` candidate points (m), or why there is none.
+
+    1. RANSAC (adaptive hypothesis count, then least squares) finds the best-supported plane
+       within the search limits (`search_tilt_deg`, `height_tolerance_m`): a wall is never
+       a candidate, a floor tilted by a wrong mount is.
+    2. Within the ground limits (`max_tilt_deg`, `max_height_m` of the mount's floor) it is
+       the ground. Otherwise a plane within the ground limits among the cells it does not
+       explain is (a level floor beside a larger ramp); failing that there is no ground, and
+       the message names the tilt and height of the plane seen.
     """
     candidates = np.asarray(candidates, dtype=np.float64)
     if len(candidates) < 3:
-        return None
+        return GroundSearch(None, message="fewer than 3 grid cells to fit a plane to")
     rng = np.random.default_rng(config.seed)
-    sample = candidates
-    if len(candidates) > config.sample_points:
-        sample = candidates[rng.choice(len(candidates), config.sample_points, replace=False)]
-    picks = rng.integers(0, len(sample), size=(config.hypotheses, 3))
-    normal, offset, valid = _plane_from_triples(
-        sample[picks[:, 0]], sample[picks[:, 1]], sample[picks[:, 2]]
+    total = len(candidates)
+    sample = _sample(candidates, rng, config.sample_points)
+    limits = ground_limits(config)
+    plane, inliers, drawn = _best_plane(
+        candidates, sample, rng, search_limits(config), config, total
     )
-    valid &= _acceptable(normal, offset, config)
-    if not valid.any():
-        return None
-    normal, offset = normal[valid], offset[valid]
-    residual = np.abs(sample @ normal.T + offset)  # (S, H) point-to-plane distances (m)
-    score = (residual < config.distance_threshold_m).sum(axis=0)
-    best = int(np.argmax(score))
-    n_best, d_best = normal[best], float(offset[best])
-    for _ in range(config.refine_iterations):
-        inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
-        if inliers.sum() < 3:
-            break
-        n_new, d_new = _least_squares_plane(candidates[inliers])
-        if not _acceptable(n_new[None], np.array([d_new]), config)[0]:
-            break
-        n_best, d_best = n_new, d_new
-    inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
-    fraction = float(inliers.mean())
-    if fraction < config.min_inlier_fraction or inliers.sum() < 3:
-        return None
-    return GroundPlane(normal=n_best, offset=d_best, inlier_fraction=fraction)
+    if plane is None:
+        tilt = max(config.search_tilt_deg, config.max_tilt_deg)
+        tol = config.height_tolerance_m
+        where = f"{tilt:g}°" + ("" if tol is None else f" and {tol:g} m")
+        return GroundSearch(
+            None,
+            message=f"no plane within {where} of the mount's floor (ground must be within "
+            f"{describe_limits(config)}); if the floor is in view, the mount is off: "
+            "measure it with `octonav calibrate`",
+            hypotheses=drawn,
+        )
+    if limits.accept(plane.normal[None], np.array([plane.offset]))[0]:
+        return GroundSearch(plane, hypotheses=drawn)
+    rest = candidates[~inliers]
+    level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng, limits,
+                                 config, total)  # fmt: skip
+    if level is not None:
+        return GroundSearch(level, rejected=plane, hypotheses=drawn + more)
+    dz = plane.height_m - (config.expected_height_m or 0.0)
+    side = "below" if dz < 0 else "above"
+    return GroundSearch(
+        None,
+        rejected=plane,
+        message=f"the largest plane is tilted {plane.tilt_deg:.1f}° and {abs(dz):.2f} m {side} "
+        f"the mount's floor at the robot's feet (the ground must be within "
+        f"{describe_limits(config)}): not the ground; if it is the floor, the mount is off: "
+        "measure it with `octonav calibrate`",
+        hypotheses=drawn + more,
+    )
+
+
+def fit_ground_plane(candidates: np.ndarray, config: GroundConfig) -> GroundPlane | None:
+    """RANSAC ground plane through `(K, 3)` candidate points (m); None when there is none.
+
+    See `search_ground` (which also says why there is none).
+    """
+    return search_ground(candidates, config).plane
 
 
 def grid_candidates(grid: HeightGrid) -> np.ndarray:

@@ -53,6 +53,11 @@ class GroundPlane:
         """Angle between the plane normal and base_link's +z, degrees."""
         return float(np.degrees(np.arccos(np.clip(self.normal[2], -1.0, 1.0))))
 
+    @property
+    def height_m(self) -> float:
+        """z (m) of the plane under base_link's origin: the floor at the robot's feet."""
+        return float(-self.offset / self.normal[2]) if self.normal[2] > 1e-9 else float("nan")
+
     def height_of(self, points: np.ndarray) -> np.ndarray:
         """Signed height (m) of `(N, 3+)` points above the plane."""
         return points[:, :3] @ self.normal.astype(points.dtype) + np.asarray(

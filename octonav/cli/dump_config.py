@@ -1,4 +1,4 @@
-"""`octonav dump-config`: print the effective robot configuration as YAML."""
+"""`octonav dump-config`: print the effective robot (or sensor) configuration as YAML."""
 
 from __future__ import annotations
 
@@ -6,20 +6,31 @@ import typer
 import yaml
 from rich.console import Console
 
-from octonav.config import DEFAULT_ROBOT, ConfigError, load_robot
+from octonav.config import DEFAULT_ROBOT, ConfigError, load_robot, load_sensor
+from perception.errors import PerceptionError
 
 
 def dump_config(
-    robot: str = typer.Option(DEFAULT_ROBOT, "--robot", help="Robot config name or YAML path."),
+    robot: str | None = typer.Option(
+        None, "--robot", help=f"Robot config name or YAML path (default: {DEFAULT_ROBOT})."
+    ),
+    sensor: str | None = typer.Option(
+        None, "--sensor", help="Print this sensor config instead: a preset name or a YAML path."
+    ),
 ) -> None:
-    """Print the effective robot config (defaults filled in) as YAML on stdout.
+    """Print the effective config (defaults filled in, `extends:` resolved) as YAML on stdout.
 
-    Reads datasets/robots/<robot>.yaml (or the given path); writes nothing.
+    Without options: the robot (octonav/presets/robots/octopus3.yaml). With --sensor NAME|PATH:
+    that sensor set-up, as `detect`/`plan --config` would run it. Writes nothing else.
     """
+    errors = Console(stderr=True)
+    if robot is not None and sensor is not None:
+        errors.print("[red]error:[/red] give --robot or --sensor, not both")
+        raise typer.Exit(2)
     try:
-        cfg = load_robot(robot)
-    except ConfigError as exc:
-        Console(stderr=True).print(f"[red]error:[/red] {exc}")
+        cfg = load_sensor(sensor) if sensor is not None else load_robot(robot or DEFAULT_ROBOT)
+    except (ConfigError, PerceptionError) as exc:
+        errors.print(f"[red]error:[/red] {exc}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
     typer.echo(yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False))
 

@@ -72,6 +72,7 @@ def detection_record(frame: Frame, detection: Any) -> dict[str, Any]:
         "topic": frame.topic,
         "frame_id": "base_link",
         "status": detection.status,
+        "message": detection.message,
         "obstacles": [
             {"x": round(float(x), 4), "y": round(float(y), 4), "r": round(float(r), 4)}
             for x, y, r in np.asarray(detection.circles)[:, :3]
@@ -79,7 +80,8 @@ def detection_record(frame: Frame, detection: Any) -> dict[str, Any]:
         "ground": None
         if ground is None
         else {"normal": [round(float(v), 6) for v in ground.normal],
-              "offset": round(float(ground.offset), 6)},
+              "offset": round(float(ground.offset), 6),
+              "tilt_deg": round(ground.tilt_deg, 3), "height_m": round(ground.height_m, 4)},
         "timing_ms": {k: round(float(v), 3) for k, v in detection.timing_ms.items()},
     }  # fmt: skip
 

@@ -51,8 +51,12 @@ def test_impossible_values_name_the_key() -> None:
 
 def test_yaml_file_and_unknown_preset(tmp_path: Path) -> None:
     path = tmp_path / "mine.yaml"
-    path.write_text("name: mine\nmount: {xyz: [0, 0, 0.5]}\n")
+    path.write_text("name: mine\nextends: vlp16\nmount: {xyz: [0, 0, 0.5]}\n")
     assert load_sensor(path).extrinsic[2, 3] == 0.5
+    # Without `extends:` a file holding only a mount would run on generic defaults: refused.
+    path.write_text("name: mine\nmount: {xyz: [0, 0, 0.5]}\n")
+    with pytest.raises(PerceptionError, match="extends: vlp16"):
+        load_sensor(path)
     with pytest.raises(PerceptionError, match="known: kinect-v1, kitti-hdl64, vlp16"):
         load_sensor("hokuyo")
     broken = tmp_path / "broken.yaml"

@@ -13,9 +13,13 @@ grid:
 ground:
   distance_threshold_m: 0.12
   obstacle_cell_threshold_m: 0.05
-  hypotheses: 64
+  hypotheses: 64          # first batch; more follow until 99.9 % confident (cap 2048)
+  confidence: 0.999
+  max_hypotheses: 2048
   sample_points: 512
-  max_tilt_deg: 20.0
+  max_tilt_deg: 5.0          # the ground: within 5° and 0.15 m of the mount's floor at the feet,
+  max_height_m: 0.15         # else status no_ground (run `octonav calibrate` to measure the mount)
+  search_tilt_deg: 30.0      # planes looked for up to 30° and 0.5 m off, so a wrong mount is seen
   expected_height_m: 0.0
   height_tolerance_m: 0.5
   min_inlier_fraction: 0.05
