@@ -13,7 +13,11 @@ from perception.results import GroundPlane, HeightGrid
 
 def _plane_from_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
     # Unit normals (flipped to point up) and offsets of the planes through H point triples.
-    normal = np.cross(b - a, c - a)
+    u, v = b - a, c - a
+    normal = np.empty_like(u)  # u × v by components: np.cross costs more on small batches
+    normal[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
+    normal[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
+    normal[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     length = np.linalg.norm(normal, axis=1)
     valid = length > 1e-9
     normal = normal / np.where(valid, length, 1.0)[:, None]
@@ -65,13 +69,20 @@ def hypotheses_needed(inlier_share: float, confidence: float, cap: int) -> int:
     return int(min(cap, np.ceil(np.log1p(-confidence) / miss))) if miss < 0 else cap
 
 
+PRESCORE_POINTS = 256  # every hypothesis is first scored on this many sample points
+PRESCORE_KEEP = 8  # the best of each batch are then scored on the whole sample
+
+
 def _ransac(
-    sample: np.ndarray, rng: np.random.Generator, limits: _Limits, config: GroundConfig
-) -> tuple[np.ndarray, float, int] | None:
+    sample: np.ndarray, rng: np.random.Generator, limits: _Limits, config: GroundConfig,
+    cap: int,
+) -> tuple[np.ndarray, float, int] | None:  # fmt: skip
     # The best-supported plane within `limits`: batches of hypotheses (each drawn and scored
-    # at once) until the count for the best support so far is reached, or the cap.
+    # at once) until the count for the best support so far is reached, or the cap. Each batch
+    # is pre-scored on a random subset and only its best few on the whole sample (preemptive
+    # scoring: a plane with the most support on all points ranks near the top on a subset).
     threshold = config.distance_threshold_m
-    cap = config.max_hypotheses
+    subset = sample[rng.permutation(len(sample))[:PRESCORE_POINTS]]
     best: tuple[np.ndarray, float] | None = None
     best_score, drawn, needed = 0, 0, min(config.hypotheses, cap)
     while drawn < needed:
@@ -85,6 +96,10 @@ def _ransac(
         valid &= limits.accept(normal, offset)
         if valid.any():
             normal, offset = normal[valid], offset[valid]
+            if len(normal) > PRESCORE_KEEP and len(subset) < len(sample):
+                pre = (np.abs(subset @ normal.T + offset) < threshold).sum(axis=0)
+                keep = np.argpartition(-pre, PRESCORE_KEEP)[:PRESCORE_KEEP]
+                normal, offset = normal[keep], offset[keep]
             residual = np.abs(sample @ normal.T + offset)  # (S, H) point-to-plane distances (m)
             score = (residual < threshold).sum(axis=0)
             k = int(np.argmax(score))
@@ -98,18 +113,20 @@ def _ransac(
 
 def _refined(
     candidates: np.ndarray, plane: tuple[np.ndarray, float], limits: _Limits, config: GroundConfig
-) -> tuple[np.ndarray, float]:
-    # Least squares on the inliers, while the refined plane stays within the limits.
+) -> tuple[np.ndarray, float, np.ndarray]:
+    # Least squares on the inliers, while the refined plane stays within the limits; the
+    # plane and its inlier mask over `candidates`.
     n_best, d_best = plane
+    inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
     for _ in range(config.refine_iterations):
-        inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
         if inliers.sum() < 3:
             break
         n_new, d_new = _least_squares_plane(candidates[inliers])
         if not limits.accept(n_new[None], np.array([d_new]))[0]:
             break
         n_best, d_best = n_new, d_new
-    return n_best, d_best
+        inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
+    return n_best, d_best, inliers
 
 
 @dataclass(frozen=True)
@@ -123,10 +140,12 @@ class GroundSearch:
 
 
 def _least_squares_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
-    # Total least squares: the normal is the smallest principal axis of the centred inliers.
+    # Total least squares: the normal is the smallest principal axis of the centred inliers
+    # (the 3×3 scatter's eigenvector: the same axis as an SVD of the points, in less time).
     centre = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
-    normal = vt[2] if vt[2, 2] >= 0 else -vt[2]
+    centred = points - centre
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    normal = vectors[:, 0] if vectors[2, 0] >= 0 else -vectors[:, 0]
     return normal, float(-normal @ centre)
 
 
@@ -137,14 +156,14 @@ def _best_plane(
     limits: _Limits,
     config: GroundConfig,
     total: int,
+    cap: int,
 ) -> tuple[GroundPlane | None, np.ndarray, int]:
     # RANSAC + least squares within `limits`; the plane (if its inlier share of `total` cells
-    # is enough), its inlier mask over `candidates`, and the hypotheses drawn.
-    found = _ransac(sample, rng, limits, config) if len(sample) >= 3 else None
+    # is enough), its inlier mask over `candidates`, and the hypotheses drawn (≤ cap).
+    found = _ransac(sample, rng, limits, config, cap) if len(sample) >= 3 else None
     if found is None:
         return None, np.zeros(len(candidates), dtype=bool), 0
-    normal, offset = _refined(candidates, (found[0], found[1]), limits, config)
-    inliers = np.abs(candidates @ normal + offset) < config.distance_threshold_m
+    normal, offset, inliers = _refined(candidates, (found[0], found[1]), limits, config)
     fraction = float(inliers.sum()) / total
     if fraction < config.min_inlier_fraction or inliers.sum() < 3:
         return None, inliers, found[2]
@@ -182,7 +201,7 @@ def search_ground(candidates: np.ndarray, config: GroundConfig) -> GroundSearch:
     sample = _sample(candidates, rng, config.sample_points)
     limits = ground_limits(config)
     plane, inliers, drawn = _best_plane(
-        candidates, sample, rng, search_limits(config), config, total
+        candidates, sample, rng, search_limits(config), config, total, config.max_hypotheses
     )
     if plane is None:
         tilt = max(config.search_tilt_deg, config.max_tilt_deg)
@@ -198,8 +217,9 @@ def search_ground(candidates: np.ndarray, config: GroundConfig) -> GroundSearch:
     if limits.accept(plane.normal[None], np.array([plane.offset]))[0]:
         return GroundSearch(plane, hypotheses=drawn)
     rest = candidates[~inliers]
+    budget = max(config.hypotheses, config.max_hypotheses - drawn)  # the cap, shared
     level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng, limits,
-                                 config, total)  # fmt: skip
+                                 config, total, budget)  # fmt: skip
     if level is not None:
         return GroundSearch(level, rejected=plane, hypotheses=drawn + more)
     dz = plane.height_m - (config.expected_height_m or 0.0)

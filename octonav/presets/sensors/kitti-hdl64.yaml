@@ -13,7 +13,7 @@ grid:
 ground:
   distance_threshold_m: 0.06
   obstacle_cell_threshold_m: 0.03
-  hypotheses: 128          # first batch; more follow until 99.9 % confident (cap 2048)
+  hypotheses: 192          # first batch; more follow until 99.9 % confident (cap 2048)
   confidence: 0.999
   max_hypotheses: 2048
   sample_points: 1024
