@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
+from octonav.config import load_sensor
 from perception import GroundConfig
-from perception.ground import fit_ground_plane
+from perception.ground import fit_ground_plane, hypotheses_needed, search_ground
 
 RNG_SEED = 7
 
@@ -21,11 +24,101 @@ def _scene(ground_fraction: float, *, slope_deg: float = 0.0, n: int = 4000) -> 
     return np.column_stack([xy, z])
 
 
-@pytest.mark.parametrize("fraction", [0.2, 0.4, 0.6])
-def test_plane_found_with_little_ground(fraction: float) -> None:
-    plane = fit_ground_plane(_scene(fraction), GroundConfig(distance_threshold_m=0.05))
-    assert plane is not None
-    assert plane.tilt_deg < 0.5 and abs(plane.offset) < 0.01
+def _seeded_scene(ground_fraction: float, seed: int, n: int = 4000) -> np.ndarray:
+    # As _scene, a new scene per seed: level ground (1 cm noise) and clutter 0.2-2 m above.
+    rng = np.random.default_rng(seed)
+    n_ground = int(n * ground_fraction)
+    xy = rng.uniform(-10, 10, (n, 2))
+    z = rng.normal(0, 0.01, n)
+    z[n_ground:] += rng.uniform(0.2, 2.0, n - n_ground)
+    return np.column_stack([xy, z])
+
+
+def _outcomes(fraction: float, seeds: int, config: GroundConfig) -> dict[str, int]:
+    # right: within 1° and 3 cm of the true ground; wrong: any other plane; none: no plane.
+    counts = {"right": 0, "wrong": 0, "none": 0}
+    for seed in range(seeds):
+        plane = fit_ground_plane(
+            _seeded_scene(fraction, seed), config.model_copy(update={"seed": seed})
+        )
+        if plane is None:
+            counts["none"] += 1
+        elif plane.tilt_deg < 1.0 and abs(plane.height_m) < 0.03:
+            counts["right"] += 1
+        else:
+            counts["wrong"] += 1
+    return counts
+
+
+@pytest.mark.parametrize("preset", ["vlp16", "kinect-v1"])
+def test_little_ground_seed_sweep(preset: str) -> None:
+    # 20 % ground cells: the case (a fixed 64 planes accepted a wrong one in 35 of 200
+    # seeds). The adaptive count needs ~860 triples for 99.9 % confidence; the long sweep
+    # (1000 seeds per preset) is benchmarks/ground_ransac.py.
+    config = load_sensor(preset).ground
+    counts = _outcomes(0.2, 100, config)
+    assert counts["wrong"] == 0 and counts["right"] >= 99, counts
+    # The same sweep with the count fixed at the first batch fails often: the sweep can see it.
+    fixed = _outcomes(0.2, 100, config.model_copy(update={"max_hypotheses": config.hypotheses}))
+    assert fixed["right"] <= 90, fixed
+
+
+@pytest.mark.parametrize("fraction", [0.4, 0.6])
+def test_more_ground_is_found_with_few_hypotheses(fraction: float) -> None:
+    config = GroundConfig(distance_threshold_m=0.05)
+    assert _outcomes(fraction, 50, config) == {"right": 50, "wrong": 0, "none": 0}
+    search = search_ground(_seeded_scene(fraction, 0), config)
+    # log(0.001) / log(1 - w³): 105 triples at w = 0.4, 31 at 0.6 (one or two batches of 64).
+    assert search.hypotheses <= 2 * config.hypotheses
+
+
+def _triples_bound(share: float, confidence: float) -> float:
+    return np.log(1.0 - confidence) / np.log(1.0 - share**3)
+
+
+@given(share=st.floats(0.02, 0.99), confidence=st.floats(0.5, 0.9999))
+def test_hypotheses_needed_is_the_confidence_formula(share: float, confidence: float) -> None:
+    n = hypotheses_needed(share, confidence, cap=10**9)
+    # The least count whose miss probability (1 - w³)^n is at most 1 - p.
+    assert (1.0 - share**3) ** n <= (1.0 - confidence) * (1 + 1e-9)
+    assert n == 1 or (1.0 - share**3) ** (n - 1) > (1.0 - confidence) * (1 - 1e-9)
+    assert hypotheses_needed(share, confidence, cap=50) == min(n, 50)
+
+
+def test_hypotheses_needed_known_values() -> None:
+    assert hypotheses_needed(0.2, 0.999, 10_000) == int(np.ceil(_triples_bound(0.2, 0.999)))
+    assert hypotheses_needed(0.2, 0.999, 10_000) == 861
+    assert hypotheses_needed(0.5, 0.999, 10_000) == 52
+    assert hypotheses_needed(0.0, 0.999, 2048) == 2048 and hypotheses_needed(1.0, 0.999, 64) == 1
+
+
+def test_a_floor_outside_the_mount_limits_is_not_the_ground() -> None:
+    config = GroundConfig(distance_threshold_m=0.05)  # ground within 5° and 0.15 m
+    low = _scene(0.6) - [0.0, 0.0, 0.3]  # the floor 0.3 m below the mount's
+    search = search_ground(low, config)
+    assert search.plane is None and search.rejected is not None
+    assert "0.30 m below" in search.message and "octonav calibrate" in search.message
+    tilted = _scene(0.6, slope_deg=9.0)
+    search = search_ground(tilted, config)
+    assert search.plane is None and "tilted 9.0°" in search.message
+    # Within the limits it is the ground (4° and 0.1 m).
+    near = _scene(0.6, slope_deg=4.0) + [0.0, 0.0, 0.1]
+    plane = fit_ground_plane(near, config)
+    assert plane is not None and plane.tilt_deg == pytest.approx(4.0, abs=0.3)
+    assert plane.height_m == pytest.approx(0.1, abs=0.02)
+
+
+def test_level_floor_beside_a_larger_ramp_is_the_ground() -> None:
+    # 40 % of the cells a 12° ramp (x > 0), 25 % level floor (x < 0): the largest plane is
+    # the ramp, outside the limits; the level floor it does not explain is the ground.
+    rng = np.random.default_rng(RNG_SEED)
+    ramp_xy = np.column_stack([rng.uniform(0, 8, 1600), rng.uniform(-8, 8, 1600)])
+    ramp = np.column_stack([ramp_xy, np.tan(np.radians(12.0)) * ramp_xy[:, 0]])
+    floor = np.column_stack([rng.uniform(-5, 0, (1000, 2)), rng.normal(0, 0.01, 1000)])
+    clutter = np.column_stack([rng.uniform(-8, 8, (1400, 2)), rng.uniform(0.3, 2.0, 1400)])
+    search = search_ground(np.vstack([ramp, floor, clutter]), GroundConfig())
+    assert search.rejected is not None and search.rejected.tilt_deg == pytest.approx(12, abs=1)
+    assert search.plane is not None and search.plane.tilt_deg < 1.0
 
 
 def test_twenty_degree_slope() -> None:

@@ -75,16 +75,24 @@ def test_kitti_object_pedestrian_circle(shared_data: Path) -> None:
     assert 0.2 < result.circles[np.argmin(distance), 2] < 0.9
 
 
-def _five_people_config() -> PerceptionConfig:
-    # The Kinect held level about 1.3 m up (a guess: PCL's floor is 1.27 m below it).
-    return load_sensor("kinect-v1").with_updates(mount={"xyz": [0, 0, 1.3], "rpy_deg": [0, 0, 0]})
+def calibrated(source: Path, out: Path, base: str, *options: str) -> PerceptionConfig:
+    """The sensor YAML `octonav calibrate` measures on a recording (the mounts of these
+    frames are not documented upstream, and the presets' limits allow 5° and 0.15 m)."""
+    from typer.testing import CliRunner
+
+    from octonav.cli import app
+
+    args = ["calibrate", str(source), "--config", base, "--out", str(out), *options]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    return load_sensor(out)
 
 
-def test_five_people_floor_and_five_obstacles(shared_data: Path) -> None:
-    cloud = read_point_cloud(
-        shared_data / "kinect_five_people_pcl/five_people.pcd", keep_invalid=True
-    )
-    config = _five_people_config()
+def test_five_people_floor_and_five_obstacles(shared_data: Path, tmp_path: Path) -> None:
+    path = shared_data / "kinect_five_people_pcl/five_people.pcd"
+    cloud = read_point_cloud(path, keep_invalid=True)
+    # A corridor seen from about 1.3 m: the floor holds 15 % of the points (walls, people).
+    config = calibrated(path, tmp_path / "five.yaml", "kinect-v1", "--min-floor-share", "0.1")
     result = detect(cloud, config)
     assert result.status == "ok" and result.ground is not None
     # The floor plane in the camera frame against PCL's coefficients.
@@ -102,19 +110,26 @@ def test_five_people_floor_and_five_obstacles(shared_data: Path) -> None:
     assert_circles_cover_obstacles(result, transform_points(np.nan_to_num(cloud), matrix))
 
 
-def _floor_objects_config() -> PerceptionConfig:
-    # Hand-held, looking down at the carpet from about 0.9 m; objects at 0.7-1.7 m.
-    return load_sensor("kinect-v1").with_updates(
-        mount={"xyz": [0, 0, 0.9], "rpy_deg": [0, 45, 0]},
-        range={"min_m": 0.5, "max_m": 2.0},
-        grid={"resolution_m": 0.02, "x_range_m": [0, 2.5], "y_range_m": [-1.5, 1.5]},
-        ground={"height_tolerance_m": 0.5},
+@pytest.fixture(scope="module")
+def floor_objects_config(shared_data: Path, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    # Hand-held, looking down at the carpet (about 0.7 m, 46°); objects at 0.7-1.7 m. The
+    # set-up extends the preset; its mount is calibrated on the first frame (both are scored).
+    folder = tmp_path_factory.mktemp("floor-objects")
+    (folder / "setup.yaml").write_text(
+        "extends: kinect-v1\nrange: {min_m: 0.5, max_m: 2.0}\n"
+        "grid: {resolution_m: 0.02, x_range_m: [0, 2.5], y_range_m: [-1.5, 1.5]}\n"
     )
+    return calibrated(
+        shared_data / f"{FLOOR_OBJECTS}_depth.tiff", folder / "calibrated.yaml",
+        str(folder / "setup.yaml"), "--intrinsics", str(shared_data / f"{FLOOR_OBJECTS}.xml"),
+    )  # fmt: skip
 
 
-def test_floor_objects_two_objects_on_the_floor(shared_data: Path) -> None:
+def test_floor_objects_two_objects_on_the_floor(
+    shared_data: Path, floor_objects_config: PerceptionConfig
+) -> None:
     intrinsics = read_intrinsics(shared_data / f"{FLOOR_OBJECTS}.xml")
-    config = _floor_objects_config()
+    config = floor_objects_config
     results = []
     for stem in (FLOOR_OBJECTS, FLOOR_OBJECTS_2):
         depth = read_depth_image(shared_data / f"{stem}_depth.tiff")
@@ -134,26 +149,29 @@ def test_floor_objects_two_objects_on_the_floor(shared_data: Path) -> None:
     assert np.hypot(*(first[:2] - second[:2])) < 0.05
 
 
-def test_organized_pcd_and_depth_give_the_same_labels(shared_data: Path) -> None:
+def test_organized_pcd_and_depth_give_the_same_labels(
+    shared_data: Path, floor_objects_config: PerceptionConfig
+) -> None:
     cloud = read_point_cloud(shared_data / f"{FLOOR_OBJECTS}.pcd", keep_invalid=True)
     intrinsics = read_intrinsics(shared_data / f"{FLOOR_OBJECTS}.xml")
-    config = _floor_objects_config().with_updates(depth={"stride": 1})  # stride: images only
+    config = floor_objects_config.with_updates(depth={"stride": 1})  # stride: images only
     from_cloud = detect(cloud, config)
     from_depth = detect(depth_from_organized(cloud, (480, 640)), config, intrinsics=intrinsics)
     assert (from_cloud.labels == from_depth.labels).mean() > 0.999
     assert np.allclose(from_cloud.circles, from_depth.circles, atol=0.01)
 
 
-def test_tum_floor_and_chair_legs(shared_data: Path) -> None:
+def test_tum_floor_and_chair_legs(shared_data: Path, tmp_path: Path) -> None:
     folder = shared_data / "tum_rgbd_open3d"
     depth = read_depth_image(folder / "TUM_depth.png", depth_scale=5000)
     intrinsics = read_intrinsics(folder / "camera_primesense.json")
-    # Pose unknown upstream: about 1.75 m up, 27° down (what the floor plane says).
-    config = load_sensor("kinect-v1").with_updates(
-        mount={"xyz": [0, 0, 1.75], "rpy_deg": [0, 27, 0]}
-    )
+    # Pose unknown upstream: calibrated on the frame (about 1.77 m up, 29° down).
+    config = calibrated(
+        folder / "TUM_depth.png", tmp_path / "tum.yaml", "kinect-v1", "--depth-scale", "5000",
+        "--intrinsics", str(folder / "camera_primesense.json"),
+    )  # fmt: skip
     result = detect(depth, config, intrinsics=intrinsics)
-    assert result.status == "ok" and result.ground is not None and result.ground.tilt_deg < 3.0
+    assert result.status == "ok" and result.ground is not None and result.ground.tilt_deg < 1.0
     labels = result.labels.reshape(480, 640)
     assert (labels[430:455, 330:420] == 1).mean() > 0.98  # floor between the chairs
     assert (labels[368:378, 436:456] == 2).mean() > 0.85  # the right chair's star base
@@ -164,10 +182,23 @@ def test_tum_floor_and_chair_legs(shared_data: Path) -> None:
     assert_circles_cover_obstacles(result, np.nan_to_num(points, nan=1e3))
 
 
-def test_vlp16_reference_cloud_runs(shared_data: Path) -> None:
-    cloud = read_point_cloud(shared_data / "velodyne_vlp16_rosbag2/1673400472138016708.pcd")
-    config = load_sensor("vlp16").with_updates(mount={"xyz": [0, 0, 0.7]})
-    result = detect(cloud, config)
-    assert result.status in {"ok", "no_ground"} and result.labels.shape == (len(cloud),)
-    # A cluttered room with little floor: obstacles either way, each inside a circle.
-    assert_circles_cover_obstacles(result, transform_points(cloud, config.extrinsic))
+def test_vlp16_reference_cloud_shows_no_floor(shared_data: Path, tmp_path: Path) -> None:
+    path = shared_data / "velodyne_vlp16_rosbag2/1673400472138016708.pcd"
+    cloud = read_point_cloud(path)
+    # Clutter all round (median range 1.7 m): 99.5 % of the returns lie less than 0.4 m below
+    # the sensor, so no floor is in view 0.7 m (or the preset's 1.1 m) below it.
+    assert (cloud[:, 2] > -0.4).mean() > 0.99
+    for height in (0.7, 1.1):
+        config = load_sensor("vlp16").with_updates(mount={"xyz": [0, 0, height]})
+        result = detect(cloud, config)
+        assert result.status == "no_ground" and result.labels.shape == (len(cloud),)
+        assert "octonav calibrate" in result.message and not (result.labels == 1).any()
+    # Nor can a mount be measured on it.
+    from typer.testing import CliRunner
+
+    from octonav.cli import app
+
+    out = tmp_path / "never.yaml"
+    refused = CliRunner().invoke(app, ["calibrate", str(path), "--config", "vlp16",
+                                       "--out", str(out)])  # fmt: skip
+    assert refused.exit_code == 2 and "frame 0" in refused.output and not out.exists()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -91,12 +93,23 @@ def test_flat_ground_has_no_obstacle() -> None:
     assert (result.labels[_on_grid(points)] == 1).mean() > 0.99
 
 
-def test_fifteen_degree_slope_is_not_an_obstacle() -> None:
+def test_fifteen_degree_slope_under_a_level_mount_is_not_the_ground() -> None:
+    # A level robot cannot stand on a 15° slope: the plane is seen, named, and not the
+    # ground (the preset allows 5°); a wrong mount looks the same, hence the hint.
     points, _ = lidar_scan(Scene(slope_deg=15.0), height_m=1.1, max_range_m=20.0)
     result = detect(points, load_sensor("vlp16"))
-    assert result.status == "ok" and len(result.circles) == 0
-    assert result.ground is not None and result.ground.tilt_deg == pytest.approx(15.0, abs=1.0)
-    assert (result.labels[_on_grid(points)] == 1).mean() > 0.98
+    assert result.status == "no_ground" and result.ground is None
+    tilt = re.search(r"tilted ([\d.]+)°", result.message)
+    assert tilt is not None and float(tilt[1]) == pytest.approx(15.0, abs=1.0)
+    assert "octonav calibrate" in result.message and len(result.circles) == 0
+    # Tilted with the slope (the robot standing on it), the same scan is level ground.
+    # base_link on the slope: pitched 15° nose-up, the sensor 1.1 m above the ground's foot
+    # point, so 1.1·cos 15° from the plane.
+    mount = {"xyz": [0.0, 0.0, 1.1 * np.cos(np.radians(15.0))], "rpy_deg": [0.0, 15.0, 0.0]}
+    on_slope = detect(points, load_sensor("vlp16").with_updates(mount=mount))
+    assert on_slope.status == "ok" and len(on_slope.circles) == 0
+    assert on_slope.ground is not None and on_slope.ground.tilt_deg < 1.0
+    assert (on_slope.labels[_on_grid(points)] == 1).mean() > 0.98
 
 
 @pytest.fixture(scope="module")
