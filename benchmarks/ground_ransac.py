@@ -25,6 +25,7 @@ import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
+from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -216,14 +217,13 @@ def stage(repeats: int) -> list[dict]:
         result = detect(data, config, intrinsics=intrinsics)  # type: ignore[arg-type]
         cells = grid_candidates(result.grid)
         search = search_ground(cells, config.ground)
+        ground, before = config.ground, FIXED_BEFORE[preset]
         runs: dict[str, Callable[[], object]] = {
-            "adaptive": lambda c=cells, g=config.ground: search_ground(c, g),
-            "fixed count (before)": lambda c=cells, g=config.ground, h=FIXED_BEFORE[preset]: (
-                fixed_count_plane(c, g, h)
-            ),
+            "adaptive": partial(search_ground, cells, ground),
+            "fixed count (before)": partial(fixed_count_plane, cells, ground, before),
         }
         if patchwork is not None and name.startswith("SemanticKITTI"):
-            runs["Patchwork++ (ground only, all points)"] = lambda d=data: patchwork(d)
+            runs["Patchwork++ (ground only, all points)"] = partial(patchwork, data)
         timing = interleaved_ms(runs, repeats)
         plane = search.plane
         rows.append({

@@ -1,4 +1,4 @@
-"""Mount calibration: the level floor seen in the sensor frame gives the mount's height, roll, pitch."""
+"""Mount calibration: the level floor seen in the sensor frame gives height, roll and pitch."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ class CalibrationError(PerceptionError):
 
 @dataclass(frozen=True)
 class FloorFit:
-    """The floor `normal · p + distance = 0` in the sensor's data frame (normal towards the sensor)."""
+    """The floor `normal · p + distance = 0` in the sensor frame (normal towards the sensor)."""
 
     normal: np.ndarray
     distance_m: float  # sensor origin above the floor

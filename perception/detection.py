@@ -152,14 +152,18 @@ def detect(
     status, message, assumed = "ok", "", False
     if ground is None:
         status, message = "no_ground", search.message
-        fallback = config.ground.fallback_to_expected and config.ground.expected_height_m is not None
+        expected = config.ground.expected_height_m
         # A floor seen outside the limits means the mount is off: heights measured from the
         # mount's floor would make that floor an obstacle. Only an unseen floor is assumed.
-        if search.rejected is not None or not fallback:
+        if (
+            search.rejected is not None
+            or not config.ground.fallback_to_expected
+            or expected is None
+        ):
             return finish(status, no_circles, None, message)
         # Obstacles still matter without visible ground: measure them from the mount's floor.
         message += "; obstacles measured from the expected ground height"
-        ground = GroundPlane(np.array([0.0, 0.0, 1.0]), -config.ground.expected_height_m, 0.0)
+        ground = GroundPlane(np.array([0.0, 0.0, 1.0]), -expected, 0.0)
         assumed = True
 
     # Height above the local ground (m): the cell's ground z, tilted with the plane inside it,

@@ -31,7 +31,10 @@ def calibrate(
     out: Path = typer.Option(..., "--out", help="The sensor YAML to write."),
     frames: int = typer.Option(10, "--frames", min=1, help="Fit over the first N frames."),
     min_floor_share: float = typer.Option(
-        0.25, "--min-floor-share", min=0.01, max=1.0,
+        0.25,
+        "--min-floor-share",
+        min=0.01,
+        max=1.0,
         help="Share of a frame's points the floor must hold (lower for cluttered views).",
     ),
     topic: str | None = TOPIC,

@@ -115,5 +115,6 @@ def run_calibrate(
     atomic_write_text(out, calibrated_yaml(fit, base, base_cfg, out, input))
     calibrated = load_sensor(out)
     data = first.points[:, :4] if first.points is not None else first.depth
+    assert data is not None  # sensor_points refused a frame holding neither
     check = detect(data, calibrated, intrinsics=first.intrinsics)
     return Calibration(fit, base_cfg, out, check, tuple(warnings + errors))

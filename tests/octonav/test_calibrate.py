@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -193,3 +194,24 @@ def test_out_must_not_be_the_base(tmp_path: Path) -> None:
         app, ["calibrate", str(tmp_path), "--config", str(base), "--out", str(base)]
     )
     assert result.exit_code == 2 and "is the --config file itself" in result.output
+
+
+def test_detect_json_reports_tilt_height_and_the_reason(tmp_path: Path) -> None:
+    folder = _vlp16_folder(tmp_path, "flat")
+    out = tmp_path / "mine.yaml"
+    _calibrate(folder, "vlp16", out)
+    for config, status in (("vlp16", "no_ground"), (str(out), "ok")):
+        result = runner.invoke(app, ["detect", str(folder / "000000.bin"), "--config", config])
+        assert result.exit_code == 0, result.output
+        record = json.loads(result.output.splitlines()[0])
+        assert record["status"] == status
+        if status == "ok":
+            ground = record["ground"]
+            assert set(ground) == {"normal", "offset", "tilt_deg", "height_m"}
+            assert ground["tilt_deg"] < 0.5 and abs(ground["height_m"]) < 0.03
+            # The plane's z at the feet and its tilt follow from normal and offset.
+            normal = np.array(ground["normal"])
+            assert ground["height_m"] == pytest.approx(-ground["offset"] / normal[2], abs=1e-3)
+            assert record["message"] == ""
+        else:
+            assert record["ground"] is None and "octonav calibrate" in record["message"]
