@@ -153,15 +153,10 @@ def detect(
     if ground is None:
         status, message = "no_ground", search.message
         expected = config.ground.expected_height_m
-        # A floor seen outside the limits means the mount is off: heights measured from the
-        # mount's floor would make that floor an obstacle. Only an unseen floor is assumed.
-        if (
-            search.rejected is not None
-            or not config.ground.fallback_to_expected
-            or expected is None
-        ):
+        if not config.ground.fallback_to_expected or expected is None:
             return finish(status, no_circles, None, message)
-        # Obstacles still matter without visible ground: measure them from the mount's floor.
+        # Obstacles still matter without usable ground (a wall ahead, clutter all round):
+        # measure them from the mount's floor; the message says they rest on that assumption.
         message += "; obstacles measured from the expected ground height"
         ground = GroundPlane(np.array([0.0, 0.0, 1.0]), -expected, 0.0)
         assumed = True

@@ -138,7 +138,7 @@ def test_preset_mount_mismatch_is_no_ground_until_calibrated(tmp_path: Path) -> 
     # The floor 1.1 − 0.75 m above the preset's, tilted by the roll and pitch: √(2² + 3²)°.
     assert float(found[1]) == pytest.approx(np.hypot(2.0, 3.0), abs=0.3)
     assert float(found[2]) == pytest.approx(0.35, abs=0.03)
-    assert result.circles.shape == (0, 3)  # nothing measured from a floor known to be wrong
+    assert "obstacles measured from the expected ground height" in result.message
     # Tilt only (the preset's height right): the tilt found is named.
     tilted = MountConfig(xyz=(0.0, 0.0, 1.1), rpy_deg=(0.0, 9.0, 0.0))
     result = detect(_vlp16_scans("flat", tilted)[0], load_sensor("vlp16"))

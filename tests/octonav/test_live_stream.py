@@ -63,7 +63,9 @@ def test_real_recording_looped(real_bag: str, tmp_path: Path) -> None:
     assert summary.plans >= 1 and summary.malformed_datagrams == 0
     assert summary.watchdog_stops == 0
     first = outputs["obstacles.jsonl"][0]
-    assert first["status"] == "ok" and len(first["obstacles"]) > 10
+    # A bench recording without floor in view (tests/perception/test_real_data.py): no_ground,
+    # its clutter measured from the mount's floor.
+    assert first["status"] == "no_ground" and len(first["obstacles"]) > 10
     assert outputs[SUMMARY]["latency_ms"]["p99"] < 100.0
 
 

@@ -158,3 +158,10 @@ def test_merge_keeps_every_override_and_the_rest_of_the_base(
         )
         if path and not shadowed:
             assert merged[path] == value  # what it does not say, the parent says
+
+
+def test_the_shipped_example_extends_the_preset() -> None:
+    example = Path(__file__).resolve().parents[2] / "datasets" / "configs" / "my-vlp16.yaml"
+    config, preset = load_sensor(example), load_sensor("vlp16")
+    assert config.name == "my-vlp16" and config.mount.xyz == (0.1, 0.0, 0.95)
+    assert config.range.min_m == 0.6 and config.ground == preset.ground

@@ -192,7 +192,9 @@ def test_vlp16_reference_cloud_shows_no_floor(shared_data: Path, tmp_path: Path)
         config = load_sensor("vlp16").with_updates(mount={"xyz": [0, 0, height]})
         result = detect(cloud, config)
         assert result.status == "no_ground" and result.labels.shape == (len(cloud),)
-        assert "octonav calibrate" in result.message and not (result.labels == 1).any()
+        assert "octonav calibrate" in result.message and result.ground is None
+        # Obstacles all round, measured from the mount's floor, each inside a circle.
+        assert_circles_cover_obstacles(result, transform_points(cloud, config.extrinsic))
     # Nor can a mount be measured on it.
     from typer.testing import CliRunner
 

@@ -101,7 +101,7 @@ def test_fifteen_degree_slope_under_a_level_mount_is_not_the_ground() -> None:
     assert result.status == "no_ground" and result.ground is None
     tilt = re.search(r"tilted ([\d.]+)°", result.message)
     assert tilt is not None and float(tilt[1]) == pytest.approx(15.0, abs=1.0)
-    assert "octonav calibrate" in result.message and len(result.circles) == 0
+    assert "octonav calibrate" in result.message
     # Tilted with the slope (the robot standing on it), the same scan is level ground.
     # base_link on the slope: pitched 15° nose-up, the sensor 1.1 m above the ground's foot
     # point, so 1.1·cos 15° from the plane.
