@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy import ndimage
 
@@ -11,7 +13,11 @@ from perception.results import GroundPlane, HeightGrid
 
 def _plane_from_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
     # Unit normals (flipped to point up) and offsets of the planes through H point triples.
-    normal = np.cross(b - a, c - a)
+    u, v = b - a, c - a
+    normal = np.empty_like(u)  # u × v by components: np.cross costs more on small batches
+    normal[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
+    normal[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
+    normal[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     length = np.linalg.norm(normal, axis=1)
     valid = length > 1e-9
     normal = normal / np.where(valid, length, 1.0)[:, None]
@@ -20,62 +26,221 @@ def _plane_from_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np
     return normal, offset, valid
 
 
-def _acceptable(normal: np.ndarray, offset: np.ndarray, config: GroundConfig) -> np.ndarray:
-    # Normal within max_tilt of +z; plane height at the origin near the expected ground height.
-    ok = normal[:, 2] >= np.cos(np.radians(config.max_tilt_deg))
-    if config.expected_height_m is not None and config.height_tolerance_m is not None:
-        z0 = -offset / np.maximum(normal[:, 2], 1e-9)
-        ok &= np.abs(z0 - config.expected_height_m) <= config.height_tolerance_m
-    return ok
+@dataclass(frozen=True)
+class _Limits:
+    """A plane's normal within `tilt_deg` of +z and its z at the origin within `height_m`."""
+
+    tilt_deg: float
+    height_m: float | None
+    expected_m: float | None
+
+    def accept(self, normal: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        ok = normal[:, 2] >= np.cos(np.radians(self.tilt_deg))
+        if self.expected_m is not None and self.height_m is not None:
+            z0 = -offset / np.maximum(normal[:, 2], 1e-9)
+            ok &= np.abs(z0 - self.expected_m) <= self.height_m
+        return ok
 
 
-def _least_squares_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
-    # Total least squares: the normal is the smallest principal axis of the centred inliers.
-    centre = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
-    normal = vt[2] if vt[2, 2] >= 0 else -vt[2]
-    return normal, float(-normal @ centre)
+def search_limits(config: GroundConfig) -> _Limits:
+    """Where planes are looked for: wide, so that a floor a wrong mount tilts is still seen."""
+    tolerance = config.height_tolerance_m
+    if tolerance is not None and config.max_height_m is not None:
+        tolerance = max(tolerance, config.max_height_m)
+    tilt = max(config.search_tilt_deg, config.max_tilt_deg)
+    return _Limits(tilt, tolerance, config.expected_height_m)
 
 
-def fit_ground_plane(candidates: np.ndarray, config: GroundConfig) -> GroundPlane | None:
-    """RANSAC plane through `(K, 3)` candidate points (m); None when no acceptable plane exists.
+def ground_limits(config: GroundConfig) -> _Limits:
+    """Where the ground must be: within a few degrees and centimetres of the mount's floor."""
+    return _Limits(config.max_tilt_deg, config.max_height_m, config.expected_height_m)
 
-    All hypotheses are drawn and scored at once against a random sample of the candidates;
-    the best is refined by least squares on its inliers. The plane's normal must stay within
-    `max_tilt_deg` of +z, so a wall, however large, is never the ground.
+
+def hypotheses_needed(inlier_share: float, confidence: float, cap: int) -> int:
+    """Triples to draw so that one is all-inlier with probability `confidence` (capped).
+
+    The standard RANSAC count log(1 − p) / log(1 − w³) for an inlier share w.
     """
-    candidates = np.asarray(candidates, dtype=np.float64)
-    if len(candidates) < 3:
+    if inlier_share <= 0.0:
+        return cap
+    if inlier_share >= 1.0:
+        return 1
+    miss = np.log1p(-(inlier_share**3))
+    return int(min(cap, np.ceil(np.log1p(-confidence) / miss))) if miss < 0 else cap
+
+
+PRESCORE_POINTS = 256  # every hypothesis is first scored on this many sample points
+PRESCORE_KEEP = 8  # the best of each batch are then scored on the whole sample
+
+
+def _ransac(
+    sample: np.ndarray, rng: np.random.Generator, limits: _Limits, config: GroundConfig,
+    cap: int,
+) -> tuple[np.ndarray, float, int] | None:  # fmt: skip
+    # The best-supported plane within `limits`: batches of hypotheses (each drawn and scored
+    # at once) until the count for the best support so far is reached, or the cap. Each batch
+    # is pre-scored on a random subset and only its best few on the whole sample (preemptive
+    # scoring: a plane with the most support on all points ranks near the top on a subset).
+    threshold = config.distance_threshold_m
+    subset = sample[rng.permutation(len(sample))[:PRESCORE_POINTS]]
+    best: tuple[np.ndarray, float] | None = None
+    best_score, drawn, needed = 0, 0, min(config.hypotheses, cap)
+    while drawn < needed:
+        # Batches double (64, 64, 128, …) so a plane found early stops the search early.
+        batch = min(needed - drawn, max(config.hypotheses, drawn), cap - drawn)
+        picks = rng.integers(0, len(sample), size=(batch, 3))
+        normal, offset, valid = _plane_from_triples(
+            sample[picks[:, 0]], sample[picks[:, 1]], sample[picks[:, 2]]
+        )
+        drawn += batch
+        valid &= limits.accept(normal, offset)
+        if valid.any():
+            normal, offset = normal[valid], offset[valid]
+            if len(normal) > PRESCORE_KEEP and len(subset) < len(sample):
+                pre = (np.abs(subset @ normal.T + offset) < threshold).sum(axis=0)
+                keep = np.argpartition(-pre, PRESCORE_KEEP)[:PRESCORE_KEEP]
+                normal, offset = normal[keep], offset[keep]
+            residual = np.abs(sample @ normal.T + offset)  # (S, H) point-to-plane distances (m)
+            score = (residual < threshold).sum(axis=0)
+            k = int(np.argmax(score))
+            if score[k] > best_score:
+                best_score, best = int(score[k]), (normal[k], float(offset[k]))
+        needed = hypotheses_needed(best_score / len(sample), config.confidence, cap)
+    if best is None:
         return None
-    rng = np.random.default_rng(config.seed)
-    sample = candidates
-    if len(candidates) > config.sample_points:
-        sample = candidates[rng.choice(len(candidates), config.sample_points, replace=False)]
-    picks = rng.integers(0, len(sample), size=(config.hypotheses, 3))
-    normal, offset, valid = _plane_from_triples(
-        sample[picks[:, 0]], sample[picks[:, 1]], sample[picks[:, 2]]
-    )
-    valid &= _acceptable(normal, offset, config)
-    if not valid.any():
-        return None
-    normal, offset = normal[valid], offset[valid]
-    residual = np.abs(sample @ normal.T + offset)  # (S, H) point-to-plane distances (m)
-    score = (residual < config.distance_threshold_m).sum(axis=0)
-    best = int(np.argmax(score))
-    n_best, d_best = normal[best], float(offset[best])
+    return best[0], best[1], drawn
+
+
+def _refined(
+    candidates: np.ndarray, plane: tuple[np.ndarray, float], limits: _Limits, config: GroundConfig
+) -> tuple[np.ndarray, float, np.ndarray]:
+    # Least squares on the inliers, while the refined plane stays within the limits; the
+    # plane and its inlier mask over `candidates`.
+    n_best, d_best = plane
+    inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
     for _ in range(config.refine_iterations):
-        inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
         if inliers.sum() < 3:
             break
         n_new, d_new = _least_squares_plane(candidates[inliers])
-        if not _acceptable(n_new[None], np.array([d_new]), config)[0]:
+        if not limits.accept(n_new[None], np.array([d_new]))[0]:
             break
         n_best, d_best = n_new, d_new
-    inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
-    fraction = float(inliers.mean())
+        inliers = np.abs(candidates @ n_best + d_best) < config.distance_threshold_m
+    return n_best, d_best, inliers
+
+
+@dataclass(frozen=True)
+class GroundSearch:
+    """The ground (or None), the dominant plane rejected as implausible, and why."""
+
+    plane: GroundPlane | None
+    rejected: GroundPlane | None = None
+    message: str = ""
+    hypotheses: int = 0  # planes drawn in all
+
+
+def _least_squares_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
+    # Total least squares: the normal is the smallest principal axis of the centred inliers
+    # (the 3×3 scatter's eigenvector: the same axis as an SVD of the points, in less time).
+    centre = points.mean(axis=0)
+    centred = points - centre
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    normal = vectors[:, 0] if vectors[2, 0] >= 0 else -vectors[:, 0]
+    return normal, float(-normal @ centre)
+
+
+def _best_plane(
+    candidates: np.ndarray,
+    sample: np.ndarray,
+    rng: np.random.Generator,
+    limits: _Limits,
+    config: GroundConfig,
+    total: int,
+    cap: int,
+) -> tuple[GroundPlane | None, np.ndarray, int]:
+    # RANSAC + least squares within `limits`; the plane (if its inlier share of `total` cells
+    # is enough), its inlier mask over `candidates`, and the hypotheses drawn (≤ cap).
+    found = _ransac(sample, rng, limits, config, cap) if len(sample) >= 3 else None
+    if found is None:
+        return None, np.zeros(len(candidates), dtype=bool), 0
+    normal, offset, inliers = _refined(candidates, (found[0], found[1]), limits, config)
+    fraction = float(inliers.sum()) / total
     if fraction < config.min_inlier_fraction or inliers.sum() < 3:
-        return None
-    return GroundPlane(normal=n_best, offset=d_best, inlier_fraction=fraction)
+        return None, inliers, found[2]
+    return GroundPlane(normal=normal, offset=offset, inlier_fraction=fraction), inliers, found[2]
+
+
+def _sample(candidates: np.ndarray, rng: np.random.Generator, size: int) -> np.ndarray:
+    if len(candidates) <= size:
+        return candidates
+    return candidates[rng.choice(len(candidates), size, replace=False)]
+
+
+def describe_limits(config: GroundConfig) -> str:
+    """'5° and 0.15 m' (the ground's limits, as a message says them)."""
+    height = "any height" if config.max_height_m is None else f"{config.max_height_m:g} m"
+    return f"{config.max_tilt_deg:g}° and {height}"
+
+
+def search_ground(candidates: np.ndarray, config: GroundConfig) -> GroundSearch:
+    """The ground plane through `(K, 3)` candidate points (m), or why there is none.
+
+    1. RANSAC (adaptive hypothesis count, then least squares) finds the best-supported plane
+       within the search limits (`search_tilt_deg`, `height_tolerance_m`): a wall is never
+       a candidate, a floor tilted by a wrong mount is.
+    2. Within the ground limits (`max_tilt_deg`, `max_height_m` of the mount's floor) it is
+       the ground. Otherwise a plane within the ground limits among the cells it does not
+       explain is (a level floor beside a larger ramp); failing that there is no ground, and
+       the message names the tilt and height of the plane seen.
+    """
+    candidates = np.asarray(candidates, dtype=np.float64)
+    if len(candidates) < 3:
+        return GroundSearch(None, message="fewer than 3 grid cells to fit a plane to")
+    rng = np.random.default_rng(config.seed)
+    total = len(candidates)
+    sample = _sample(candidates, rng, config.sample_points)
+    limits = ground_limits(config)
+    plane, inliers, drawn = _best_plane(
+        candidates, sample, rng, search_limits(config), config, total, config.max_hypotheses
+    )
+    if plane is None:
+        tilt = max(config.search_tilt_deg, config.max_tilt_deg)
+        tol = config.height_tolerance_m
+        where = f"{tilt:g}°" + ("" if tol is None else f" and {tol:g} m")
+        return GroundSearch(
+            None,
+            message=f"no plane within {where} of the mount's floor (ground must be within "
+            f"{describe_limits(config)}); if the floor is in view, the mount is off: "
+            "measure it with `octonav calibrate`",
+            hypotheses=drawn,
+        )
+    if limits.accept(plane.normal[None], np.array([plane.offset]))[0]:
+        return GroundSearch(plane, hypotheses=drawn)
+    rest = candidates[~inliers]
+    budget = max(config.hypotheses, config.max_hypotheses - drawn)  # the cap, shared
+    level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng, limits,
+                                 config, total, budget)  # fmt: skip
+    if level is not None:
+        return GroundSearch(level, rejected=plane, hypotheses=drawn + more)
+    dz = plane.height_m - (config.expected_height_m or 0.0)
+    side = "below" if dz < 0 else "above"
+    return GroundSearch(
+        None,
+        rejected=plane,
+        message=f"the largest plane is tilted {plane.tilt_deg:.1f}° and {abs(dz):.2f} m {side} "
+        f"the mount's floor at the robot's feet (the ground must be within "
+        f"{describe_limits(config)}): not the ground; if it is the floor, the mount is off: "
+        "measure it with `octonav calibrate`",
+        hypotheses=drawn + more,
+    )
+
+
+def fit_ground_plane(candidates: np.ndarray, config: GroundConfig) -> GroundPlane | None:
+    """RANSAC ground plane through `(K, 3)` candidate points (m); None when there is none.
+
+    See `search_ground` (which also says why there is none).
+    """
+    return search_ground(candidates, config).plane
 
 
 def grid_candidates(grid: HeightGrid) -> np.ndarray:
