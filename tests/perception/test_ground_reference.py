@@ -9,7 +9,13 @@ import pytest
 from perception import GroundConfig
 from perception.config import GridConfig
 from perception.grid import build_grid, cell_index
-from perception.ground import fit_ground_plane, ground_height_map, plane_height
+from perception.ground import (
+    fit_ground_plane,
+    grid_candidates,
+    ground_height_map,
+    plane_height,
+    search_ground,
+)
 from perception.results import GroundPlane
 
 
@@ -104,3 +110,25 @@ def test_terrain_window_is_the_configured_width() -> None:
     ring = np.maximum(np.abs(ix - 10), np.abs(iy - 10))  # Chebyshev distance to the pit (cells)
     assert np.allclose(surface[ring <= 2], -0.15 / 25, atol=1e-6)
     assert np.allclose(surface[ring > 2], 0.0, atol=1e-6)
+
+
+def test_candidates_are_the_filled_cells_lowest_points() -> None:
+    cfg = GridConfig(resolution_m=0.5, x_range_m=(0.0, 2.0), y_range_m=(0.0, 2.0))
+    x = np.array([0.1, 0.2, 1.7], dtype=np.float32)
+    y = np.array([0.1, 0.3, 1.2], dtype=np.float32)
+    z = np.array([0.3, -0.1, 0.5], dtype=np.float32)
+    found = grid_candidates(build_grid(z, cell_index(x, y, cfg), cfg))
+    # Two of the 16 cells hold points: their centres and lowest z, no empty (NaN) cell.
+    assert found.tolist() == [[0.25, 0.25, pytest.approx(-0.1)], [1.75, 1.25, pytest.approx(0.5)]]
+
+
+def test_search_without_a_height_limit_and_with_too_few_cells() -> None:
+    rng = np.random.default_rng(9)
+    xy = rng.uniform(-5, 5, (500, 2))
+    points = np.column_stack([xy, rng.normal(0.0, 0.005, 500)])
+    # max_height_m None (any height) with a search tolerance set: still the floor.
+    config = GroundConfig(distance_threshold_m=0.03, max_height_m=None)
+    found = search_ground(points, config)
+    assert found.plane is not None and found.plane.tilt_deg < 0.5 and found.hypotheses > 0
+    nothing = search_ground(points[:2], config)
+    assert nothing.plane is None and nothing.hypotheses == 0 and "fewer than 3" in nothing.message
