@@ -85,7 +85,10 @@ def read_depth_image(
     import cv2
 
     path = _existing(path)
-    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if path.suffix.lower() == ".pgm":
+        raw = read_pgm16(path)
+    else:
+        raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if raw is None:
         raise SensorFileError(f"{path}: not a readable image")
     if raw.ndim != 2:
@@ -101,6 +104,45 @@ def read_depth_image(
         depth = raw.astype(np.float32, copy=False)
     depth[~np.isfinite(depth) | (depth <= 0.0)] = np.nan
     return depth
+
+
+_PGM_HEADER = re.compile(
+    rb"P5(?:\s+|#[^\n]*\n)+?(\d+)(?:\s+|#[^\n]*\n)+?(\d+)"
+    rb"(?:\s+|#[^\n]*\n)+?(\d+)\s"
+)
+
+
+def read_pgm16(path: str | Path) -> np.ndarray:
+    """A binary (P5) 16-bit PGM as `(H, W)` uint16; its header is checked against its data.
+
+    16-bit PGM samples are big-endian (Netpbm); maxval must be 256..65535 (an 8-bit PGM has no
+    depth resolution) and no sample may exceed it.
+    """
+    path = _existing(path)
+    data = path.read_bytes()
+    match = _PGM_HEADER.match(data)
+    if match is None:
+        raise SensorFileError(f"{path}: not a binary PGM (P5 width height maxval header)")
+    width, height, maxval = (int(v) for v in match.groups())
+    if not 0 < maxval < 65536:
+        raise SensorFileError(f"{path}: PGM maxval {maxval} outside 1..65535")
+    if maxval < 256:
+        raise SensorFileError(
+            f"{path}: 8-bit PGM (maxval {maxval}): depth needs 16 bits (maxval 256..65535)"
+        )
+    if width <= 0 or height <= 0:
+        raise SensorFileError(f"{path}: PGM of {width}x{height} pixels")
+    body = data[match.end() :]
+    need = width * height * 2
+    if len(body) != need:
+        raise SensorFileError(
+            f"{path}: PGM header says {width}x{height} 16-bit pixels ({need} bytes), the file "
+            f"holds {len(body)} (truncated?)"
+        )
+    image = np.frombuffer(body, dtype=">u2").reshape(height, width).astype(np.uint16)
+    if int(image.max(initial=0)) > maxval:
+        raise SensorFileError(f"{path}: PGM sample {int(image.max())} exceeds maxval {maxval}")
+    return image
 
 
 def intrinsics_from_values(

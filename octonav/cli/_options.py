@@ -19,8 +19,26 @@ class SourceOptions(dict[str, Any]):
 def source_options(
     topic: str | None, n_frames: int | None, skip: int, start: float | None, end: float | None,
     intrinsics: str | None, depth_scale: float | None, calibration: Path | None,
+    sensor_model: str | None = None, meta: Path | None = None, returns: str = "first",
 ) -> SourceOptions:  # fmt: skip
-    """Collect the options (`intrinsics` as a file or `'fx fy cx cy'`)."""
+    """Collect the options (`intrinsics` as a file or `'fx fy cx cy'`), checking the sensor ones.
+
+    An unknown `--sensor-model`, a missing or malformed `--calibration` / `--meta`, a bad
+    `--returns` or `--depth-scale` are SourceErrors (one line, exit 2) before anything is read.
+    """
+    from octonav.sources.velodyne import load_calibration, resolve_model
+
+    model = resolve_model(sensor_model)
+    if calibration is not None:
+        load_calibration(calibration, model=model)
+    if meta is not None:
+        from octonav.sources.ouster import read_metadata
+
+        read_metadata(meta)
+    if returns not in ("first", "both"):
+        raise SourceError(f"--returns {returns!r}: expected first or both")
+    if depth_scale is not None and not (depth_scale > 0 and depth_scale < float("inf")):
+        raise SourceError(f"--depth-scale {depth_scale}: must be a finite number > 0")
     if intrinsics is not None and not Path(intrinsics).exists():
         try:
             intrinsics = tuple(float(v) for v in intrinsics.replace(",", " ").split())  # type: ignore[assignment]
@@ -30,7 +48,8 @@ def source_options(
             ) from None
     return SourceOptions(topic=topic, n_frames=n_frames, skip=skip, start=start, end=end,
                          intrinsics=intrinsics, depth_scale=depth_scale,
-                         velodyne_calibration=calibration)  # fmt: skip
+                         velodyne_calibration=calibration, velodyne_model=model, meta=meta,
+                         returns=returns)  # fmt: skip
 
 
 def fail(exc: Exception) -> typer.Exit:
@@ -51,6 +70,23 @@ SKIP = typer.Option(0, "--skip", min=0, help="Frames to skip first.")
 START = typer.Option(None, "--start", help="Seconds from the recording's start.")
 END = typer.Option(None, "--end", help="Seconds from the recording's start.")
 INTRINSICS = typer.Option(None, "--intrinsics", help="Depth images: file or 'fx fy cx cy'.")
-DEPTH_SCALE = typer.Option(None, "--depth-scale", help="Depth PNG/TIFF units per metre.")
-CALIBRATION = typer.Option(None, "--calibration", help="Velodyne calibration YAML.")
-INPUT_HELP = "Bag, ROS2 bag folder, .mcap, .bin, .pcd, .ply, depth image, .pcap, or a folder."
+DEPTH_SCALE = typer.Option(
+    None, "--depth-scale", help="Depth PNG/TIFF/PGM units per metre (1000: mm, 5000: TUM)."
+)
+CALIBRATION = typer.Option(
+    None, "--calibration", help="Velodyne calibration YAML (ROS velodyne_pointcloud format; "
+    "default: the decoder's bundled one for the model)."
+)  # fmt: skip
+SENSOR_MODEL = typer.Option(
+    None, "--sensor-model", help="Velodyne model (VLP16, VLP32C, HDL32E, HDL64E_S3, VLS128, "
+    "PuckHiRes, ...; default: from the packets' factory bytes)."
+)  # fmt: skip
+META = typer.Option(
+    None, "--meta", help="Ouster metadata JSON (default: the .json beside the .pcap, or the "
+    "bag's metadata topic)."
+)  # fmt: skip
+RETURNS = typer.Option("first", "--returns", help="Ouster returns: first or both.")
+INPUT_HELP = (
+    "Bag, ROS2 bag folder, .mcap, .bin, .pcd, .ply, depth image (.png/.tif/.pgm), Velodyne or "
+    "Ouster .pcap, or a folder."
+)

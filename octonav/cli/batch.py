@@ -12,7 +12,10 @@ from octonav.cli._options import (
     DEPTH_SCALE,
     END,
     INTRINSICS,
+    META,
     N_FRAMES,
+    RETURNS,
+    SENSOR_MODEL,
     SKIP,
     START,
     TOPIC,
@@ -40,6 +43,9 @@ def batch(
     intrinsics: str | None = INTRINSICS,
     depth_scale: float | None = DEPTH_SCALE,
     calibration: Path | None = CALIBRATION,
+    sensor_model: str | None = SENSOR_MODEL,
+    meta: Path | None = META,
+    returns: str = RETURNS,
 ) -> None:
     """Plan (or, without --target, detect) every recording on Dask; DIR/batch.json reports
     each one's status (ok, failed, skipped), frames, seconds and error."""
@@ -47,7 +53,7 @@ def batch(
 
     try:
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
-                                 calibration)  # fmt: skip
+                                 calibration, sensor_model, meta, returns)  # fmt: skip
         settings = {"force": force, "plan": {"target": target, "frame": frame, "robot": robot,
                     "config": config, "bag": not no_bag, "options": dict(options)}}  # fmt: skip
         report = run_batch(inputs, out, settings=settings, workers=workers, scheduler=scheduler)

@@ -18,7 +18,10 @@ from octonav.cli._options import (
     EXPECTED,
     INPUT_HELP,
     INTRINSICS,
+    META,
     N_FRAMES,
+    RETURNS,
+    SENSOR_MODEL,
     SKIP,
     START,
     TOPIC,
@@ -50,6 +53,9 @@ def detect(
     intrinsics: str | None = INTRINSICS,
     depth_scale: float | None = DEPTH_SCALE,
     calibration: Path | None = CALIBRATION,
+    sensor_model: str | None = SENSOR_MODEL,
+    meta: Path | None = META,
+    returns: str = RETURNS,
 ) -> None:
     """Detect obstacle circles in every frame: one JSON line per frame.
 
@@ -61,7 +67,17 @@ def detect(
 
     try:
         options = source_options(
-            topic, n_frames, skip, start, end, intrinsics, depth_scale, calibration
+            topic,
+            n_frames,
+            skip,
+            start,
+            end,
+            intrinsics,
+            depth_scale,
+            calibration,
+            sensor_model,
+            meta,
+            returns,
         )
         with open_source(input, **options) as source:
             cfg = load_perception(config, source)

@@ -15,7 +15,10 @@ from octonav.cli._options import (
     EXPECTED,
     INPUT_HELP,
     INTRINSICS,
+    META,
     N_FRAMES,
+    RETURNS,
+    SENSOR_MODEL,
     SKIP,
     START,
     TOPIC,
@@ -39,6 +42,9 @@ def plan(
     intrinsics: str | None = INTRINSICS,
     depth_scale: float | None = DEPTH_SCALE,
     calibration: Path | None = CALIBRATION,
+    sensor_model: str | None = SENSOR_MODEL,
+    meta: Path | None = META,
+    returns: str = RETURNS,
     no_bag: bool = typer.Option(False, "--no-bag", help="Skip the annotated bag."),
     memory: bool = typer.Option(
         False,
@@ -58,7 +64,7 @@ def plan(
         raise fail(ValueError(f"--frame must be map or odom, not {frame!r}"))
     try:
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
-                                 calibration)  # fmt: skip
+                                 calibration, sensor_model, meta, returns)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
                           options=options, bag=not no_bag, memory=memory)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:

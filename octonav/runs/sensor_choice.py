@@ -5,11 +5,16 @@ from __future__ import annotations
 from octonav.sources import Source
 from octonav.sources.depthfile import DepthImageSource
 from octonav.sources.kitti import KittiBinSource
+from octonav.sources.ouster import OusterSource
 from perception import PerceptionConfig
 
 
 def default_preset(source: Source) -> str:
     """The sensor preset to use when `--config` is not given."""
+    if isinstance(source, OusterSource):  # OS-0-128 → os0, OS-1-32-G → os1, ...
+        line = str(source.info.prod_line) if source.info is not None else ""
+        family = line.replace("-", "").lower()[:3]
+        return family if family in ("os0", "os1", "os2") else "os1"
     if isinstance(source, DepthImageSource) or getattr(source, "info", None) is not None:
         return "kinect-v1"
     return "kitti-hdl64" if isinstance(source, KittiBinSource) else "vlp16"

@@ -1,4 +1,4 @@
-"""16-bit / float depth images (PNG, TIFF) with pinhole intrinsics."""
+"""16-bit / float depth images (PNG, TIFF, PGM) with pinhole intrinsics."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ class DepthImageSource(FileSeriesSource):
     """
 
     name: ClassVar[str] = "depth"
-    suffixes: ClassVar[tuple[str, ...]] = (".png", ".tif", ".tiff")
+    suffixes: ClassVar[tuple[str, ...]] = (".png", ".tif", ".tiff", ".pgm")
     frame_id: ClassVar[str] = "camera_depth_optical_frame"
 
     def __init__(

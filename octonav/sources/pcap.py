@@ -1,8 +1,9 @@
-"""Velodyne `.pcap` captures through velodyne_decoder's `read_pcap`."""
+"""Velodyne `.pcap` captures: UDP payloads checked, then velodyne_decoder's StreamDecoder."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
+from itertools import chain, islice
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -10,37 +11,88 @@ import numpy as np
 import velodyne_decoder as vd
 
 from octonav.sources.base import Frame, Loader, Source, SourceError, UnsupportedSourceError
-from octonav.sources.velodyne import decoder_config
+from octonav.sources.velodyne import (
+    PACKET_BYTES,
+    PacketStats,
+    VelodyneSettings,
+    as_array,
+    packet_problems,
+    stream_model,
+)
+
+PEEK = 200  # packets that decide the stream's model when it is not given
 
 
 class VelodynePcapSource(Source):
-    """One frame per revolution of 1206-byte Velodyne UDP payloads (other packets ignored)."""
+    """One frame per revolution of 1206-byte Velodyne UDP payloads (other payloads ignored).
+
+    The model is the one most of the first packets name (or `velodyne_model`); packets of
+    another model, or failing the checks of `packet_problems`, are counted and skipped.
+    """
 
     name: ClassVar[str] = "velodyne-pcap"
     suffixes: ClassVar[tuple[str, ...]] = (".pcap",)
 
     def __init__(
-        self, path: Path | str, *, velodyne_model: str = "VLP16",
+        self, path: Path | str, *, velodyne_model: str | None = None,
         velodyne_calibration: Path | str | None = None, **window: Any,
     ) -> None:  # fmt: skip
         super().__init__(path, **window)
-        self.config = decoder_config(model=velodyne_model, calibration=velodyne_calibration)
+        self.settings = VelodyneSettings(model=velodyne_model, calibration=velodyne_calibration)
+        self.model = self.settings.model
+        self.stats = PacketStats()
+
+    def describe(self) -> dict[str, Any]:
+        """Path, model and the packets rejected."""
+        return {**super().describe(), "sensor_model": self.model, **self.stats.as_dict()}
+
+    def _payloads(self) -> Iterator[tuple[float, bytes]]:
+        from velodyne_decoder.util import iter_pcap
+
+        for stamp, payload in iter_pcap(str(self.path)):
+            if len(payload) == PACKET_BYTES:
+                yield float(stamp), bytes(payload)
 
     def items(self) -> Iterator[tuple[float, Loader]]:
         """Decoded revolutions (decoding is sequential, so each loader just wraps the result)."""
         first: float | None = None
         try:
-            for index, (pair, points) in enumerate(vd.read_pcap(str(self.path), self.config)):
-                stamp = float(pair.host)
-                first = stamp if first is None else first
-                yield stamp - first, _ready(self.path, index, stamp, points)
+            packets = self._payloads()
+            head = list(islice(packets, PEEK))
+            if self.model is None and head:
+                self.model = stream_model(as_array([data for _, data in head]))
+            if self.model is None:
+                raise UnsupportedSourceError(
+                    f"{self.path}: no {vd.PACKET_SIZE}-byte Velodyne data packets in this capture"
+                    " (an Ouster pcap is read with its metadata JSON beside it, or --meta FILE)"
+                )
+            config = self.settings.config(self.model)
+            if self.model.startswith("HDL64E") and self.settings.calibration is None:
+                config.model, config.calibration = vd.hdl64e.detect_hdl64e(str(self.path))
+            decoder = vd.StreamDecoder(config)
+            index = 0
+            for stamp, data in chain(head, packets):
+                reason = packet_problems(as_array([data]), self.model)[0]
+                if reason is not None:
+                    self.stats.malformed_packets += 1
+                    self.stats.last_reason = reason
+                    continue
+                result = decoder.decode(stamp, data)
+                if result is not None:
+                    first = yield from self._emit(index, result, first)
+                    index += 1
+            result = decoder.finish()
+            if result is not None:
+                first = yield from self._emit(index, result, first)
         except (OSError, ValueError, RuntimeError) as exc:
             raise SourceError(f"{self.path}: cannot read pcap ({exc})") from None
-        if first is None:
-            raise UnsupportedSourceError(
-                f"{self.path}: no {vd.PACKET_SIZE}-byte Velodyne packets in this capture "
-                "(other sensors' pcaps, e.g. Ouster, are not supported)"
-            )
+
+    def _emit(self, index: int, result: Any, first: float | None) -> Iterator[tuple[float, Loader]]:
+        pair, points = result
+        stamp = float(pair.host)
+        first = stamp if first is None else first
+        yield stamp - first, _ready(self.path, index, stamp, points)
+        return first
 
 
 def _ready(path: Path, index: int, stamp: float, points: np.ndarray) -> Loader:

@@ -9,15 +9,17 @@ from octonav.sources.base import Source, SourceError
 from octonav.sources.cloudfile import PointCloudFileSource
 from octonav.sources.depthfile import DepthImageSource
 from octonav.sources.kitti import KittiBinSource
+from octonav.sources.ouster import OusterSource, bag_holds_ouster, is_ouster_pcap
 from octonav.sources.pcap import VelodynePcapSource
 from octonav.sources.rosbag import RosbagSource
 
 SOURCES: dict[str, type[Source]] = {
     cls.name: cls
     for cls in (RosbagSource, KittiBinSource, PointCloudFileSource, DepthImageSource,
-                VelodynePcapSource)
+                VelodynePcapSource, OusterSource)
 }  # fmt: skip
-BAG_OPTIONS = {"velodyne_model", "velodyne_calibration"}
+BAG_OPTIONS = {"velodyne_model", "velodyne_calibration", "depth_scale"}
+OUSTER_OPTIONS = {"meta", "returns"}
 FILE_OPTIONS = {"period"}
 DEPTH_OPTIONS = {"intrinsics", "depth_scale", "period"}
 
@@ -39,7 +41,7 @@ def guess_source(path: Path | str) -> type[Source]:
     if path.name == "metadata.yaml" or suffix in {".bag", ".mcap", ".db3"}:
         return RosbagSource
     for source in SOURCES.values():
-        if suffix in source.suffixes and source is not RosbagSource:
+        if suffix in source.suffixes and source not in (RosbagSource, OusterSource):
             return source
     raise SourceError(f"{path}: unknown recording format {suffix!r} ({known()})")
 
@@ -48,7 +50,7 @@ def known() -> str:
     """The formats, for error messages."""
     return (
         "known: .bag, ROS2 bag folder or metadata.yaml, .mcap, KITTI .bin, .pcd, .ply, "
-        "depth .png/.tif(f), Velodyne .pcap"
+        "depth .png/.tif(f)/.pgm, Velodyne .pcap, Ouster .pcap + metadata JSON"
     )
 
 
@@ -66,13 +68,25 @@ def open_source(
     """A `Source` for `path` (format guessed unless `kind`); use it as a context manager.
 
     `options` go to the source that accepts them (`intrinsics`, `depth_scale`, `period`,
-    `velodyne_model`, `velodyne_calibration`); options for other formats are ignored.
+    `velodyne_model`, `velodyne_calibration`, `meta`, `returns`); options for other formats are
+    ignored. A `.pcap` is Ouster when metadata is given or beside it; a ROS1 bag of raw Ouster
+    packets is read by ouster-sdk.
     """
     if kind is not None and kind not in SOURCES:
         raise SourceError(f"{path}: unknown source kind {kind!r} (known: {', '.join(SOURCES)})")
     cls = SOURCES[kind] if kind else guess_source(path)
+    if (
+        kind is None
+        and cls is VelodynePcapSource
+        and is_ouster_pcap(Path(path), options.get("meta"))
+    ):
+        cls = OusterSource
+    if kind is None and cls is RosbagSource and bag_holds_ouster(Path(path)):
+        cls = OusterSource
     accepted = (
-        BAG_OPTIONS if cls in (RosbagSource, VelodynePcapSource)
+        BAG_OPTIONS - {"depth_scale"} if cls is VelodynePcapSource
+        else BAG_OPTIONS if cls is RosbagSource
+        else OUSTER_OPTIONS if cls is OusterSource
         else DEPTH_OPTIONS if cls is DepthImageSource else FILE_OPTIONS
     )  # fmt: skip
     chosen = {k: v for k, v in options.items() if k in accepted and v is not None}

@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-import velodyne_decoder as vd
 from rosbags.highlevel import AnyReader
 
 from octonav.sources.base import Frame, FrameError, Loader, Source, SourceError
@@ -15,7 +14,7 @@ from octonav.sources.base import UnsupportedSourceError as Unsupported
 from octonav.sources.msgtypes import stamp_seconds, typestore_for
 from octonav.sources.pointcloud2 import check_layout, decode_pointcloud2
 from octonav.sources.transforms import TransformBuffer
-from octonav.sources.velodyne import decode_velodyne_scan, decoder_config
+from octonav.sources.velodyne import ScanDecoding, VelodyneSettings, decode_velodyne_scan
 
 CLOUD = "sensor_msgs/msg/PointCloud2"
 SCAN = "velodyne_msgs/msg/VelodyneScan"
@@ -49,16 +48,19 @@ class RosbagSource(Source):
     suffixes: ClassVar[tuple[str, ...]] = (".bag", ".mcap", ".db3", ".yaml")
 
     def __init__(
-        self, path: Path | str, *, velodyne_model: str = "VLP16",
-        velodyne_calibration: Path | str | None = None, **window: Any,
+        self, path: Path | str, *, velodyne_model: str | None = None,
+        velodyne_calibration: Path | str | None = None, depth_scale: float | None = None,
+        **window: Any,
     ) -> None:  # fmt: skip
         super().__init__(path, **window)
+        self.depth_scale = depth_scale  # units per metre of 16-bit depth images (default 1000)
         self.reader: AnyReader | None = None
         self.tf = TransformBuffer()
         self.connection: Any = None
         self.info: Any = None
-        config = decoder_config(model=velodyne_model, calibration=velodyne_calibration)
-        self._velodyne = vd.ScanDecoder(config)
+        # The model from the packets' factory bytes unless given; packets checked, never fatal.
+        settings = VelodyneSettings(model=velodyne_model, calibration=velodyne_calibration)
+        self.velodyne = ScanDecoding(settings)
 
     @property
     def ros1(self) -> bool:
@@ -182,10 +184,14 @@ class RosbagSource(Source):
 
     def describe(self) -> dict[str, Any]:
         """Bag, topic and type."""
+        extra: dict[str, Any] = {}
+        if self.connection is not None and self.connection.msgtype == SCAN:
+            extra = {"sensor_model": self.velodyne.model, **self.velodyne.stats.as_dict()}
         return {
             **super().describe(),
             "topic": self.connection.topic,
             "type": self.connection.msgtype,
+            **extra,
         }
 
     def items(self) -> Iterator[tuple[float, Loader]]:
@@ -223,9 +229,9 @@ class RosbagSource(Source):
             if conn.msgtype == CLOUD:
                 points, meta["fields"] = decode_pointcloud2(msg, where=where)
             elif conn.msgtype == SCAN:
-                points = decode_velodyne_scan(msg, self._velodyne, where=where)
+                points = decode_velodyne_scan(msg, self.velodyne, where=where)
             else:
-                depth = decode_depth(msg, where=where)
+                depth = decode_depth(msg, where=where, depth_scale=self.depth_scale)
             return Frame(
                 stamp=stamp, source=str(self.path), topic=conn.topic, frame_id=frame_id,
                 points=points, depth=depth, intrinsics=self.info,
@@ -241,13 +247,18 @@ class RosbagSource(Source):
         yield from self.reader.messages()
 
 
-def decode_depth(msg: Any, *, where: str) -> np.ndarray:
-    """A depth Image (16UC1 mm or 32FC1 m) as `(H, W)` float32 metres, invalid → NaN."""
+def decode_depth(msg: Any, *, where: str, depth_scale: float | None = None) -> np.ndarray:
+    """A depth Image (16UC1 mm or 32FC1 m) as `(H, W)` float32 metres, invalid → NaN.
+
+    `depth_scale`: units per metre of 16-bit images (default 1000, i.e. millimetres).
+    """
     if msg.encoding not in DEPTH_ENCODINGS:
         raise SourceError(f"{where}: depth encoding {msg.encoding!r} not supported (16UC1, 32FC1)")
     if msg.is_bigendian:
         raise SourceError(f"{where}: big-endian depth images are not supported")
     dtype, scale = DEPTH_ENCODINGS[msg.encoding]
+    if depth_scale is not None and dtype == "<u2":
+        scale = 1.0 / depth_scale
     size = np.dtype(dtype).itemsize
     data = np.frombuffer(memoryview(msg.data), np.uint8)
     if data.size < msg.step * msg.height or msg.step < msg.width * size:

@@ -1,49 +1,318 @@
-"""`velodyne_msgs/VelodyneScan` packets to points through velodyne_decoder."""
+"""Velodyne data packets to points through velodyne_decoder: every model it knows, packets checked.
+
+The model comes from the packets' factory bytes (the last two bytes: return mode, product id)
+unless given; the calibration is a ROS velodyne calibration YAML or the decoder's bundled one.
+Every packet is checked before the decoder sees it (`packet_problems`): a packet of another
+model, azimuths out of range or not increasing, implausible distances, or forged payloads are
+counted as malformed, never fatal; a scan with too many of them is dropped.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import velodyne_decoder as vd
+import yaml
+from numpy.typing import NDArray
 
-from octonav.sources.base import FrameError
+from octonav.sources.base import FrameError, SourceError
 from octonav.sources.msgtypes import stamp_seconds
 
 # velodyne_decoder's columns: x y z intensity time column ring return_type (REP-103 axes).
 COLUMNS = ["x", "y", "z", "intensity", "time", "column", "ring", "return_type"]
-MODELS = {"VLP16": vd.Model.VLP16, "VLP32C": vd.Model.VLP32C, "HDL32E": vd.Model.HDL32E}
+PACKET_BYTES = 1206
+MODELS: dict[str, vd.Model] = {m.name: m for m in vd.Model}
+# Product id (last byte of a data packet) of each model; HDL-64E packets carry status bytes there.
+PRODUCT_OF: dict[str, int | None] = {
+    "HDL32E": 0x21, "VLP16": 0x22, "PuckLite": 0x22, "VLP32A": 0x23, "VLP32B": 0x23,
+    "PuckHiRes": 0x24, "VLP32C": 0x28, "VLS128": 0xA1, "AlphaPrime": 0xA1,
+    "HDL64E_S1": None, "HDL64E_S2": None, "HDL64E_S3": None,
+}  # fmt: skip
+# The model a product id names when the packets alone decide (0x23 is VLP-32A or -B: give it).
+MODEL_OF_PRODUCT = {
+    0x21: "HDL32E",
+    0x22: "VLP16",
+    0x24: "PuckHiRes",
+    0x28: "VLP32C",
+    0xA1: "VLS128",
+}
+LASERS = {"VLP16": 16, "PuckLite": 16, "PuckHiRes": 16, "HDL32E": 32, "VLP32A": 32, "VLP32B": 32,
+          "VLP32C": 32, "HDL64E_S1": 64, "HDL64E_S2": 64, "HDL64E_S3": 64, "VLS128": 128,
+          "AlphaPrime": 128}  # fmt: skip
+# Rated maximum ranges (m, data sheets); a packet with many returns beyond it is not a sensor's.
+RATED_RANGE_M = {
+    "VLP16": 100.0, "PuckLite": 100.0, "PuckHiRes": 100.0, "HDL32E": 100.0, "VLP32A": 200.0,
+    "VLP32B": 200.0, "VLP32C": 200.0, "HDL64E_S1": 120.0, "HDL64E_S2": 120.0,
+    "HDL64E_S3": 120.0, "VLS128": 300.0, "AlphaPrime": 300.0,
+}  # fmt: skip
+DISTANCE_UNIT_M = {
+    "VLP32A": 0.004,
+    "VLP32B": 0.004,
+    "VLP32C": 0.004,
+    "VLS128": 0.004,
+    "AlphaPrime": 0.004,
+}  # fmt: skip  (others: 2 mm)
+RETURN_MODES = (0x37, 0x38, 0x39)  # strongest, last, dual
+MAX_PACKET_SWEEP = 2000  # hundredths of a degree: a packet spans < 10° even at 1200 rpm
+MAX_FAR_SHARE = 0.1  # of a packet's returns beyond the rated range
+MAX_REJECTED_SHARE = 0.2  # of a scan's packets: more and the scan is dropped
+
+_FLAG_UPPER, _FLAG_LOWER = 0xEEFF, 0xDDFF  # bytes FF EE / FF DD read little-endian
+_BLOCK = np.dtype(
+    [("flag", "<u2"), ("azimuth", "<u2"), ("records", [("d", "<u2"), ("r", "u1")], 32)]
+)
+_PACKET = np.dtype([("blocks", _BLOCK, 12), ("stamp_us", "<u4"), ("ret", "u1"), ("product", "u1")])
+assert _PACKET.itemsize == PACKET_BYTES
+
+
+def _key(name: str) -> str:
+    return "".join(ch for ch in name.lower() if ch.isalnum())
+
+
+_BY_KEY = {_key(name): name for name in MODELS}
+_BY_KEY.update({"vlp32": "VLP32C", "hdl64e": "HDL64E_S3", "vls128alphaprime": "AlphaPrime",
+                "puckhires": "PuckHiRes", "vlp16hires": "PuckHiRes"})  # fmt: skip
+
+
+def model_choices() -> str:
+    """The model names `--sensor-model` accepts, for help and errors."""
+    return ", ".join(MODELS)
+
+
+def resolve_model(name: str | None) -> str | None:
+    """The decoder's name for a model given as `VLP-32C`, `vlp32c`, `HDL-64E S3`, ..."""
+    if name is None:
+        return None
+    found = _BY_KEY.get(_key(name))
+    if found is None:
+        raise ValueError(f"--sensor-model {name!r}: unknown Velodyne model (choices: "
+                         f"{model_choices()})")  # fmt: skip
+    return found
+
+
+def load_calibration(path: Path | str, *, model: str | None = None) -> vd.Calibration:
+    """A ROS velodyne_pointcloud calibration YAML; a missing or malformed file is a SourceError."""
+    path = Path(path)
+    if not path.is_file():
+        raise SourceError(f"--calibration {path}: no such file")
+    try:
+        calibration = vd.Calibration.read(str(path))
+        lasers = int(yaml.safe_load(calibration.to_string())["num_lasers"])
+    except Exception as exc:  # the decoder raises RuntimeErrors from yaml-cpp, multi-line
+        reason = " ".join(str(exc).split())
+        raise SourceError(
+            f"--calibration {path}: not a Velodyne calibration YAML ({reason})"
+        ) from None
+    if model is not None and lasers != LASERS[model]:
+        raise SourceError(
+            f"--calibration {path}: {lasers} lasers, but a {model} has {LASERS[model]}"
+        )
+    return calibration
+
+
+def as_array(packets: list[bytes] | NDArray[np.uint8]) -> NDArray[Any]:
+    """Packets of exactly 1206 bytes as a structured `(P,)` array (a view, no copy)."""
+    if isinstance(packets, np.ndarray):
+        return packets.reshape(-1, PACKET_BYTES).view(_PACKET).reshape(-1)
+    return np.frombuffer(b"".join(packets), dtype=_PACKET)
+
+
+def packet_products(packets: NDArray[Any]) -> NDArray[np.uint8]:
+    """The product byte of each structured packet."""
+    return np.asarray(packets["product"], dtype=np.uint8)
+
+
+def packet_problems(packets: NDArray[Any], model: str | None) -> list[str | None]:
+    """Per packet, why it is not a data packet of `model` (None when it is one), vectorised.
+
+    `model` None: any known product id with a valid return mode passes (the stream's model is
+    then fixed by the caller). Checks: block flags, factory bytes, azimuths < 360° and
+    increasing within the packet (a wrap through 0° allowed), plausible distances.
+    """
+    n = len(packets)
+    if n == 0:
+        return []
+    blocks = packets["blocks"]
+    hdl64 = model is not None and model.startswith("HDL64E")
+    flags = blocks["flag"]
+    bad_flag = ~((flags == _FLAG_UPPER) | (hdl64 & (flags == _FLAG_LOWER))).all(axis=1)
+    ret, product = packets["ret"], packets["product"]
+    if hdl64:
+        bad_factory = np.zeros(n, dtype=bool)  # status bytes, not factory bytes
+    elif model is None:
+        bad_factory = ~np.isin(ret, RETURN_MODES) | ~np.isin(product, list(MODEL_OF_PRODUCT))
+    else:
+        old = (ret == 0) & (product == 0)  # early firmware sends no factory bytes
+        bad_factory = ~old & ((product != PRODUCT_OF[model]) | ~np.isin(ret, RETURN_MODES))
+    azimuth = blocks["azimuth"].astype(np.int64)
+    bad_range = (azimuth >= 36000).any(axis=1)
+    sweep = (np.diff(azimuth, axis=1) % 36000).sum(axis=1)
+    bad_order = ~bad_range & (sweep >= MAX_PACKET_SWEEP)
+    name = model or MODEL_OF_PRODUCT.get(int(np.bincount(product, minlength=256).argmax()), "VLP16")
+    unit = DISTANCE_UNIT_M.get(name, 0.002)
+    d = blocks["records"]["d"].reshape(n, -1)
+    returns = np.maximum((d > 0).sum(axis=1), 1)
+    far = (d.astype(np.float64) * unit > RATED_RANGE_M[name]).sum(axis=1) / returns
+    bad_far = far > MAX_FAR_SHARE
+    reasons: list[str | None] = [None] * n
+    for k in np.flatnonzero(bad_flag | bad_factory | bad_range | bad_order | bad_far):
+        if bad_flag[k]:
+            reasons[k] = "data blocks lack the 0xFFEE flag"
+        elif bad_factory[k]:
+            whose = "a known Velodyne" if model is None else "the " + model
+            factory = f"0x{int(ret[k]):02x} 0x{int(product[k]):02x}"
+            reasons[k] = f"factory bytes {factory} are not those of {whose}"
+        elif bad_range[k]:
+            reasons[k] = f"azimuth {int(azimuth[k].max())} ≥ 36000 (hundredths of a degree)"
+        elif bad_order[k]:
+            reasons[k] = f"azimuths not increasing within the packet (sweep {sweep[k] / 100:.1f}°)"
+        else:
+            reasons[k] = (f"{far[k]:.0%} of the returns beyond the {name}'s rated "
+                          f"{RATED_RANGE_M[name]:.0f} m")  # fmt: skip
+    return reasons
+
+
+def packet_problem(data: bytes, model: str | None) -> str | None:
+    """Why one datagram is not a data packet of `model`, or None."""
+    if len(data) != PACKET_BYTES:
+        kind = "truncated" if len(data) < PACKET_BYTES else "oversized"
+        return f"{kind} datagram of {len(data)} bytes (a data packet has {PACKET_BYTES})"
+    return packet_problems(np.frombuffer(data, dtype=_PACKET), model)[0]
+
+
+def stream_model(packets: NDArray[Any]) -> str | None:
+    """The model most packets' factory bytes name (None if none names one)."""
+    ok = np.array([r is None for r in packet_problems(packets, None)], dtype=bool)
+    if not ok.any():
+        return None
+    product = int(np.bincount(packets["product"][ok], minlength=256).argmax())
+    return MODEL_OF_PRODUCT[product]
+
+
+@dataclass
+class VelodyneSettings:
+    """Model (None: from the packets), calibration (None: the decoder's bundled one), ranges."""
+
+    model: str | None = None
+    calibration: Path | str | None = None
+    min_range: float = 0.3
+    _calibration: vd.Calibration | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        self.model = resolve_model(self.model)
+        if self.calibration is not None:
+            self._calibration = load_calibration(self.calibration, model=self.model)
+
+    def config(self, model: str) -> vd.Config:
+        """A decoder config for `model` (the one the packets name, or the one given)."""
+        if model.startswith("HDL64E") and self._calibration is None:
+            raise SourceError(
+                f"a {model} needs its own calibration: give --calibration FILE (each unit has one)"
+            )
+        config = vd.Config(model=MODELS[model], min_range=self.min_range)
+        if self._calibration is not None:
+            lasers = _lasers(self._calibration)
+            if self.model is None and LASERS[model] != lasers:
+                raise SourceError(
+                    f"--calibration {self.calibration}: {lasers} lasers, but the packets are a "
+                    f"{model}'s ({LASERS[model]})"
+                )
+            config.calibration = self._calibration
+        elif model == "AlphaPrime":
+            config.calibration = vd.get_bundled_calibration("Alpha Prime.yml")
+        return config
+
+
+def _lasers(calibration: vd.Calibration) -> int:
+    return int(yaml.safe_load(calibration.to_string())["num_lasers"])
 
 
 def decoder_config(
     *, model: str = "VLP16", calibration: Path | str | None = None, min_range: float = 0.3
 ) -> vd.Config:
     """A velodyne_decoder config; `calibration` is a ROS velodyne_pointcloud calibration YAML."""
-    if model not in MODELS:
-        raise ValueError(f"unknown Velodyne model {model!r} (known: {', '.join(MODELS)})")
-    kwargs: dict[str, Any] = {"model": MODELS[model], "min_range": min_range}
-    if calibration is not None:
-        kwargs["calibration"] = vd.Calibration.read(str(calibration))
-    return vd.Config(**kwargs)
+    settings = VelodyneSettings(model=model, calibration=calibration, min_range=min_range)
+    assert settings.model is not None
+    return settings.config(settings.model)
 
 
-def decode_velodyne_scan(msg: Any, config: vd.Config | vd.ScanDecoder, *, where: str) -> np.ndarray:
-    """`(N, 8)` float32 points of one VelodyneScan (columns as `COLUMNS`).
+@dataclass
+class PacketStats:
+    """What a source rejected: packets (with the last reason) and whole scans."""
 
-    Pass a `vd.ScanDecoder` to reuse it across scans (it keeps no state between them).
-    """
-    packets = []
+    malformed_packets: int = 0
+    dropped_scans: int = 0
+    last_reason: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        """For reports."""
+        return {"malformed_packets": self.malformed_packets, "dropped_scans": self.dropped_scans}
+
+
+class ScanDecoding:
+    """Decodes whole scans (bags): checks every packet, fixes the stream's model, one decoder."""
+
+    def __init__(self, settings: VelodyneSettings) -> None:
+        self.settings = settings
+        self.model = settings.model
+        self.stats = PacketStats()
+        self._decoder: vd.ScanDecoder | None = None
+
+    def decode(
+        self, packets: NDArray[np.uint8], stamps: NDArray[np.float64], *, where: str
+    ) -> NDArray[np.float32]:
+        """`(N, 8)` points of one scan's `(P, 1206)` packets; rejects counted, bad scans dropped."""
+        if len(packets) == 0:
+            raise FrameError(f"{where}: VelodyneScan holds no packets")
+        structured = as_array(packets)
+        if self.model is None:
+            self.model = stream_model(structured)
+            if self.model is None:
+                self.stats.dropped_scans += 1
+                self.stats.malformed_packets += len(packets)
+                reason = packet_problems(structured, None)[0]
+                raise FrameError(f"{where}: no packet names a known Velodyne model ({reason})")
+        reasons = packet_problems(structured, self.model)
+        rejected = [r for r in reasons if r is not None]
+        if rejected:
+            self.stats.malformed_packets += len(rejected)
+            self.stats.last_reason = rejected[-1]
+        if len(rejected) > MAX_REJECTED_SHARE * len(packets):
+            self.stats.dropped_scans += 1
+            raise FrameError(f"{where}: scan dropped, {len(rejected)} of {len(packets)} packets "
+                             f"rejected (e.g. {rejected[0]})")  # fmt: skip
+        keep = [k for k, r in enumerate(reasons) if r is None]
+        if self._decoder is None:
+            self._decoder = vd.ScanDecoder(self.settings.config(self.model))
+        vector = vd.PacketVector(
+            [vd.VelodynePacket(float(stamps[k]), packets[k].tobytes()) for k in keep]
+        )
+        try:
+            _, points = self._decoder.decode(vector)
+        except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
+            self.stats.dropped_scans += 1
+            raise FrameError(f"{where}: Velodyne packets do not decode: {exc}") from exc
+        return np.ascontiguousarray(points, dtype=np.float32)
+
+
+def scan_packets(msg: Any, *, where: str) -> tuple[NDArray[np.uint8], NDArray[np.float64]]:
+    """A VelodyneScan's packets as `(P, 1206)` bytes and `(P,)` stamps (s)."""
+    rows, stamps = [], []
     for packet in msg.packets:
-        data = bytes(packet.data)
-        if len(data) != vd.PACKET_SIZE:
-            raise FrameError(f"{where}: Velodyne packet of {len(data)} bytes, not {vd.PACKET_SIZE}")
-        packets.append(vd.VelodynePacket(stamp_seconds(packet.stamp), data))
-    if not packets:
-        raise FrameError(f"{where}: VelodyneScan holds no packets")
-    try:
-        decoder = config if isinstance(config, vd.ScanDecoder) else vd.ScanDecoder(config)
-        _, points = decoder.decode(vd.PacketVector(packets))
-    except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
-        raise FrameError(f"{where}: Velodyne packets do not decode: {exc}") from exc
-    return np.ascontiguousarray(points, dtype=np.float32)
+        data = np.asarray(packet.data, dtype=np.uint8)
+        if data.size != PACKET_BYTES:
+            raise FrameError(f"{where}: Velodyne packet of {data.size} bytes, not {PACKET_BYTES}")
+        rows.append(data)
+        stamps.append(stamp_seconds(packet.stamp))
+    if not rows:
+        return np.zeros((0, PACKET_BYTES), np.uint8), np.zeros(0)
+    return np.stack(rows), np.asarray(stamps, dtype=np.float64)
+
+
+def decode_velodyne_scan(msg: Any, decoding: ScanDecoding, *, where: str) -> np.ndarray:
+    """`(N, 8)` float32 points of one VelodyneScan message (columns as `COLUMNS`)."""
+    packets, stamps = scan_packets(msg, where=where)
+    return decoding.decode(packets, stamps, where=where)

@@ -70,18 +70,15 @@ def test_pcap_of_the_same_packets(shared_data: Path, tmp_path: Path) -> None:
     assert len(frames) >= 3 and all(abs(len(f.points) - 14850) < 400 for f in frames[1:3])
 
 
-def test_ouster_bag_is_refused_clearly(shared_data: Path) -> None:
-    bag = shared_data / "ouster" / "512x10_raw.bag"
-    with pytest.raises(UnsupportedSourceError) as info, open_source(bag):
-        pass
-    message = str(info.value)
-    assert str(bag) in message and "Ouster packets are not supported" in message
-    assert "/os_node0/lidar_packets [ouster_ros/msg/PacketMsg]" in message
-    assert "/os_node0/metadata [std_msgs/msg/String]" in message
-    pcap = shared_data / "ouster" / "OS-1-32-G_v2.1.1_1024x10.pcap"
-    with pytest.raises(UnsupportedSourceError, match="no 1206-byte Velodyne packets"):
-        with open_source(pcap) as src:
-            list(src)
+def test_ouster_recordings_open_as_ouster(shared_data: Path) -> None:
+    """The raw-packet bag and the pcap (metadata beside it) go to ouster-sdk, not the bag reader."""
+    from octonav.sources.ouster import OusterSource
+
+    for path in ("512x10_raw.bag", "OS-1-32-G_v2.1.1_1024x10.pcap"):
+        with open_source(shared_data / "ouster" / path) as src:
+            assert isinstance(src, OusterSource)
+            (frame,) = list(src)
+        assert frame.points.shape[1] == 8 and np.isfinite(frame.points).all()
 
 
 def test_file_sources(shared_data: Path) -> None:

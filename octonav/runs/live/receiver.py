@@ -13,11 +13,18 @@ import numpy as np
 import velodyne_decoder as vd
 
 from octonav.runs.live.handoff import LatestSlot
+from octonav.sources.velodyne import (
+    MAX_REJECTED_SHARE,
+    MODEL_OF_PRODUCT,
+    VelodyneSettings,
+    packet_problem,
+)
 
 log = logging.getLogger(__name__)
 
 PACKET_BYTES = 1206
 BLOCK_FLAG = b"\xff\xee"
+LOWER_FLAG = b"\xff\xdd"  # HDL-64E lower-block lasers
 BLOCK_OFFSETS = tuple(range(0, 1200, 100))
 MAX_DATAGRAM = 65535
 FULL_SWEEP = 35000  # hundredths of a degree: a pending revolution this wide is complete
@@ -37,29 +44,48 @@ class Scan:
     packets: int
 
 
-def malformation(data: bytes) -> str | None:
-    """Why `data` is not a Velodyne data packet, or None if it looks like one."""
+def malformation(data: bytes, model: str | None = None) -> str | None:
+    """Why `data` is not a data packet (of `model`, if given), or None if it is one.
+
+    Size and block flags first (the reason names the byte), then `packet_problem`'s checks:
+    factory bytes, azimuths, distances.
+    """
     if len(data) != PACKET_BYTES:
         kind = "truncated" if len(data) < PACKET_BYTES else "oversized"
         return f"{kind} datagram of {len(data)} bytes (a data packet has {PACKET_BYTES})"
+    hdl64 = model is not None and model.startswith("HDL64E")
     for offset in BLOCK_OFFSETS:
-        if data[offset : offset + 2] != BLOCK_FLAG:
+        flag = data[offset : offset + 2]
+        if flag != BLOCK_FLAG and not (hdl64 and flag == LOWER_FLAG):
             return f"data block at byte {offset} lacks the 0xFFEE flag"
-    return None
+    return packet_problem(data, model)
 
 
 class ScanAssembler:
-    """Feeds valid packets to velodyne_decoder's StreamDecoder; counts what it rejects."""
+    """Feeds checked packets to velodyne_decoder's StreamDecoder; counts what it rejects.
 
-    def __init__(self, config: vd.Config, *, gap_s: float) -> None:
-        self.config = config
+    The stream's model is the one given, else the one the first valid packet names; a later
+    packet of another model is malformed. A revolution with more than MAX_REJECTED_SHARE of
+    its packets rejected is dropped (`scans_dropped`). Nothing a datagram holds raises.
+    """
+
+    def __init__(self, config: vd.Config | VelodyneSettings, *, gap_s: float) -> None:
+        if isinstance(config, VelodyneSettings):
+            self.settings = config
+        else:  # a bare decoder config: its model (and calibration) fixed
+            model = None if config.model is None else config.model.name
+            self.settings = VelodyneSettings(model=model)
+            self.settings._calibration = config.calibration
+        self.model = self.settings.model
         self.gap_s = gap_s
-        self.decoder = vd.StreamDecoder(config)
+        self.decoder: vd.StreamDecoder | None = None
         self.malformed = 0
         self.packets = 0
         self.scans = 0
         self.partials_dropped = 0
+        self.scans_dropped = 0
         self.last_reason = ""
+        self._rejected = 0  # since the last revolution boundary
         self._first: float | None = None
         self._last: float | None = None
         self._count = 0
@@ -68,21 +94,37 @@ class ScanAssembler:
 
     def feed(self, data: bytes, wall: float, now: float) -> Scan | None:
         """Take one datagram received at `wall` (epoch s) / `now` (monotonic s)."""
-        reason = malformation(data)
+        try:
+            return self._feed(data, wall, now)
+        except Exception as exc:  # content never ends the stream: counted, decoder reset
+            self._reject(f"packet not handled: {type(exc).__name__}: {exc}")
+            self._restart()
+            return None
+
+    def _decoder_for(self, data: bytes) -> vd.StreamDecoder:
+        if self.decoder is None:
+            if self.model is None:  # the first valid packet fixes the stream's model
+                self.model = MODEL_OF_PRODUCT[data[-1]]
+            self.decoder = vd.StreamDecoder(self.settings.config(self.model))
+        return self.decoder
+
+    def _feed(self, data: bytes, wall: float, now: float) -> Scan | None:
+        reason = malformation(data, self.model)
         if reason is not None:
             self._reject(reason)
             return None
         if self._last is not None and now - self._last > self.gap_s:
             self._restart()  # stale half-revolution from before an outage: never mixed in
+        decoder = self._decoder_for(data)
         try:
-            result = self.decoder.decode(wall, data)
+            result = decoder.decode(wall, data)
         except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
             self._reject(f"packet does not decode: {exc}")
             return None
         self.packets += 1
         scan = None
         if result is not None and self._first is not None and self._last is not None:
-            scan = self._scan(*result)
+            scan = self._checked(self._scan(*result))
             self._first, self._count, self._sweep = now, 0, 0
         azimuth = int.from_bytes(data[2:4], "little")
         if self._azimuth is not None and self._count:
@@ -98,11 +140,25 @@ class ScanAssembler:
         """The pending revolution, once packets have paused and it spans a full turn."""
         if not self._count or self._last is None or now - self._last < IDLE_FLUSH_S:
             return None
-        if self._sweep < FULL_SWEEP:
+        if self._sweep < FULL_SWEEP or self.decoder is None:
             return None
-        result = self.decoder.finish()
-        scan = None if result is None else self._scan(*result)
+        try:
+            result = self.decoder.finish()
+        except Exception as exc:  # as in `feed`: never fatal
+            self._reject(f"revolution not decoded: {type(exc).__name__}: {exc}")
+            result = None
+        scan = None if result is None else self._checked(self._scan(*result))
         self._restart()
+        return scan
+
+    def _checked(self, scan: Scan) -> Scan | None:
+        """The scan, or None (counted) when too many of its packets were rejected."""
+        rejected, self._rejected = self._rejected, 0
+        if rejected > MAX_REJECTED_SHARE * (scan.packets + rejected):
+            self.scans_dropped += 1
+            log.warning("scan %d dropped: %d of its %d packets rejected (%s)", scan.index,
+                        rejected, scan.packets + rejected, self.last_reason)  # fmt: skip
+            return None
         return scan
 
     def _scan(self, pair: Any, points: Any) -> Scan:
@@ -116,12 +172,13 @@ class ScanAssembler:
 
     def _reject(self, reason: str) -> None:
         self.malformed += 1
+        self._rejected += 1
         self.last_reason = reason
         if self.malformed <= 10 or self.malformed % 1000 == 0:
             log.warning("malformed datagram #%d: %s", self.malformed, reason)
 
     def _restart(self) -> None:
-        self.decoder = vd.StreamDecoder(self.config)
+        self.decoder = None  # a fresh one on the next valid packet
         if self._count and self._sweep < FULL_SWEEP:
             self.partials_dropped += 1
         self._first, self._last, self._count = None, None, 0

@@ -51,6 +51,7 @@ class LiveOptions:
     frame: str = "odom"
     calibration: Path | None = None
     status: bool = True
+    sensor_model: str | None = None  # Velodyne model; None: from the packets' factory bytes
 
 
 @dataclass
@@ -99,11 +100,12 @@ class LiveRun:
         self, options: LiveOptions, *, pipeline: FrameProcessor | None = None,
         console: Console | None = None,
     ) -> None:  # fmt: skip
-        from octonav.sources.velodyne import decoder_config
+        from octonav.sources.velodyne import VelodyneSettings
 
         self.options = options
+        # The model from the packets (or --sensor-model); a bad calibration fails before binding.
+        self.decoder = VelodyneSettings(model=options.sensor_model, calibration=options.calibration)
         self.pipeline = pipeline if pipeline is not None else build_pipeline(options)
-        self.decoder = decoder_config(calibration=options.calibration)
         self.console = console or Console(stderr=True)
         self.ready = threading.Event()
         self.port: int | None = None
