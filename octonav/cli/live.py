@@ -1,4 +1,4 @@
-"""`octonav live`: VLP-16 UDP packets → obstacles, plans and walk/stop commands as scans arrive."""
+"""`octonav live`: Velodyne or Ouster UDP packets → obstacles, plans and walk/stop commands."""
 
 from __future__ import annotations
 
@@ -15,7 +15,9 @@ from octonav.runs.live.status import percentiles
 
 err = Console(stderr=True)
 HELP = (
-    "Run perception, the planner and the tripod gait on each VLP-16 scan as it completes.\n\n"
+    "Run perception, the planner and the tripod gait on each LiDAR scan as it completes: any "
+    "Velodyne (--velodyne; the model from its packets, or --sensor-model) or an Ouster "
+    "(--ouster with --meta).\n\n"
     "When processing falls behind, the newest scan wins and skipped scans are counted. "
     "No complete scan for --watchdog seconds: a stop command (zero velocity); walking resumes "
     "on fresh data. Malformed datagrams are counted. SIGINT/SIGTERM end the run cleanly.\n\n"
@@ -41,11 +43,17 @@ def print_summary(summary: dict[str, object], out: Path, extra: dict[str, object
 
 
 def live(
-    velodyne: str = typer.Option(..., "--velodyne", help="udp://HOST:PORT to listen on "
-                                 "(udp://0.0.0.0:2368 for a VLP-16 on the LAN)."),
+    velodyne: str | None = typer.Option(None, "--velodyne", help="udp://HOST:PORT to listen "
+                                        "on (udp://0.0.0.0:2368 for a Velodyne on the LAN)."),
+    ouster: str | None = typer.Option(None, "--ouster", help="udp://HOST:PORT of an Ouster's "
+                                      "lidar packets (udp://0.0.0.0:7502); needs --meta."),
+    meta: Path | None = typer.Option(None, "--meta", help="Ouster metadata JSON (--ouster)."),
+    returns: str = typer.Option("first", "--returns", help="Ouster returns: first or both."),
+    sensor_model: str | None = typer.Option(None, "--sensor-model", help="Velodyne model "
+                                            "(default: from the packets' factory bytes)."),
     target: tuple[float, float] = typer.Option(..., "--target", help="Target X Y (m, odom)."),
-    config: str | None = typer.Option(None, "--config", help="Sensor preset (vlp16) or "
-                                      "perception YAML; default vlp16."),
+    config: str | None = typer.Option(None, "--config", help="Sensor preset or perception "
+                                      "YAML; default vlp16 (Velodyne) or os0/os1/os2 (Ouster)."),
     duration: float | None = typer.Option(None, "--duration", min=0.0, help="Stop after S "
                                           "seconds (default: until SIGINT/SIGTERM)."),
     out: Path = typer.Option(Path("live"), "--out", help="Folder for obstacles.jsonl, "
@@ -55,14 +63,15 @@ def live(
     robot: str = typer.Option("octopus3", "--robot", help="Robot config name or YAML."),
     frame: str = typer.Option("odom", "--frame", help="Frame of the target: map or odom."),
     calibration: Path | None = typer.Option(None, "--calibration", help="Velodyne "
-                                            "calibration YAML (default: the VLP-16's own)."),
+                                            "calibration YAML (default: the model's bundled one)."),
     quiet: bool = typer.Option(False, "--quiet", help="No status line."),
 ) -> None:  # fmt: skip
-    """Run the shared pipeline on each VLP-16 scan as it arrives (see HELP)."""
+    """Run the shared pipeline on each LiDAR scan as it arrives (see HELP)."""
     from rich.logging import RichHandler
 
     from octonav.config import ConfigError
     from octonav.runs.live import LiveError, LiveOptions, LiveRun, parse_endpoint
+    from octonav.sources import SourceError
     from perception import PerceptionError
 
     # Through the status line's console, so that log lines do not garble it.
@@ -71,14 +80,17 @@ def live(
     try:
         if frame not in ("map", "odom"):
             raise ValueError(f"--frame must be map or odom, not {frame!r}")
+        url, preset = sensor_stream(velodyne, ouster, meta, returns, sensor_model, calibration)
         options = LiveOptions(
-            endpoint=parse_endpoint(velodyne), target=target, out=out, duration_s=duration,
-            watchdog_s=watchdog, robot=robot, perception=config or "vlp16", frame=frame,
-            calibration=calibration, status=not quiet,
+            endpoint=parse_endpoint(url, default_port=7502 if ouster else 2368), target=target,
+            out=out, duration_s=duration, watchdog_s=watchdog, robot=robot,
+            perception=config or preset, frame=frame, calibration=calibration,
+            status=not quiet, sensor_model=sensor_model, ouster_meta=meta if ouster else None,
+            returns=returns,
         )  # fmt: skip
         run = LiveRun(options, console=err)
         summary = run.run()
-    except (LiveError, ConfigError, PerceptionError, ValueError, OSError) as exc:
+    except (LiveError, ConfigError, PerceptionError, SourceError, ValueError, OSError) as exc:
         err.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
     record = summary.live_json()
@@ -90,6 +102,32 @@ def live(
     if not quiet:
         print_summary(record, out, extra)
     typer.echo(json.dumps(record))
+
+
+def sensor_stream(
+    velodyne: str | None, ouster: str | None, meta: Path | None, returns: str,
+    sensor_model: str | None, calibration: Path | None,
+) -> tuple[str, str]:  # fmt: skip
+    """The URL to listen on and the default preset; the sensor options checked (ValueError)."""
+    from octonav.sources.ouster import read_metadata
+    from octonav.sources.velodyne import load_calibration, resolve_model
+
+    if (velodyne is None) == (ouster is None):
+        raise ValueError("give one of --velodyne udp://HOST:PORT or --ouster udp://HOST:PORT")
+    if returns not in ("first", "both"):
+        raise ValueError(f"--returns {returns!r}: expected first or both")
+    if ouster is not None:
+        if meta is None:
+            raise ValueError("--ouster needs --meta FILE (the sensor's metadata JSON)")
+        if sensor_model is not None or calibration is not None:
+            raise ValueError("--sensor-model and --calibration are Velodyne options, not Ouster's")
+        family = str(read_metadata(meta).prod_line).replace("-", "").lower()[:3]
+        return ouster, family if family in ("os0", "os1", "os2") else "os1"
+    model = resolve_model(sensor_model)
+    if calibration is not None:
+        load_calibration(calibration, model=model)
+    assert velodyne is not None
+    return velodyne, "vlp16"
 
 
 def register(app: typer.Typer) -> None:

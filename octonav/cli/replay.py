@@ -12,7 +12,8 @@ from rich.markup import escape
 
 err = Console(stderr=True)
 HELP = (
-    "Send the 1206-byte Velodyne packets of RECORDING to --to, paced by their stamps / --rate."
+    "Send the Velodyne packets of RECORDING (or an Ouster .pcap's lidar packets) to --to, paced "
+    "by their stamps / --rate."
     "\n\nEnds after one pass (with --loop, on SIGINT/SIGTERM) and prints what it sent as JSON."
 )
 
@@ -23,12 +24,19 @@ def replay(
     to: str = typer.Option(..., "--to", help="udp://HOST:PORT to send to."),
     rate: float = typer.Option(1.0, "--rate", help="Speed-up of the recorded pace (3 = 3×)."),
     loop: bool = typer.Option(False, "--loop", help="Repeat the recording until interrupted."),
+    sensor_model: str | None = typer.Option(None, "--sensor-model", help="Velodyne model the "
+                                            "packets must be (default: any)."),
+    meta: Path | None = typer.Option(None, "--meta", help="Ouster metadata JSON of a .pcap "
+                                     "(default: the .json beside it)."),
 ) -> None:  # fmt: skip
     """Send a recording's Velodyne packets over UDP (see HELP)."""
     import signal
 
     from octonav.runs.live import LiveError, parse_endpoint
     from octonav.runs.replay import replay as send
+    from octonav.sources import SourceError
+    from octonav.sources.ouster import read_metadata
+    from octonav.sources.velodyne import resolve_model
 
     stop = threading.Event()
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -37,8 +45,12 @@ def replay(
     try:
         if not rate > 0:
             raise ValueError(f"--rate must be > 0, got {rate}")
-        stats = send(recording, parse_endpoint(to), rate=rate, loop=loop, stop=stop)
-    except (LiveError, ValueError, OSError) as exc:
+        model = resolve_model(sensor_model)
+        if meta is not None:
+            read_metadata(meta)
+        stats = send(recording, parse_endpoint(to), rate=rate, loop=loop, stop=stop, model=model,
+                     meta=meta)  # fmt: skip
+    except (LiveError, SourceError, ValueError, OSError) as exc:
         err.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
     finally:

@@ -1,4 +1,4 @@
-"""Replay the Velodyne packets of a recording over UDP at the recorded pace (for `live`)."""
+"""Replay the Velodyne (or Ouster) packets of a recording over UDP at the recorded pace."""
 
 from __future__ import annotations
 
@@ -73,25 +73,74 @@ def pcap_packets(path: Path) -> Iterator[tuple[float, bytes]]:
         raise ReplayError(f"{path}: cannot read pcap ({exc})") from None
 
 
-def recording_packets(path: Path | str) -> Iterator[tuple[float, bytes]]:
-    """The Velodyne packets of a bag with VelodyneScan (a simulated one too) or a `.pcap`."""
+def ouster_pcap_packets(path: Path, meta: Path | None) -> Iterator[tuple[float, bytes]]:
+    """`(capture time s, payload)` of an Ouster pcap's lidar packets (size from its metadata)."""
+    from velodyne_decoder.util import iter_pcap
+
+    from octonav.sources.ouster import metadata_beside, read_metadata
+
+    found = meta or metadata_beside(path)
+    size = None
+    if found is not None:
+        from ouster.sdk import core
+
+        size = int(core.PacketFormat(read_metadata(found)).lidar_packet_size)
+    try:
+        for stamp, payload in iter_pcap(str(path)):
+            if size is None or len(payload) == size:
+                yield float(stamp), bytes(payload)
+    except (OSError, ValueError) as exc:
+        raise ReplayError(f"{path}: cannot read pcap ({exc})") from None
+
+
+def recording_packets(
+    path: Path | str, *, model: str | None = None, meta: Path | None = None
+) -> Iterator[tuple[float, bytes]]:
+    """The Velodyne packets of a bag with VelodyneScan (a simulated one too) or a `.pcap`, or
+    the lidar packets of an Ouster `.pcap` (metadata beside it or `meta`).
+
+    `model`: the Velodyne model the packets must be (checked on the first ones).
+    """
     from octonav.sources import SourceError, guess_source
+    from octonav.sources.ouster import is_ouster_pcap
     from octonav.sources.pcap import VelodynePcapSource
     from octonav.sources.rosbag import RosbagSource
 
     path = Path(path)
     try:
         kind = guess_source(path)
+        if kind is VelodynePcapSource and is_ouster_pcap(path, meta):
+            return _checked(ouster_pcap_packets(path, meta), path)
     except SourceError as exc:
         raise ReplayError(str(exc)) from None
     if kind is VelodynePcapSource:
-        return pcap_packets(path)
+        return _of_model(pcap_packets(path), path, model)
     if kind is RosbagSource:
-        return _checked(bag_packets(path), path)
+        return _of_model(_checked(bag_packets(path), path), path, model)
     raise ReplayError(
         f"{path}: a {kind.name} recording holds no Velodyne packets (replay reads bags with "
         "velodyne_msgs/VelodyneScan and .pcap captures)"
     )
+
+
+def _of_model(
+    packets: Iterator[tuple[float, bytes]], path: Path, model: str | None
+) -> Iterator[tuple[float, bytes]]:
+    """The packets, once the first ones are seen to be of `model` (a ReplayError otherwise)."""
+    if model is None:
+        return packets
+    from itertools import chain, islice
+
+    from octonav.sources.velodyne import as_array, stream_model
+
+    head = list(islice(packets, 200))
+    found = stream_model(as_array([data for _, data in head])) if head else None
+    if found is not None and found != model and (model, found) not in _SAME_PRODUCT:
+        raise ReplayError(f"{path}: the packets are a {found}'s, not a {model}'s (--sensor-model)")
+    return chain(head, packets)
+
+
+_SAME_PRODUCT = {("PuckLite", "VLP16"), ("AlphaPrime", "VLS128")}
 
 
 def _checked(packets: Iterator[tuple[float, bytes]], path: Path) -> Iterator[tuple[float, bytes]]:
@@ -157,7 +206,8 @@ def _caching(packets: Packets, cache: list[tuple[float, bytes]]) -> Iterator[tup
 def replay(
     recording: Path | str, endpoint: Endpoint, *, rate: float = 1.0, loop: bool = False,
     stop: threading.Event | None = None, loops: int | None = None,
-    packets: Callable[[], Packets] | None = None,
+    packets: Callable[[], Packets] | None = None, model: str | None = None,
+    meta: Path | None = None,
 ) -> ReplayStats:  # fmt: skip
     """Send a recording's packets at `rate` × the recorded pace; `loop` repeats it seamlessly.
 
@@ -165,7 +215,7 @@ def replay(
     looping does not stall while the recording is re-opened.
     """
     stop = stop or threading.Event()
-    read = packets or (lambda: recording_packets(recording))
+    read = packets or (lambda: recording_packets(recording, model=model, meta=meta))
     stats = ReplayStats()
     began = time.monotonic()
     cache: list[tuple[float, bytes]] = []
@@ -179,7 +229,10 @@ def replay(
                             offset_s=offset, first_stamp=first)  # fmt: skip
         if sent.count == 0:
             if stats.loops == 0 and not stop.is_set():
-                raise ReplayError(f"{recording}: no {PACKET_BYTES}-byte Velodyne packets to send")
+                raise ReplayError(
+                    f"{recording}: no {PACKET_BYTES}-byte Velodyne packets (nor Ouster lidar "
+                    "packets) to send"
+                )
             break
         if first is None:
             first, origin = sent.first, sent.origin

@@ -9,6 +9,7 @@ counted as malformed, never fatal; a scan with too many of them is dropped.
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -145,8 +146,7 @@ def packet_problems(packets: NDArray[Any], model: str | None) -> list[str | None
     elif model is None:
         bad_factory = ~np.isin(ret, RETURN_MODES) | ~np.isin(product, list(MODEL_OF_PRODUCT))
     else:
-        old = (ret == 0) & (product == 0)  # early firmware sends no factory bytes
-        bad_factory = ~old & ((product != PRODUCT_OF[model]) | ~np.isin(ret, RETURN_MODES))
+        bad_factory = (product != PRODUCT_OF[model]) | ~np.isin(ret, RETURN_MODES)
     azimuth = blocks["azimuth"].astype(np.int64)
     bad_range = (azimuth >= 36000).any(axis=1)
     sweep = (np.diff(azimuth, axis=1) % 36000).sum(axis=1)
@@ -175,12 +175,50 @@ def packet_problems(packets: NDArray[Any], model: str | None) -> list[str | None
     return reasons
 
 
+_AZIMUTHS = struct.Struct("<" + "2xH96x" * 12 + "6x")  # the 12 block azimuths of a packet
+_LOW = (np.arange(12)[:, None] * 100 + 4 + 3 * np.arange(32)[None, :]).ravel()  # distance bytes
+_FLAGS = (b"\xff\xee", b"\xff\xdd")
+_ALL_FF, _ALL_EE = b"\xff" * 12, b"\xee" * 12
+
+
 def packet_problem(data: bytes, model: str | None) -> str | None:
-    """Why one datagram is not a data packet of `model`, or None."""
+    """Why one datagram is not a data packet of `model`, or None (`packet_problems`' checks).
+
+    The scalar path of the live receiver: a few µs a packet (plain bytes, one numpy reduction).
+    """
     if len(data) != PACKET_BYTES:
         kind = "truncated" if len(data) < PACKET_BYTES else "oversized"
         return f"{kind} datagram of {len(data)} bytes (a data packet has {PACKET_BYTES})"
-    return packet_problems(np.frombuffer(data, dtype=_PACKET), model)[0]
+    hdl64 = model is not None and model.startswith("HDL64E")
+    flags = _FLAGS if hdl64 else _FLAGS[:1]
+    if data[0:1200:100] != _ALL_FF or (data[1:1200:100] != _ALL_EE and not hdl64) or hdl64:
+        for offset in range(0, 1200, 100):  # find the block that fails (or check HDL-64E's)
+            if data[offset : offset + 2] not in flags:
+                return f"data block at byte {offset} lacks the 0xFFEE flag"
+    ret, product = data[1204], data[1205]
+    if not hdl64:
+        known = product in MODEL_OF_PRODUCT if model is None else product == PRODUCT_OF[model]
+        if ret not in RETURN_MODES or not known:
+            whose = "a known Velodyne" if model is None else "the " + model
+            return f"factory bytes 0x{ret:02x} 0x{product:02x} are not those of {whose}"
+    azimuth = _AZIMUTHS.unpack(data)
+    if max(azimuth) >= 36000:
+        return f"azimuth {max(azimuth)} ≥ 36000 (hundredths of a degree)"
+    # Relative to the first block (through 0° if need be) the azimuths must not decrease.
+    relative = [(a - azimuth[0]) % 36000 for a in azimuth]
+    if relative != sorted(relative) or relative[-1] >= MAX_PACKET_SWEEP:
+        sweep = sum((b - a) % 36000 for a, b in zip(azimuth, azimuth[1:], strict=False))
+        return f"azimuths not increasing within the packet (sweep {sweep / 100:.1f}°)"
+    name = model or MODEL_OF_PRODUCT[product]
+    limit = RATED_RANGE_M[name] / DISTANCE_UNIT_M.get(name, 0.002)
+    buf = np.frombuffer(data, dtype=np.uint8)
+    high = buf[:1200].reshape(12, 100)[:, 5::3]  # high bytes of the 32 distances of each block
+    if int(high.max()) << 8 | 0xFF > limit:  # rare in real data: only then count
+        d = buf[_LOW].astype(np.int64) | buf[_LOW + 1].astype(np.int64) << 8
+        far = np.count_nonzero(d > limit) / max(np.count_nonzero(d), 1)
+        if far > MAX_FAR_SHARE:
+            return f"{far:.0%} of the returns beyond the {name}'s rated {RATED_RANGE_M[name]:.0f} m"
+    return None
 
 
 def stream_model(packets: NDArray[Any]) -> str | None:

@@ -24,7 +24,6 @@ log = logging.getLogger(__name__)
 
 PACKET_BYTES = 1206
 BLOCK_FLAG = b"\xff\xee"
-LOWER_FLAG = b"\xff\xdd"  # HDL-64E lower-block lasers
 BLOCK_OFFSETS = tuple(range(0, 1200, 100))
 MAX_DATAGRAM = 65535
 FULL_SWEEP = 35000  # hundredths of a degree: a pending revolution this wide is complete
@@ -47,17 +46,9 @@ class Scan:
 def malformation(data: bytes, model: str | None = None) -> str | None:
     """Why `data` is not a data packet (of `model`, if given), or None if it is one.
 
-    Size and block flags first (the reason names the byte), then `packet_problem`'s checks:
-    factory bytes, azimuths, distances.
+    Size, block flags (the reason names the byte), factory bytes, azimuths, distances: see
+    `octonav.sources.velodyne.packet_problem`.
     """
-    if len(data) != PACKET_BYTES:
-        kind = "truncated" if len(data) < PACKET_BYTES else "oversized"
-        return f"{kind} datagram of {len(data)} bytes (a data packet has {PACKET_BYTES})"
-    hdl64 = model is not None and model.startswith("HDL64E")
-    for offset in BLOCK_OFFSETS:
-        flag = data[offset : offset + 2]
-        if flag != BLOCK_FLAG and not (hdl64 and flag == LOWER_FLAG):
-            return f"data block at byte {offset} lacks the 0xFFEE flag"
     return packet_problem(data, model)
 
 
@@ -124,7 +115,7 @@ class ScanAssembler:
         self.packets += 1
         scan = None
         if result is not None and self._first is not None and self._last is not None:
-            scan = self._checked(self._scan(*result))
+            scan = self._scan(*result)
             self._first, self._count, self._sweep = now, 0, 0
         azimuth = int.from_bytes(data[2:4], "little")
         if self._azimuth is not None and self._count:
@@ -147,22 +138,19 @@ class ScanAssembler:
         except Exception as exc:  # as in `feed`: never fatal
             self._reject(f"revolution not decoded: {type(exc).__name__}: {exc}")
             result = None
-        scan = None if result is None else self._checked(self._scan(*result))
+        scan = None if result is None else self._scan(*result)
         self._restart()
         return scan
 
-    def _checked(self, scan: Scan) -> Scan | None:
-        """The scan, or None (counted) when too many of its packets were rejected."""
-        rejected, self._rejected = self._rejected, 0
-        if rejected > MAX_REJECTED_SHARE * (scan.packets + rejected):
-            self.scans_dropped += 1
-            log.warning("scan %d dropped: %d of its %d packets rejected (%s)", scan.index,
-                        rejected, scan.packets + rejected, self.last_reason)  # fmt: skip
-            return None
-        return scan
-
-    def _scan(self, pair: Any, points: Any) -> Scan:
+    def _scan(self, pair: Any, points: Any) -> Scan | None:
+        """The revolution, or None (counted) when too many of its packets were rejected."""
         assert self._first is not None and self._last is not None
+        rejected, self._rejected = self._rejected, 0
+        if rejected > MAX_REJECTED_SHARE * (self._count + rejected):
+            self.scans_dropped += 1
+            log.warning("revolution dropped: %d of its %d packets rejected (%s)", rejected,
+                        self._count + rejected, self.last_reason)  # fmt: skip
+            return None
         self.scans += 1
         return Scan(
             index=self.scans - 1, stamp=float(pair.host), points=np.asarray(points, np.float32),

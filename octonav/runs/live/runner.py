@@ -15,6 +15,7 @@ from octonav.runs.live.endpoint import Endpoint, bound_port, bound_socket
 from octonav.runs.live.errors import LiveError
 from octonav.runs.live.handoff import LatestSlot
 from octonav.runs.live.motion_commands import command_record, log_command, plan_command
+from octonav.runs.live.ouster_assembler import make_assembler
 from octonav.runs.live.outputs import LiveOutputs
 from octonav.runs.live.receiver import IDLE_FLUSH_S, Receiver, Scan, ScanAssembler
 from octonav.runs.live.signals import stop_on_signals
@@ -52,6 +53,8 @@ class LiveOptions:
     calibration: Path | None = None
     status: bool = True
     sensor_model: str | None = None  # Velodyne model; None: from the packets' factory bytes
+    ouster_meta: Path | None = None  # set: the stream is an Ouster's, described by this JSON
+    returns: str = "first"  # Ouster: first or both returns
 
 
 @dataclass
@@ -100,11 +103,16 @@ class LiveRun:
         self, options: LiveOptions, *, pipeline: FrameProcessor | None = None,
         console: Console | None = None,
     ) -> None:  # fmt: skip
+        from octonav.runs.live.ouster_assembler import OusterLive
         from octonav.sources.velodyne import VelodyneSettings
 
         self.options = options
-        # The model from the packets (or --sensor-model); a bad calibration fails before binding.
-        self.decoder = VelodyneSettings(model=options.sensor_model, calibration=options.calibration)
+        # The model from the packets (or --sensor-model); a bad calibration or Ouster metadata
+        # fails here, before the socket is bound.
+        self.decoder: Any = (
+            OusterLive(options.ouster_meta, options.returns) if options.ouster_meta is not None
+            else VelodyneSettings(model=options.sensor_model, calibration=options.calibration)
+        )  # fmt: skip
         self.pipeline = pipeline if pipeline is not None else build_pipeline(options)
         self.console = console or Console(stderr=True)
         self.ready = threading.Event()
@@ -128,7 +136,7 @@ class LiveRun:
         with bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock:
             self.port = bound_port(sock)
             slot: LatestSlot[Scan] = LatestSlot()
-            assembler = ScanAssembler(self.decoder, gap_s=options.watchdog_s)
+            assembler = make_assembler(self.decoder, gap_s=options.watchdog_s)
             receiving = threading.Event()
             receiver = Receiver(sock, assembler, slot, receiving)
             with (
