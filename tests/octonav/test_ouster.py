@@ -132,3 +132,36 @@ def test_default_preset_follows_the_ouster_family(shared_data: Path) -> None:
         assert default_preset(src) == "os0"
     with open_source(shared_data / "ouster" / PCAP) as src:
         assert default_preset(src) == "os1"
+
+
+def test_live_ouster_stream_from_a_replayed_pcap(shared_data: Path, tmp_path: Path) -> None:
+    """`replay` of the Ouster pcap into `live --ouster`: frames assembled, processed, counted."""
+    from octonav.runs.live.ouster_assembler import OusterAssembler
+    from octonav.runs.replay import recording_packets
+    from tests.octonav.test_live_support import check_accounting, read_outputs, streaming
+
+    folder = shared_data / "ouster"
+    packets = list(recording_packets(folder / PCAP))
+    assert len(packets) == 64 and {len(p) for _, p in packets} == {6464}
+    # The assembler alone: one frame per pass of the 64 packets, damaged datagrams counted.
+    assembler = OusterAssembler(folder / META)
+    scans = [assembler.feed(data, 1.0 + k * 1e-3, k * 1e-3) for k, (_, data) in
+             enumerate(packets + [(0.0, b"\x00" * 6464), (0.0, b"short")] + packets)]  # fmt: skip
+    done = [s for s in scans if s is not None]
+    assert len(done) == 2 and [len(s.points) for s in done] == [27310, 27310]
+    assert assembler.malformed == 2
+    with streaming(tmp_path, lambda: packets, rate=1.0, duration_s=2.5,
+                   ouster_meta=folder / META, perception="os1") as (live, _sender):  # fmt: skip
+        summary = live.finish()
+    outputs = read_outputs(tmp_path)
+    check_accounting(summary, outputs)
+    assert summary.scans_assembled >= 3 and summary.malformed_datagrams == 0
+
+
+def test_live_ouster_needs_its_metadata(tmp_path: Path) -> None:
+    args = ["live", "--ouster", "udp://127.0.0.1:0", "--target", "3", "0", "--duration", "0.1",
+            "--out", str(tmp_path)]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2 and "--ouster needs --meta FILE" in result.output
+    result = CliRunner().invoke(app, ["live", "--target", "3", "0", "--out", str(tmp_path)])
+    assert result.exit_code == 2 and "give one of --velodyne" in result.output
