@@ -85,10 +85,10 @@ def read_depth_image(
     import cv2
 
     path = _existing(path)
-    if path.suffix.lower() == ".pgm":
-        raw = read_pgm16(path)
-    else:
-        raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    raw: np.ndarray | None = (
+        read_pgm16(path) if path.suffix.lower() == ".pgm"
+        else cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    )  # fmt: skip
     if raw is None:
         raise SensorFileError(f"{path}: not a readable image")
     if raw.ndim != 2:

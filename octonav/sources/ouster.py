@@ -140,7 +140,7 @@ class OusterSource(Source):
         elif meta is not None:
             read_metadata(meta)
         try:
-            kwargs = {} if meta is None else {"meta": [str(meta)]}
+            kwargs: dict[str, Any] = {} if meta is None else {"meta": [str(meta)]}
             self._source = open_source(str(self.path), **kwargs)
         except Exception as exc:
             reason = " ".join(str(exc).split())[:300]

@@ -16,7 +16,7 @@ from octonav.sources.velodyne import (
     PacketStats,
     VelodyneSettings,
     as_array,
-    packet_problems,
+    packet_problem,
     stream_model,
 )
 
@@ -41,6 +41,7 @@ class VelodynePcapSource(Source):
         self.settings = VelodyneSettings(model=velodyne_model, calibration=velodyne_calibration)
         self.model = self.settings.model
         self.stats = PacketStats()
+        self._start: float | None = None
 
     def describe(self) -> dict[str, Any]:
         """Path, model and the packets rejected."""
@@ -55,7 +56,7 @@ class VelodynePcapSource(Source):
 
     def items(self) -> Iterator[tuple[float, Loader]]:
         """Decoded revolutions (decoding is sequential, so each loader just wraps the result)."""
-        first: float | None = None
+        self._start = None
         try:
             packets = self._payloads()
             head = list(islice(packets, PEEK))
@@ -72,27 +73,27 @@ class VelodynePcapSource(Source):
             decoder = vd.StreamDecoder(config)
             index = 0
             for stamp, data in chain(head, packets):
-                reason = packet_problems(as_array([data]), self.model)[0]
+                reason = packet_problem(data, self.model)
                 if reason is not None:
                     self.stats.malformed_packets += 1
                     self.stats.last_reason = reason
                     continue
                 result = decoder.decode(stamp, data)
                 if result is not None:
-                    first = yield from self._emit(index, result, first)
+                    yield self._emit(index, result)
                     index += 1
             result = decoder.finish()
             if result is not None:
-                first = yield from self._emit(index, result, first)
+                yield self._emit(index, result)
         except (OSError, ValueError, RuntimeError) as exc:
             raise SourceError(f"{self.path}: cannot read pcap ({exc})") from None
 
-    def _emit(self, index: int, result: Any, first: float | None) -> Iterator[tuple[float, Loader]]:
+    def _emit(self, index: int, result: Any) -> tuple[float, Loader]:
+        """`(seconds since the first revolution, loader)` of one decoded revolution."""
         pair, points = result
         stamp = float(pair.host)
-        first = stamp if first is None else first
-        yield stamp - first, _ready(self.path, index, stamp, points)
-        return first
+        self._start = stamp if self._start is None else self._start
+        return stamp - self._start, _ready(self.path, index, stamp, points)
 
 
 def _ready(path: Path, index: int, stamp: float, points: np.ndarray) -> Loader:

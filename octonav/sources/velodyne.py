@@ -139,8 +139,11 @@ def packet_problems(packets: NDArray[Any], model: str | None) -> list[str | None
     blocks = packets["blocks"]
     hdl64 = model is not None and model.startswith("HDL64E")
     flags = blocks["flag"]
-    bad_flag = ~((flags == _FLAG_UPPER) | (hdl64 & (flags == _FLAG_LOWER))).all(axis=1)
+    bad_flag: NDArray[np.bool_] = ~((flags == _FLAG_UPPER) | (hdl64 & (flags == _FLAG_LOWER))).all(
+        axis=1
+    )
     ret, product = packets["ret"], packets["product"]
+    bad_factory: NDArray[np.bool_]
     if hdl64:
         bad_factory = np.zeros(n, dtype=bool)  # status bytes, not factory bytes
     elif model is None:
@@ -148,7 +151,7 @@ def packet_problems(packets: NDArray[Any], model: str | None) -> list[str | None
     else:
         bad_factory = (product != PRODUCT_OF[model]) | ~np.isin(ret, RETURN_MODES)
     azimuth = blocks["azimuth"].astype(np.int64)
-    bad_range = (azimuth >= 36000).any(axis=1)
+    bad_range: NDArray[np.bool_] = np.asarray((azimuth >= 36000).any(axis=1))
     sweep = (np.diff(azimuth, axis=1) % 36000).sum(axis=1)
     bad_order = ~bad_range & (sweep >= MAX_PACKET_SWEEP)
     name = model or MODEL_OF_PRODUCT.get(int(np.bincount(product, minlength=256).argmax()), "VLP16")
@@ -215,7 +218,7 @@ def packet_problem(data: bytes, model: str | None) -> str | None:
     high = buf[:1200].reshape(12, 100)[:, 5::3]  # high bytes of the 32 distances of each block
     if int(high.max()) << 8 | 0xFF > limit:  # rare in real data: only then count
         d = buf[_LOW].astype(np.int64) | buf[_LOW + 1].astype(np.int64) << 8
-        far = np.count_nonzero(d > limit) / max(np.count_nonzero(d), 1)
+        far = int(np.count_nonzero(d > limit)) / max(int(np.count_nonzero(d)), 1)
         if far > MAX_FAR_SHARE:
             return f"{far:.0%} of the returns beyond the {name}'s rated {RATED_RANGE_M[name]:.0f} m"
     return None

@@ -72,12 +72,12 @@ def test_kitti_folder_labels(shared_data: Path, tmp_path: Path) -> None:
     assert len(np.load(tmp_path / "000000.npy")) == (folder / "000000.bin").stat().st_size // 16
 
 
-def test_ouster_bag_message_not_traceback(shared_data: Path) -> None:
+def test_ouster_bag_detects_on_the_os0_preset(shared_data: Path) -> None:
+    """The raw-packet Ouster bag (once refused) is decoded by ouster-sdk: one frame, one line."""
     result = runner.invoke(app, ["detect", str(shared_data / "ouster" / "512x10_raw.bag")])
-    assert result.exit_code == 2
-    text = result.output
-    assert "Traceback" not in text and "raw Ouster packets are not supported" in text
-    assert "/os_node0/lidar_packets [ouster_ros/msg/PacketMsg]" in text
+    assert result.exit_code == 0, result.output
+    (line,) = [json.loads(x) for x in result.stdout.splitlines() if x.startswith("{")]
+    assert line["source"].endswith("512x10_raw.bag") and "obstacles" in line
 
 
 def test_cloud_without_xyz_names_file_and_topic(tmp_path: Path) -> None:

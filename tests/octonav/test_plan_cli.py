@@ -116,10 +116,15 @@ def test_rerun_makes_a_new_run_and_moves_latest(tmp_path: Path) -> None:
 
 
 def test_plan_errors(shared_data: Path, tmp_path: Path) -> None:
-    result = runner.invoke(app, ["plan", str(shared_data / "ouster" / "512x10_raw.bag"),
-                                 "--target", "1", "0", "--out", str(tmp_path)])  # fmt: skip
-    assert result.exit_code == 2 and "not supported" in result.output
-    assert not any(tmp_path.iterdir())  # no half results folder
+    import shutil
+
+    lone = tmp_path / "in" / "capture.pcap"  # an Ouster pcap without its metadata JSON
+    lone.parent.mkdir()
+    shutil.copy(shared_data / "ouster" / "OS-1-32-G_v2.1.1_1024x10.pcap", lone)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["plan", str(lone), "--target", "1", "0", "--out", str(out)])
+    assert result.exit_code == 2 and "needs its metadata JSON" in result.output
+    assert not out.exists() or not any(out.iterdir())  # no half results folder
     bag = pole_bag(tmp_path / "rec.bag", "ros1", frames=1)
     result = runner.invoke(app, ["plan", str(bag), "--target", "1", "0", "--frame", "world"])
     assert result.exit_code == 2 and "--frame must be map or odom" in result.output
