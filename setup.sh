@@ -38,6 +38,11 @@ venv() {
         [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
         "$VENV/bin/pip" install -q --upgrade pip
         "$VENV/bin/pip" install -q -e ".[$1]"
+        # ouster-sdk 1.0 pins rosbags==0.9.23 (octonav needs >= 0.10; the SDK's bag reader works
+        # with 0.11): install it without its pins, then the few of its dependencies it imports.
+        "$VENV/bin/pip" install -q --no-deps "ouster-sdk==1.0.1"
+        "$VENV/bin/pip" install -q "more-itertools>=8.6" "prettytable>=2.1" "laspy>=2.5,<3" \
+            "threadpoolctl>=3.5" "zeroconf>=0.150" requests Pillow
         touch "$stamp"
     fi
 }
