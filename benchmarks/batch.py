@@ -84,6 +84,24 @@ def one_core(bag: Path, out: Path, repeats: int) -> dict[str, float]:
             "frame_total_ms_median": timing["total"]["median_ms"]}  # fmt: skip
 
 
+def decode_only(bag: Path, repeats: int) -> dict[str, float]:
+    """Reading and decoding the VelodyneScan frames alone, per frame, both ways in the same run:
+    deserialised messages with a Python object per packet (before issue 17) and the packets
+    read straight from the bytes with numpy (after); best of `repeats`."""
+    result = {}
+    for name, fast in (("deserialised_ms", False), ("from_bytes_ms", True)):
+        best = float("inf")
+        for _ in range(repeats):
+            with RosbagSource(bag) as source:
+                source.fast = fast
+                began = time.perf_counter()
+                frames = sum(1 for _ in source)
+                best = min(best, (time.perf_counter() - began) / frames * 1e3)
+        result[name] = best
+    result["speedup"] = result["deserialised_ms"] / result["from_bytes_ms"]
+    return result
+
+
 def _warm() -> None:
     import matplotlib
 
@@ -126,16 +144,22 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         bag = make_recording(root / "vlp16", seconds)
+        decode = decode_only(bag, max(repeats, 3))
         single = one_core(bag, root / "single", repeats)
         bags = [make_recording(root / f"copy{i}", seconds) for i in range(copies)]
         dask = dask_speedup(bags, root / "dask")
     result = {"quick": args.quick, "cpus": os.cpu_count(), "load_average_1min": os.getloadavg()[0],
-              "one_core": single, "dask": dask}  # fmt: skip
+              "decode": decode, "one_core": single, "dask": dask}  # fmt: skip
     table = Table(title="octonav batch: VLP-16 VelodyneScan bag → plan (decode, detect, plan, "
                   "gait, annotated bag)")  # fmt: skip
     table.add_column("measure")
     table.add_column("value", justify="right")
     table.add_row("frames / recording", f"{single['frames']} / {single['recording_s']:.1f} s")
+    table.add_row(
+        "read + decode a frame: deserialised → from bytes",
+        f"{decode['deserialised_ms']:.2f} → {decode['from_bytes_ms']:.2f} ms "
+        f"({decode['speedup']:.1f}×)",
+    )
     table.add_row("one core: processing time", f"{single['seconds']:.2f} s")
     table.add_row("one core: × real time (wall)", f"{single['x_real_time']:.1f}×")
     table.add_row("one core: CPU time", f"{single['cpu_s']:.2f} s")

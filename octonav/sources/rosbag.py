@@ -15,6 +15,7 @@ from octonav.sources.msgtypes import stamp_seconds, typestore_for
 from octonav.sources.pointcloud2 import check_layout, decode_pointcloud2
 from octonav.sources.transforms import TransformBuffer
 from octonav.sources.velodyne import ScanDecoding, VelodyneSettings, decode_velodyne_scan
+from octonav.sources.velodyne_cdr import parse_scan
 
 CLOUD = "sensor_msgs/msg/PointCloud2"
 SCAN = "velodyne_msgs/msg/VelodyneScan"
@@ -54,6 +55,7 @@ class RosbagSource(Source):
     ) -> None:  # fmt: skip
         super().__init__(path, **window)
         self.depth_scale = depth_scale  # units per metre of 16-bit depth images (default 1000)
+        self.fast = True  # VelodyneScan read from its bytes with numpy (False: deserialised)
         self.reader: AnyReader | None = None
         self.tf = TransformBuffer()
         self.connection: Any = None
@@ -218,6 +220,12 @@ class RosbagSource(Source):
         def load() -> Frame:
             assert self.reader is not None
             where = f"{self.path}: {conn.topic} at t={time_ns * 1e-9:.3f} s"
+            meta: dict[str, Any] = {"bag_time": time_ns * 1e-9}
+            scan = parse_scan(raw, ros1=self.ros1) if conn.msgtype == SCAN and self.fast else None
+            if scan is not None:  # packets straight from the bytes: no message per packet
+                points = self.velodyne.decode(scan.packets, scan.stamps, where=where)
+                return self._frame(conn, scan.stamp or time_ns * 1e-9, scan.frame_id,
+                                   index, meta, points=points)  # fmt: skip
             try:
                 msg: Any = self.reader.deserialize(raw, conn.msgtype)
             except Exception as exc:
@@ -225,21 +233,27 @@ class RosbagSource(Source):
             stamp = stamp_seconds(msg.header.stamp) or time_ns * 1e-9
             frame_id = msg.header.frame_id.lstrip("/")
             points = depth = None
-            meta: dict[str, Any] = {"bag_time": time_ns * 1e-9}
             if conn.msgtype == CLOUD:
                 points, meta["fields"] = decode_pointcloud2(msg, where=where)
             elif conn.msgtype == SCAN:
                 points = decode_velodyne_scan(msg, self.velodyne, where=where)
             else:
                 depth = decode_depth(msg, where=where, depth_scale=self.depth_scale)
-            return Frame(
-                stamp=stamp, source=str(self.path), topic=conn.topic, frame_id=frame_id,
-                points=points, depth=depth, intrinsics=self.info,
-                extrinsic=self.tf.extrinsic(frame_id), pose=self.tf.pose(stamp),
-                index=index, meta=meta,
-            )  # fmt: skip
+            return self._frame(conn, stamp, frame_id, index, meta, points=points, depth=depth)
 
         return load
+
+    def _frame(
+        self, conn: Any, stamp: float, frame_id: str, index: int, meta: dict[str, Any],
+        *, points: np.ndarray | None = None, depth: np.ndarray | None = None,
+    ) -> Frame:  # fmt: skip
+        frame_id = frame_id.lstrip("/")
+        return Frame(
+            stamp=stamp, source=str(self.path), topic=conn.topic, frame_id=frame_id,
+            points=points, depth=depth, intrinsics=self.info,
+            extrinsic=self.tf.extrinsic(frame_id), pose=self.tf.pose(stamp),
+            index=index, meta=meta,
+        )  # fmt: skip
 
     def raw_messages(self) -> Iterator[tuple[Any, int, bytes]]:
         """Every message of the bag, raw: `(connection, bag time ns, bytes)`."""

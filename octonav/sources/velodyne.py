@@ -308,6 +308,7 @@ class ScanDecoding:
         """`(N, 8)` points of one scan's `(P, 1206)` packets; rejects counted, bad scans dropped."""
         if len(packets) == 0:
             raise FrameError(f"{where}: VelodyneScan holds no packets")
+        packets = np.ascontiguousarray(packets)  # the one copy of the scan's bytes
         structured = as_array(packets)
         if self.model is None:
             self.model = stream_model(structured)
@@ -325,12 +326,16 @@ class ScanDecoding:
             self.stats.dropped_scans += 1
             raise FrameError(f"{where}: scan dropped, {len(rejected)} of {len(packets)} packets "
                              f"rejected (e.g. {rejected[0]})")  # fmt: skip
-        keep = [k for k, r in enumerate(reasons) if r is None]
+        if rejected:
+            keep = np.array([r is None for r in reasons])
+            packets, stamps = packets[keep], stamps[keep]
         if self._decoder is None:
             self._decoder = vd.ScanDecoder(self.settings.config(self.model))
-        vector = vd.PacketVector(
-            [vd.VelodynePacket(float(stamps[k]), packets[k].tobytes()) for k in keep]
-        )
+        blob = packets.tobytes()  # each packet a slice of it: no per-packet numpy
+        vector = vd.PacketVector([
+            vd.VelodynePacket(t, blob[k : k + PACKET_BYTES])
+            for t, k in zip(stamps.tolist(), range(0, len(blob), PACKET_BYTES), strict=True)
+        ])  # fmt: skip
         try:
             _, points = self._decoder.decode(vector)
         except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets

@@ -225,3 +225,47 @@ def test_bad_calibration_is_a_one_line_error(kind: str, shared_data: Path, tmp_p
             with open_source(bag, velodyne_calibration=path) as src:
                 for _ in src:
                     pass
+
+
+@pytest.mark.parametrize("fmt", ["sqlite3", "ros1", "mcap"])
+def test_scan_bytes_parse_like_the_deserialiser(
+    fmt: str, shared_data: Path, tmp_path: Path
+) -> None:
+    """The numpy read of VelodyneScan bytes equals rosbags' message, field by field, and the
+    frames of both paths are identical."""
+    from octonav.sources.rosbag import RosbagSource
+    from octonav.sources.velodyne_cdr import parse_scan
+
+    real = shared_data / "velodyne_vlp16_rosbag2" / "1673400471837873222"
+    path = real
+    if fmt != "sqlite3":
+        with RosbagSource(real) as src:
+            scans = [src.reader.deserialize(raw, c.msgtype) for c, _, raw in src.raw_messages()]
+        path = tmp_path / ("scans.bag" if fmt == "ros1" else "scans_mcap")
+        with BagWriter(path, fmt=fmt) as bag:  # type: ignore[arg-type]
+            for k, scan in enumerate(scans):
+                packets = [
+                    (p.stamp.sec + p.stamp.nanosec * 1e-9, bytes(p.data))
+                    for p in scan.packets[: 150 - k]
+                ]  # fmt: skip  (odd counts too)
+                bag.velodyne_scan("/velodyne_packets", 10.0 + 0.1 * k, packets,
+                                  frame_id="/velodyne")  # fmt: skip
+    with RosbagSource(path) as src:
+        for conn, _, raw in src.raw_messages():
+            msg = src.reader.deserialize(raw, conn.msgtype)
+            scan = parse_scan(raw, ros1=fmt == "ros1")
+            assert scan is not None and scan.frame_id == msg.header.frame_id
+            assert scan.stamp == msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            assert len(scan.packets) == len(msg.packets)
+            for k, packet in enumerate(msg.packets):
+                assert bytes(scan.packets[k]) == bytes(packet.data)
+                assert scan.stamps[k] == packet.stamp.sec + packet.stamp.nanosec * 1e-9
+        fast = list(src)
+    with RosbagSource(path) as src:
+        src.fast = False
+        slow = list(src)
+    assert len(fast) == len(slow) == 4
+    for a, b in zip(fast, slow, strict=True):
+        assert (a.stamp, a.frame_id) == (b.stamp, b.frame_id)
+        np.testing.assert_array_equal(a.points, b.points)
+    assert parse_scan(b"\x00\x01\x00\x00" + bytes(8), ros1=False) is None  # cut short
