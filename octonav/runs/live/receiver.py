@@ -144,7 +144,8 @@ class ScanAssembler:
 
     def _scan(self, pair: Any, points: Any) -> Scan | None:
         """The revolution, or None (counted) when too many of its packets were rejected."""
-        assert self._first is not None and self._last is not None
+        if self._first is None or self._last is None:
+            raise RuntimeError("receiver: a scan ended before any packet was added")
         rejected, self._rejected = self._rejected, 0
         if rejected > MAX_REJECTED_SHARE * (self._count + rejected):
             self.scans_dropped += 1
