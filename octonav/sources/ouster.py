@@ -161,7 +161,8 @@ class OusterSource(Source):
 
     def items(self) -> Iterator[tuple[float, Loader]]:
         """Decoded frames (ouster-sdk batches the packets; each loader wraps one frame)."""
-        assert self._source is not None
+        if self._source is None:
+            raise SourceError(f"{self.path}: source used outside its `with` block")
         first: float | None = None
         count = 0
         try:

@@ -230,9 +230,9 @@ class RosbagSource(Source):
             meta: dict[str, Any] = {"bag_time": time_ns * 1e-9}
             scan = parse_scan(raw, ros1=self.ros1) if conn.msgtype == SCAN and self.fast else None
             if scan is not None:  # packets straight from the bytes: no message per packet
-                points = self.velodyne.decode(scan.packets, scan.stamps, where=where)
+                cloud = self.velodyne.decode(scan.packets, scan.stamps, where=where)
                 return self._frame(conn, scan.stamp or time_ns * 1e-9, scan.frame_id,
-                                   index, meta, points=points)  # fmt: skip
+                                   index, meta, points=cloud)  # fmt: skip
             try:
                 msg: Any = self.reader.deserialize(raw, conn.msgtype)
             except Exception as exc:

@@ -276,8 +276,7 @@ def decoder_config(
 ) -> vd.Config:
     """A velodyne_decoder config; `calibration` is a ROS velodyne_pointcloud calibration YAML."""
     settings = VelodyneSettings(model=model, calibration=calibration, min_range=min_range)
-    assert settings.model is not None
-    return settings.config(settings.model)
+    return settings.config(settings.model or "VLP16")
 
 
 @dataclass

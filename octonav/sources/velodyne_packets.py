@@ -112,8 +112,7 @@ def encode_blocks(
         raise PacketError(f"{blocks} blocks of {ranges.shape} ranges do not fill whole packets")
     azimuth = np.round(np.asarray(block_azimuth_deg) * 100.0).astype(np.int64) % 36000
     strongest = _distance(ranges)
-    if dual:
-        assert last_ranges is not None
+    if last_ranges is not None:
         pairs = np.stack([_distance(last_ranges), strongest], axis=1).reshape(-1, 32)
         distance, azimuth = pairs, np.repeat(azimuth, 2)
         intensity = np.repeat(intensity, 2, axis=0)

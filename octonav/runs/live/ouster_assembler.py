@@ -114,7 +114,8 @@ class OusterAssembler:
         return None
 
     def _scan(self, wall: float) -> Scan | None:
-        assert self._first is not None and self._last is not None
+        if self._first is None or self._last is None:
+            raise RuntimeError("ouster receiver: a frame ended before any packet was added")
         rejected = self._rejected
         if rejected > MAX_REJECTED_SHARE * (self._count + rejected):
             self.scans_dropped += 1
