@@ -51,6 +51,7 @@ ENCODABLE: dict[str, PacketModel] = {
     "VLP16": PacketModel("VLP16", PRODUCT_VLP16, 16, "VLP-16.yml", 110.592e-6),
     "VLP32C": PacketModel("VLP32C", 0x28, 32, "VLP-32C.yml", 55.296e-6),
     "HDL32E": PacketModel("HDL32E", 0x21, 32, "HDL-32E.yml", 46.080e-6),
+    "PuckHiRes": PacketModel("PuckHiRes", 0x24, 16, "Puck Hi-Res.yml", 110.592e-6),
 }
 
 

@@ -48,27 +48,29 @@ def check_round_trip(model: str, decoded: np.ndarray, azimuth: np.ndarray, range
     """Each decoded point is the encoded return of its block and laser: same range (1 mm), the
     laser's elevation (0.01°), its block's azimuth up to one block step, the same intensity."""
     elevation = np.asarray(elevations_deg(model))
+    lasers = len(elevation)  # a 16-laser block holds two firings (columns) of 16 records
     laser_of_ring = np.argsort(elevation)  # rings sort the lasers by elevation
-    block = decoded[:, 5].astype(int)
+    column = decoded[:, 5].astype(int)
+    block, record = column // (32 // lasers), (column % (32 // lasers)) * lasers
     laser = laser_of_ring[decoded[:, 6].astype(int)]
     assert len(decoded) == int((ranges > 0).sum())
-    assert len(set(zip(block.tolist(), laser.tolist(), strict=True))) == len(decoded)
+    assert len(set(zip(column.tolist(), laser.tolist(), strict=True))) == len(decoded)
     r = np.linalg.norm(decoded[:, :3], axis=1)
-    np.testing.assert_allclose(r, ranges[block, laser], atol=1e-3)
+    np.testing.assert_allclose(r, ranges[block, record + laser], atol=1e-3)
     np.testing.assert_allclose(
         np.degrees(np.arcsin(decoded[:, 2] / r)), elevation[laser], atol=0.01
     )
     cw = np.degrees(np.arctan2(-decoded[:, 1], decoded[:, 0])) % 360.0  # Velodyne: clockwise
     offset = (cw - azimuth[block] + 180.0) % 360.0 - 180.0
     assert (offset > -1e-3).all() and (offset < STEP_DEG + 1e-3).all()
-    np.testing.assert_array_equal(decoded[:, 3], intensity[block, laser])
+    np.testing.assert_array_equal(decoded[:, 3], intensity[block, record + laser])
 
 
-@pytest.mark.parametrize("model", ["VLP32C", "HDL32E"])
+@pytest.mark.parametrize("model", ["VLP32C", "HDL32E", "VLP16", "PuckHiRes"])
 def test_synthetic_scan_decodes_to_the_encoded_points(model: str) -> None:
     azimuth, ranges, intensity = synthetic(model, seed=3)
     packets = encode_blocks(model, azimuth, ranges, intensity)
-    product = {"VLP32C": 0x28, "HDL32E": 0x21}[model]
+    product = {"VLP32C": 0x28, "HDL32E": 0x21, "VLP16": 0x22, "PuckHiRes": 0x24}[model]
     assert len(packets) == BLOCKS // 12 and packets[0][1][-1] == product
     decoded = decode_packets(packets, model=model, calibration=ideal_calibration(model),
                              min_range_m=0.1, max_range_m=200.0)  # fmt: skip
@@ -93,7 +95,7 @@ def test_dual_return_scan_decodes_both_returns(model: str) -> None:
     check_round_trip(model, farther, azimuth, last, intensity)
 
 
-@pytest.mark.parametrize("model", ["VLP32C", "HDL32E"])
+@pytest.mark.parametrize("model", ["VLP32C", "HDL32E", "PuckHiRes"])
 def test_bag_and_pcap_take_the_model_from_the_factory_bytes(model: str, tmp_path: Path) -> None:
     """No --sensor-model: the packets say what they are; --sensor-model of another is refused."""
     azimuth, ranges, intensity = synthetic(model, seed=5)
