@@ -62,14 +62,15 @@ class VelodynePcapSource(Source):
             head = list(islice(packets, PEEK))
             if self.model is None and head:
                 self.model = stream_model(as_array([data for _, data in head]))
+            hdl64 = any(data[100:102] == b"\xff\xdd" for _, data in head)  # lower-block flag
+            if hdl64 and (self.model or "HDL64E").startswith("HDL64E"):
+                self._hdl64e()  # model and calibration from the capture's status bytes
             if self.model is None:
                 raise UnsupportedSourceError(
                     f"{self.path}: no {vd.PACKET_SIZE}-byte Velodyne data packets in this capture"
                     " (an Ouster pcap is read with its metadata JSON beside it, or --meta FILE)"
                 )
             config = self.settings.config(self.model)
-            if self.model.startswith("HDL64E") and self.settings.calibration is None:
-                config.model, config.calibration = vd.hdl64e.detect_hdl64e(str(self.path))
             decoder = vd.StreamDecoder(config)
             index = 0
             for stamp, data in chain(head, packets):
@@ -87,6 +88,21 @@ class VelodynePcapSource(Source):
                 yield self._emit(index, result)
         except (OSError, ValueError, RuntimeError) as exc:
             raise SourceError(f"{self.path}: cannot read pcap ({exc})") from None
+
+    def _hdl64e(self) -> None:
+        """An HDL-64E S2/S3 capture: velodyne_decoder reads model and calibration from it."""
+        if self.settings._calibration is not None and self.model is not None:
+            return  # both given
+        try:
+            model, calibration = vd.hdl64e.detect_hdl64e(str(self.path))
+        except ValueError as exc:
+            raise SourceError(
+                f"{self.path}: HDL-64E packets, but no model/calibration in the capture ({exc}): "
+                "give --sensor-model HDL64E_S2|HDL64E_S3 and --calibration FILE"
+            ) from None
+        self.model = self.model or model.name
+        if self.settings._calibration is None:
+            self.settings._calibration = calibration
 
     def _emit(self, index: int, result: Any) -> tuple[float, Loader]:
         """`(seconds since the first revolution, loader)` of one decoded revolution."""

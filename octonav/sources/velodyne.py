@@ -315,6 +315,9 @@ class ScanDecoding:
                 self.stats.dropped_scans += 1
                 self.stats.malformed_packets += len(packets)
                 reason = packet_problems(structured, None)[0]
+                if (structured["blocks"]["flag"] == _FLAG_LOWER).any():
+                    reason = "HDL-64E packets: give --sensor-model HDL64E_S2|HDL64E_S3 and "
+                    reason += "--calibration FILE"
                 raise FrameError(f"{where}: no packet names a known Velodyne model ({reason})")
         reasons = packet_problems(structured, self.model)
         rejected = [r for r in reasons if r is not None]
