@@ -271,3 +271,22 @@ def test_scan_bytes_parse_like_the_deserialiser(
         assert (a.stamp, a.frame_id) == (b.stamp, b.frame_id)
         np.testing.assert_array_equal(a.points, b.points)
     assert parse_scan(b"\x00\x01\x00\x00" + bytes(8), ros1=False) is None  # cut short
+
+
+def test_hdl64e_packets_name_the_options_they_need(tmp_path: Path) -> None:
+    """HDL-64E packets carry no product id: without --sensor-model the message says what to give."""
+    azimuth, ranges, intensity = synthetic("VLP32C", seed=8)
+    packets = []
+    for t, data in encode_blocks("VLP32C", azimuth, ranges, intensity):
+        lower = bytearray(data)
+        for offset in range(100, 1200, 200):  # every other block is a lower-block one
+            lower[offset : offset + 2] = b"\xff\xdd"
+        packets.append((t, bytes(lower)))
+    with BagWriter(tmp_path / "hdl64.bag") as bag:
+        bag.velodyne_scan("/velodyne_packets", 1.0, packets, frame_id="velodyne")
+    with open_source(tmp_path / "hdl64.bag") as src:
+        assert list(src) == []
+    assert "give --sensor-model HDL64E_S2|HDL64E_S3 and --calibration FILE" in src.errors[0]
+    with pytest.raises(SourceError, match="HDL64E_S3 needs its own calibration"):
+        with open_source(tmp_path / "hdl64.bag", velodyne_model="HDL64E_S3") as src:
+            list(src)
