@@ -57,7 +57,9 @@ def test_yaml_file_and_unknown_preset(tmp_path: Path) -> None:
     path.write_text("name: mine\nmount: {xyz: [0, 0, 0.5]}\n")
     with pytest.raises(PerceptionError, match="extends: vlp16"):
         load_sensor(path)
-    with pytest.raises(PerceptionError, match="known: kinect-v1, kitti-hdl64, vlp16"):
+    with pytest.raises(
+        PerceptionError, match="known: kinect-v1, kitti-hdl64, os0, os1, os2, vlp16"
+    ):
         load_sensor("hokuyo")
     broken = tmp_path / "broken.yaml"
     broken.write_text("grid: [1, 2\n")
