@@ -81,7 +81,10 @@ def test_valid_stream_with_damaged_datagrams_mixed_in(
             bad = mutate(str(rng.choice(["random", "truncated", "flipped"])), data, rng)
             if malformation(bad, "VLP16") is not None:
                 damaged += 1
-            assembler.feed(bad, 1000.0 + k * DT, k * DT)
+            # A damaged copy can pass every check (a flipped low bit of a distance): it may then
+            # be the packet that completes a revolution.
+            scan = assembler.feed(bad, 1000.0 + k * DT, k * DT)
+            scans += [scan] if scan is not None else []
             k += 1
         scan = assembler.feed(data, 1000.0 + k * DT, k * DT)
         k += 1
