@@ -7,11 +7,10 @@ from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from locomotion.config import LocomotionConfig
-from perception.config import PerceptionConfig, format_validation_error
+from perception.config import PerceptionConfig, format_validation_error, read_yaml_mapping
 from perception.errors import PerceptionError
 from planning.config import PlannerConfig
 
@@ -45,15 +44,10 @@ def preset_names(kind: str) -> list[str]:
 
 def read_yaml(path: Path) -> dict[str, Any]:
     """Read a YAML mapping; a missing file or non-mapping content is a ConfigError."""
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such file")
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
-    return data
+        return read_yaml_mapping(path)
+    except PerceptionError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def validate(model: type[ModelT], data: Any, source: str) -> ModelT:
@@ -129,17 +123,7 @@ def _sensor_entry(
 
 
 def _read_sensor_yaml(label: str, entry: Path | Traversable) -> dict[str, Any]:
-    if not entry.is_file():
-        raise PerceptionError(f"{label}: no such file")
-    try:
-        data = yaml.safe_load(entry.read_text())
-    except yaml.YAMLError as exc:
-        raise PerceptionError(f"{label}: not valid YAML: {exc}") from None
-    if isinstance(data, dict) and "perception" in data and len(data) == 1:
-        data = data["perception"]
-    if not isinstance(data, dict):
-        raise PerceptionError(f"{label}: expected a mapping at the top level")
-    return data
+    return read_yaml_mapping(entry, label=label)
 
 
 def _identity(entry: Path | Traversable) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any, Literal
 
@@ -220,19 +221,29 @@ def config_from_dict(data: Any, *, source: str = "<dict>") -> PerceptionConfig:
         raise PerceptionError(format_validation_error(exc, source)) from None
 
 
-def load_config(path: str | Path) -> PerceptionConfig:
-    """A sensor YAML file (named presets are resolved by the wiring, `octonav.config`)."""
-    path = Path(path)
-    if not path.is_file():
-        raise PerceptionError(f"{path}: no such file")
+def read_yaml_mapping(entry: Path | Traversable, *, label: str | None = None) -> dict[str, Any]:
+    """A YAML file's top-level mapping; a missing file, bad YAML or a non-mapping names the file.
+
+    A sensor file may wrap its keys in one `perception:` section; it is unwrapped.
+    """
+    label = label or str(entry)
+    if not entry.is_file():
+        raise PerceptionError(f"{label}: no such file")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(entry.read_text())
     except yaml.YAMLError as exc:
-        raise PerceptionError(f"{path}: not valid YAML: {exc}") from None
+        raise PerceptionError(f"{label}: not valid YAML: {exc}") from None
     if isinstance(data, dict) and "perception" in data and len(data) == 1:
         data = data["perception"]
     if not isinstance(data, dict):
-        raise PerceptionError(f"{path}: expected a mapping at the top level")
+        raise PerceptionError(f"{label}: expected a mapping at the top level")
+    return data
+
+
+def load_config(path: str | Path) -> PerceptionConfig:
+    """A sensor YAML file (named presets are resolved by the wiring, `octonav.config`)."""
+    path = Path(path)
+    data = read_yaml_mapping(path)
     if "extends" in data:  # presets live in the wiring; perception knows none of them
         raise PerceptionError(f"{path}: extends: load it with octonav.config.load_sensor")
     return config_from_dict(data, source=str(path))
