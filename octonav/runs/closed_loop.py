@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from octonav.config import RobotConfig
+from octonav.runs.safety import STOPPED, navigator_stop
 from octonav.sim.scenario import Scenario
 from planning import TERMINAL, CyclePlan, Navigator, min_clearance
 
@@ -24,7 +25,11 @@ class Stepper(Protocol):
 
 
 class Sensing(Protocol):
-    """What the robot perceives: map-frame circles `(M, 5)` from its pose at time t."""
+    """What the robot perceives: map-frame circles `(M, 5)` from its pose at time t.
+
+    A sensing may also have a `failure` attribute: after a call, why that frame cannot be
+    planned on (perception not `ok`, no frame), else None. Such a cycle is stopped.
+    """
 
     def __call__(self, x: float, y: float, yaw: float, t: float) -> NDArray[np.float64]: ...
 
@@ -66,6 +71,9 @@ class WalkResult:
     perception: dict[str, Any] | None = None
     final_plan: CyclePlan | None = None
     end_time_s: float = 0.0  # walked time when the navigator stopped
+    # Plan cycles stopped because perception failed: t, x, y, reason, and `after` = how many
+    # walked cycles came before it (where it goes among `plans` in plan.jsonl).
+    stops: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def walked_path(self) -> NDArray[np.float64]:
@@ -122,6 +130,7 @@ def run_closed_loop(
     decision_ms: list[float] = []
     sensing_ms: list[float] = []
     walking_ms: list[float] = []
+    stops: list[dict[str, Any]] = []
     clearance = truth_clearance(position[None, :], np.array([0.0]), yaw, scenario, robot)
     while True:
         tic = time.perf_counter()
@@ -130,6 +139,17 @@ def run_closed_loop(
         else:
             seen = sensing(float(position[0]), float(position[1]), yaw, t)
         sensing_ms.append((time.perf_counter() - tic) * 1e3)
+        failure = getattr(sensing, "failure", None)
+        if failure is not None:
+            # Fail-safe: the robot stands for one plan cycle and looks again.
+            plan = navigator_stop(nav, robot.planner, scenario.target, str(failure))
+            stops.append({"t": t, "x": float(position[0]), "y": float(position[1]),
+                          "cycle": plan.cycle, "reason": plan.reason,
+                          "after": len(plans)})  # fmt: skip
+            if len(stops) >= scenario.max_cycles:
+                break  # perception never came back: the walk ends stopped, not walked blind
+            t += robot.planner.cycle_s
+            continue
         tic = time.perf_counter()
         plan = nav.step(position, yaw, seen, t)
         decision_ms.append((time.perf_counter() - tic) * 1e3)
@@ -150,10 +170,13 @@ def run_closed_loop(
         t = float(cycle.times[-1])
         path.append(position.copy())
     report = sensing.report(scenario.circles_at(t)) if sensing is not None else None
+    reason = plan.reason
+    if plan.status == STOPPED:
+        reason = f"perception failed for {len(stops)} plan cycles; last: {plan.reason}"
     return WalkResult(
         scenario=scenario.name,
         status=plan.status,
-        reason=plan.reason,
+        reason=reason,
         path=np.array(path),
         plans=plans,
         walked=walked,
@@ -164,4 +187,5 @@ def run_closed_loop(
         perception=report,
         final_plan=plan,
         end_time_s=t,
+        stops=stops,
     )

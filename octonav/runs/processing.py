@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from octonav.runs.safety import navigator_stop, perception_failure
 from octonav.sources import Frame
 from perception.errors import PerceptionError
 from perception.memory import observe, view_of
@@ -111,11 +112,14 @@ class Pipeline:
         self.frame = frame
         self.start = start
         self.navigator = None
+        self.target = target
         self.model: Any = None
         self.gait: Any = None
         self.next_plan: float | None = None
         # Tracks give ids and velocities across frames; the memory keeps what left the view.
         self.tracker = Tracker() if memory else None
+        self.last_stamp: float | None = None  # of the previous frame: a frame older is stale
+        self.had_pose = False  # a pose was seen: a frame without one has lost odometry
         if target is not None:
             from planning import Navigator
 
@@ -164,11 +168,18 @@ class Pipeline:
         plan = motion = None
         error = ""
         decided_at = time.monotonic()
+        failure = self.failure(frame, detection)
+        if failure is not None and self.next_plan is not None and frame.stamp < self.next_plan:
+            self.next_plan = None  # never keep walking a plan made before perception failed
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
         if self.navigator is not None and due:
             t2 = clock()
-            plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered, frame.stamp)
-            self.next_plan = frame.stamp + self.robot.planner.cycle_s
+            if failure is None:
+                plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered, frame.stamp)
+            else:  # fail-safe: no switch walks blind
+                plan = navigator_stop(self.navigator, self.robot.planner, self.target, failure)
+            # A stopped robot plans again on the next good frame, not a plan cycle later.
+            self.next_plan = None if failure else frame.stamp + self.robot.planner.cycle_s
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3
             decided_at = time.monotonic()
@@ -187,6 +198,16 @@ class Pipeline:
             frame, detection, obstacles, pose, plan, motion, error, timing, decided_at, remembered
         )
 
+    def failure(self, frame: Frame, detection: Any) -> str | None:
+        """Why this frame must not be walked on (perception, a stale frame, lost odometry)."""
+        previous, self.last_stamp = self.last_stamp, frame.stamp
+        self.had_pose, lost = self.had_pose or frame.pose is not None, self.had_pose
+        if previous is not None and frame.stamp < previous - 1e-9:
+            return f"stale frame: stamp {frame.stamp:.6f} s is older than the last {previous:.6f} s"
+        if frame.pose is None and lost:
+            return "odometry lost: this frame has no pose, earlier frames had one"
+        return perception_failure(detection)
+
     @staticmethod
     def plan_record(result: FrameResult) -> dict[str, Any]:
         """The `plan.jsonl` line of a plan-cycle frame."""
@@ -199,6 +220,7 @@ class Pipeline:
             "status": plan.status,
             "mode": plan.mode,
             "reason": plan.reason,
+            "perception": getattr(result.detection, "status", None),
             "pose": {"x": result.pose[0], "y": result.pose[1], "yaw": result.pose[2]},
             "direction_rad": heading,
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],

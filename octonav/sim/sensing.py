@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from octonav.config import RobotConfig, load_sensor
+from octonav.runs.safety import perception_failure
 from octonav.sim.scenario import Scenario
 from octonav.sim.sensors import DepthCamera, Lidar, LidarScan, pose_matrix
 from octonav.sim.world import World, build_world
@@ -92,6 +93,10 @@ class Sensing:
         self.on_frame = on_frame
         self.frame_count = 0
         self.last_t = 0.0
+        # Why the latest frame cannot be planned on (perception not `ok`), else None: the
+        # closed loop stops that plan cycle. `failures` counts such frames by reason.
+        self.failure: str | None = None
+        self.failures: dict[str, int] = {}
         self._last_pose: tuple[float, float, float, float] | None = None  # x, y, yaw, t
 
     def sense(self, x: float, y: float, yaw: float, t: float) -> SensorFrame:
@@ -147,6 +152,10 @@ class Sensing:
         if self.on_frame is not None:
             self.on_frame(frame)
         self.frame_count += 1
+        self.failure = perception_failure(frame.detection)
+        if self.failure is not None:
+            key = frame.detection.status
+            self.failures[key] = self.failures.get(key, 0) + 1
         sensor_xy = (frame.map_from_base @ self.extrinsic)[:2, 3]
         return observe(self.tracker, self.view, frame.circles, sensor_xy, yaw, frame.t)
 

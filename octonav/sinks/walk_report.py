@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from octonav.runs.closed_loop import WalkResult
+from octonav.runs.safety import STOPPED
 from octonav.sinks.atomic import atomic_path, atomic_write_text
+from octonav.sinks.strict_json import dumps
 from planning import CyclePlan, paper_deg_to_base_link
 
 
@@ -69,6 +70,23 @@ def cycle_record(plan: CyclePlan, start: np.ndarray, yaw: float, t: float) -> di
     }
 
 
+def stop_record(stop: dict[str, Any], yaw: float) -> dict[str, Any]:
+    """One plan.jsonl line of a cycle stopped because perception failed: it walks nothing."""
+    return {
+        "cycle": stop["cycle"],
+        "t": round(float(stop["t"]), 4),
+        "status": STOPPED,
+        "reason": stop["reason"],
+        "pose": {"x": round(stop["x"], 4), "y": round(stop["y"], 4),
+                 "yaw_deg": round(float(np.degrees(yaw)), 3)},
+        "direction_paper_deg": None,
+        "direction_base_link_deg": None,
+        "distance_m": 0.0,
+        "candidates": [],
+        "predicted_path": [],
+    }  # fmt: skip
+
+
 def summary(result: WalkResult, *, extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """summary.json's content."""
     out: dict[str, Any] = {
@@ -87,6 +105,12 @@ def summary(result: WalkResult, *, extra: dict[str, Any] | None = None) -> dict[
     }
     if result.reason:
         out["reason"] = result.reason
+    out["perception_stops"] = len(result.stops)
+    if result.stops:
+        reasons: dict[str, int] = {}
+        for stop in result.stops:
+            reasons[stop["reason"]] = reasons.get(stop["reason"], 0) + 1
+        out["stop_reasons"] = reasons
     if result.perception is not None:
         out["perception"] = result.perception
     if extra:
@@ -99,11 +123,20 @@ def write_walk(
 ) -> dict[str, Any]:
     """Write plan.jsonl and summary.json into `out_dir`; returns the summary."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    stops = sorted(result.stops, key=lambda stop: stop["after"])
     with atomic_path(out_dir / "plan.jsonl") as tmp, tmp.open("w") as fh:
         t = 0.0
-        for plan, walked, start in zip(result.plans, result.walked, result.path[:-1], strict=True):
-            fh.write(json.dumps(cycle_record(plan, start, yaw, t)) + "\n")
+        for i, (plan, walked, start) in enumerate(
+            zip(result.plans, result.walked, result.path[:-1], strict=True)
+        ):
+            while stops and stops[0]["after"] <= i:
+                stop = stops.pop(0)
+                fh.write(dumps(stop_record(stop, yaw)) + "\n")
+                t = float(stop["t"]) + plan.step_s * plan.full_steps  # stood one plan cycle
+            fh.write(dumps(cycle_record(plan, start, yaw, t)) + "\n")
             t = float(walked.times[-1])
+        for stop in stops:  # stopped after the last walked cycle
+            fh.write(dumps(stop_record(stop, yaw)) + "\n")
     content = summary(result, extra=extra)
-    atomic_write_text(out_dir / "summary.json", json.dumps(content, indent=2) + "\n")
+    atomic_write_text(out_dir / "summary.json", dumps(content, indent=2) + "\n")
     return content

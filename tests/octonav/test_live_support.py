@@ -17,7 +17,8 @@ from octonav.runs.replay import ReplayStats, recording_packets, replay
 LOCALHOST = "127.0.0.1"
 REAL_BAG = "velodyne_vlp16_rosbag2/1673400471837873222"
 LIVE_KEYS = {"scans_processed", "scans_skipped", "malformed_datagrams", "watchdog_stops",
-             "latency_ms", "plans"}  # fmt: skip
+             "latency_ms", "plans", "perception_stops", "commands", "state", "stopped_by",
+             "error"}  # fmt: skip
 Packets = list[tuple[float, bytes]]
 
 
@@ -142,4 +143,9 @@ def check_accounting(summary: LiveSummary, outputs: dict[str, Any]) -> None:
     assert live["watchdog_stops"] == sum(
         c["command"] == "stop" and c["source"] == "watchdog" for c in outputs[COMMANDS]
     )
+    assert live["perception_stops"] == sum(p["status"] == "stopped" for p in outputs[PLAN])
+    assert live["commands"] == len(outputs[COMMANDS]) and live["error"] is None
+    assert all(c["command"] == "stop" for c, p in zip(
+        (c for c in outputs[COMMANDS] if c["source"] in ("planner", "perception")),
+        outputs[PLAN], strict=False) if p["status"] == "stopped")  # fmt: skip
     assert outputs[COMMANDS][-1]["source"] == "shutdown"

@@ -123,17 +123,17 @@ def test_watchdog_transitions() -> None:
         Watchdog(0.0)
 
 
-def test_outputs_whole_or_absent(tmp_path: Path) -> None:
-    """Lines go to temporary files, renamed when the run ends; a failed run leaves none."""
+def test_outputs_written_as_they_go(tmp_path: Path) -> None:
+    """Lines are flushed under their final names as they go; a failed run keeps them."""
     with LiveOutputs(tmp_path / "a") as out:
-        out.obstacles.write({"stamp": 1.0})
-        assert not (tmp_path / "a" / "obstacles.jsonl").exists()
-        assert list((tmp_path / "a").glob(".obstacles.jsonl.*.part"))
-    assert json.loads((tmp_path / "a" / "obstacles.jsonl").read_text()) == {"stamp": 1.0}
+        out.obstacles.write({"stamp": 1.0, "bad": float("nan")})
+        line = json.loads((tmp_path / "a" / "obstacles.jsonl").read_text())
+        assert line == {"stamp": 1.0, "bad": None, "bad_reason": "not a number"}
+        assert not list((tmp_path / "a").glob(".*.part"))
     with pytest.raises(RuntimeError), LiveOutputs(tmp_path / "b") as out:
         out.plan.write({"cycle": 1})
         raise RuntimeError("crash")
-    assert list((tmp_path / "b").iterdir()) == []
+    assert json.loads((tmp_path / "b" / "plan.jsonl").read_text()) == {"cycle": 1}
 
 
 def test_percentiles_and_status() -> None:

@@ -24,8 +24,10 @@ def plan_command(plan_line: dict[str, Any]) -> dict[str, Any]:
     direction = plan_line["direction_base_link_rad"]
     distance = plan_line["distance_m"] or 0.0
     if direction is None or distance <= 0.0:
+        status, why = plan_line["status"], plan_line.get("reason") or ""
         return command_record(
-            "stop", source="planner", reason=f"planner status {plan_line['status']}",
+            "stop", source="perception" if status == "stopped" else "planner",
+            reason=f"planner status {status}" + (f": {why}" if why else ""),
             cycle=plan_line["cycle"], stamp=plan_line["stamp"],
         )  # fmt: skip
     return command_record(

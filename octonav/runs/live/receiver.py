@@ -164,4 +164,4 @@ class Receiver(threading.Thread):
         except BaseException as exc:  # handed to the processing thread, which re-raises
             if not self.stop.is_set():
                 self.error = exc
-                log.error("receiver stopped: %s", exc)
+                log.debug("receiver stopped: %s", exc)  # the live loop reports it, once

@@ -20,6 +20,7 @@ from octonav.runs.live.receiver import IDLE_FLUSH_S, Receiver, Scan, ScanAssembl
 from octonav.runs.live.signals import stop_on_signals
 from octonav.runs.live.status import ScanRate, StatusLine, percentiles
 from octonav.runs.live.watchdog import Watchdog
+from octonav.runs.safety import STOPPED
 from octonav.sources import Frame
 
 log = logging.getLogger("octonav.runs.live")
@@ -70,6 +71,9 @@ class LiveSummary:
     commands: int = 0
     seconds: float = 0.0
     stopped_by: str = ""
+    perception_stops: int = 0  # plan cycles stopped because perception was not ok
+    error: str | None = None  # why the run failed (live.json says it; the exit code is 2)
+    state: str = "running"
 
     def live_json(self) -> dict[str, Any]:
         """The `live.json` fields."""
@@ -77,8 +81,18 @@ class LiveSummary:
             "scans_processed": self.scans_processed, "scans_skipped": self.scans_skipped,
             "malformed_datagrams": self.malformed_datagrams,
             "watchdog_stops": self.watchdog_stops, "latency_ms": percentiles(self.latencies_ms),
-            "plans": self.plans,
+            "plans": self.plans, "perception_stops": self.perception_stops,
+            "commands": self.commands, "state": self.state, "stopped_by": self.stopped_by or None,
+            "error": self.error,
         }  # fmt: skip
+
+
+def _describe(exc: BaseException) -> str:
+    """An exception in the user's words: its message, its type only when it has none."""
+    text = str(exc)
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted"
+    return text if isinstance(exc, LiveError) and text else f"{type(exc).__name__}: {text}"
 
 
 def build_pipeline(options: LiveOptions) -> Any:
@@ -136,16 +150,25 @@ class LiveRun:
             ):
                 receiver.start()
                 self.ready.set()
+                failure: BaseException | None = None
                 try:
                     self._loop(slot, receiver, outputs, status, began)
+                except BaseException as exc:  # a stop is sent and every output kept, then re-raised
+                    failure = exc
+                    self._stop_reason = self._stop_reason or f"error: {_describe(exc)}"
                 finally:
                     receiving.set()
                     receiver.join(timeout=2.0)
-                ended = f"run ended ({self._stop_reason})"
-                self._issue(outputs, command_record("stop", source="shutdown", reason=ended))
-                self._finish(slot, assembler, receiver, began)
-                self._refresh_final(status)
-            outputs.write_summary(self.summary.live_json())
+                    source = "shutdown" if failure is None else "error"
+                    ended = f"run ended ({self._stop_reason})"
+                    self._issue(outputs, command_record("stop", source=source, reason=ended))
+                    self._finish(slot, assembler, receiver, began)
+                    if failure is not None:
+                        self.summary.error, self.summary.state = _describe(failure), "failed"
+                    self._refresh_final(status)
+                    outputs.write_summary(self.summary.live_json())
+                if failure is not None:
+                    raise failure
         return self.summary
 
     def _loop(
@@ -177,6 +200,8 @@ class LiveRun:
             self.summary.watchdog_stops = watchdog.stops
             self.summary.malformed_datagrams = receiver.assembler.malformed
             self._refresh(status, slot)
+            self.summary.scans_skipped = slot.skipped
+            outputs.refresh_summary(self.summary.live_json(), time.monotonic())
 
     def _handle(
         self, scan: Scan, slot: LatestSlot[Scan], watchdog: Watchdog, outputs: LiveOutputs
@@ -202,6 +227,12 @@ class LiveRun:
         except PerceptionError as exc:  # one unusable scan: reported and counted, not fatal
             log.warning("scan %d not processed: %s", scan.index, exc)
             slot.count_skipped()
+            if self.state != "stopped":  # fail-safe: never keep walking on a scan not understood
+                self.state = "stopped"
+                self._issue(outputs, command_record(
+                    "stop", source="perception", reason=f"scan {scan.index} not processed: {exc}"
+                ))  # fmt: skip
+            self.pipeline.next_plan = None  # plan on the next good scan
             return
         outputs.obstacles.write(detection_record(frame, result.detection))
         self._obstacles = len(result.obstacles_map)
@@ -209,6 +240,7 @@ class LiveRun:
             line = Pipeline.plan_record(result)
             outputs.plan.write(line)
             self.summary.plans += 1
+            self.summary.perception_stops += line["status"] == STOPPED
             command = plan_command(line)
             self.state = "walking" if command["command"] == "walk" else line["status"]
             self._issue(outputs, command)
@@ -247,6 +279,7 @@ class LiveRun:
         summary.datagrams = receiver.datagrams
         summary.seconds = time.monotonic() - began
         summary.stopped_by = self._stop_reason
+        summary.state = "ended"
 
     def _refresh_final(self, status: StatusLine) -> None:
         summary = self.summary
