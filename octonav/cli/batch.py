@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from octonav.cli._checks import finite, target_xy
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -46,6 +47,10 @@ def batch(
     from octonav.runs.batch import run_batch
 
     try:
+        target = target_xy(target)  # type: ignore[assignment]
+        for value, option in ((start, "--start"), (end, "--end")):
+            finite(value, option)
+        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration)  # fmt: skip
         settings = {"force": force, "plan": {"target": target, "frame": frame, "robot": robot,

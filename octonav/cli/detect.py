@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -10,6 +9,7 @@ import numpy as np
 import typer
 from rich.markup import escape
 
+from octonav.cli._checks import finite
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -28,6 +28,7 @@ from octonav.cli._options import (
 from octonav.runs.progress import err, progress
 from octonav.runs.sensor_choice import load_perception
 from octonav.sinks.atomic import atomic_path
+from octonav.sinks.strict_json import dumps
 from octonav.sources import SourceError, open_source
 
 
@@ -60,6 +61,9 @@ def detect(
     from perception import PerceptionError
 
     try:
+        for value, option in ((start, "--start"), (end, "--end")):
+            finite(value, option)
+        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(
             topic, n_frames, skip, start, end, intrinsics, depth_scale, calibration
         )
@@ -70,7 +74,7 @@ def detect(
             with progress(None, f"detect {input.name}", enabled=out is not None) as advance:
                 for frame in source:
                     record, labels = detect_record_and_labels(frame, cfg)
-                    lines.append(json.dumps(record))
+                    lines.append(dumps(record))
                     if out is None:
                         typer.echo(lines[-1])
                     if labels_out is not None:

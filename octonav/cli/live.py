@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 
@@ -11,7 +10,9 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from octonav.cli._checks import finite, target_xy
 from octonav.runs.live.status import percentiles
+from octonav.sinks.strict_json import dumps
 
 err = Console(stderr=True)
 HELP = (
@@ -71,8 +72,11 @@ def live(
     try:
         if frame not in ("map", "odom"):
             raise ValueError(f"--frame must be map or odom, not {frame!r}")
+        finite(duration, "--duration")
+        finite(watchdog, "--watchdog", positive=True)
         options = LiveOptions(
-            endpoint=parse_endpoint(velodyne), target=target, out=out, duration_s=duration,
+            endpoint=parse_endpoint(velodyne), target=target_xy(target), out=out,  # type: ignore[arg-type]
+            duration_s=duration,
             watchdog_s=watchdog, robot=robot, perception=config or "vlp16", frame=frame,
             calibration=calibration, status=not quiet,
         )  # fmt: skip
@@ -81,6 +85,11 @@ def live(
     except (LiveError, ConfigError, PerceptionError, ValueError, OSError) as exc:
         err.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
+    except Exception as exc:  # a fault, not bad input: a stop was sent, outputs and live.json kept
+        err.print(f"[red]error:[/red] live run failed: {escape(type(exc).__name__)}: "
+                  f"{escape(str(exc))} (outputs kept in {escape(str(out))})",
+                  highlight=False, soft_wrap=True)  # fmt: skip
+        raise typer.Exit(1) from None
     record = summary.live_json()
     joints = percentiles(summary.joint_latencies_ms)
     extra = {"scans assembled": summary.scans_assembled, "datagrams": summary.datagrams,
@@ -89,7 +98,7 @@ def live(
                 for k, v in joints.items()}}  # fmt: skip
     if not quiet:
         print_summary(record, out, extra)
-    typer.echo(json.dumps(record))
+    typer.echo(dumps(record))
 
 
 def register(app: typer.Typer) -> None:

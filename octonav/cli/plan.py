@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 
+from octonav.cli._checks import finite, target_xy
+from octonav.sinks.strict_json import dumps
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -57,13 +58,17 @@ def plan(
     if frame not in ("map", "odom"):
         raise fail(ValueError(f"--frame must be map or odom, not {frame!r}"))
     try:
+        target = target_xy(target)  # type: ignore[assignment]
+        for value, option in ((start, "--start"), (end, "--end")):
+            finite(value, option)
+        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
                           options=options, bag=not no_bag, memory=memory)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:
         raise fail(exc) from None
-    typer.echo(json.dumps({k: v for k, v in report.items() if k != "skipped_frames"}))
+    typer.echo(dumps({k: v for k, v in report.items() if k != "skipped_frames"}))
 
 
 def register(app: typer.Typer) -> None:

@@ -1,0 +1,34 @@
+"""Command-line numbers checked before use: finite, and inside the range they make sense in."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+MAX_TARGET_M = 1.0e4  # 10 km: farther is a typo, not a walk
+
+
+def finite(
+    value: float | None, option: str, *, positive: bool = False, limit: float | None = None
+) -> float | None:
+    """`value` when finite (and > 0 / within ±limit when asked), else a ValueError naming it."""
+    if value is None:
+        return None
+    if not math.isfinite(value):
+        raise ValueError(f"{option} {value}: not a finite number")
+    if positive and value <= 0.0:
+        raise ValueError(f"{option} {value}: must be > 0")
+    if limit is not None and abs(value) > limit:
+        raise ValueError(f"{option} {value}: beyond ±{limit:g}")
+    return value
+
+
+def target_xy(
+    target: Sequence[float] | None, option: str = "--target"
+) -> tuple[float, float] | None:
+    """A target `X Y` in metres: both finite and within `MAX_TARGET_M`."""
+    if target is None:
+        return None
+    x, y = (finite(float(v), option, limit=MAX_TARGET_M) for v in target)
+    assert x is not None and y is not None
+    return x, y
