@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import typer
@@ -44,7 +45,7 @@ def batch(
 ) -> None:
     """Plan (or, without --target, detect) every recording on Dask; DIR/batch.json reports
     each one's status (ok, failed, skipped), frames, seconds and error."""
-    from octonav.runs.batch import run_batch
+    from octonav.runs.batch import BatchInterrupted, run_batch
 
     try:
         target = target_xy(target)  # type: ignore[assignment]
@@ -58,6 +59,9 @@ def batch(
         report = run_batch(inputs, out, settings=settings, workers=workers, scheduler=scheduler)
     except (OSError, ValueError) as exc:
         raise fail(exc) from None
+    except BatchInterrupted as exc:  # batch.json is written, the unfinished ones marked
+        fail(RuntimeError(f"{exc}; {out / 'batch.json'} marks the unfinished recordings"))
+        raise typer.Exit(128 + int(getattr(signal, exc.signal_name))) from None
     failed = sum(row["status"] == "failed" for row in report["recordings"])
     if failed:
         raise typer.Exit(1)

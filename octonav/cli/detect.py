@@ -27,7 +27,7 @@ from octonav.cli._options import (
 )
 from octonav.runs.progress import err, progress
 from octonav.runs.sensor_choice import load_perception
-from octonav.sinks.atomic import atomic_path
+from octonav.sinks.atomic import atomic_path, check_target
 from octonav.sinks.strict_json import dumps
 from octonav.sources import SourceError, open_source
 
@@ -61,6 +61,7 @@ def detect(
     from perception import PerceptionError
 
     try:
+        check_target(out)  # a folder or socket named by --out: say so before any work
         for value, option in ((start, "--start"), (end, "--end")):
             finite(value, option)
         finite(depth_scale, "--depth-scale", positive=True)
@@ -89,8 +90,11 @@ def detect(
     except (*EXPECTED, PerceptionError) as exc:
         raise fail(exc) from None
     if out is not None:
-        with atomic_path(out) as tmp:
-            tmp.write_text("".join(line + "\n" for line in lines))
+        try:
+            with atomic_path(out) as tmp, open(tmp, "w") as handle:
+                handle.write("".join(line + "\n" for line in lines))
+        except OSError as exc:
+            raise fail(exc) from None
         err.print(f"{len(lines)} frames → {out}")
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -11,10 +10,12 @@ from typing import Any
 import numpy as np
 
 from octonav.runs.progress import progress
+from octonav.runs.safety import STOPPED
 from octonav.runs.sensor_choice import load_perception
 from octonav.sinks.plots import plot_grids, plot_path
 from octonav.sinks.results import (
     DONE,
+    JsonLinesWriter,
     RunFolder,
     annotated_bag_name,
     missing_transforms,
@@ -22,9 +23,10 @@ from octonav.sinks.results import (
     save_config,
     timing_summary,
     timing_table,
+    file_manifest,
     write_annotated_bag,
-    write_jsonl,
 )
+from octonav.sinks.strict_json import dumps
 from octonav.sources import SourceError, open_source
 from octonav.sources.rosbag import RosbagSource
 
@@ -46,8 +48,9 @@ def run_plan(
         cfg = load_perception(config, source)
         robot_cfg = load_robot(robot)
         pipeline = Pipeline(robot_cfg, cfg, target, frame, memory=memory)
-        detections: list[dict[str, Any]] = []
+        stamps: list[float] = []
         plans: list[dict[str, Any]] = []
+        stopped = 0
         light: list[Any] = []
         samples: dict[str, list[float]] = {}
         grids: list[tuple[float, Any]] = []
@@ -57,16 +60,22 @@ def run_plan(
             RunFolder(out, name=name) as run,
             progress(None, f"plan {input.name}", enabled=show) as step,
         ):
+            # Lines are flushed as they go: a killed run leaves them readable in the .part folder.
+            obstacles_out = JsonLinesWriter(run.file("obstacles.jsonl"))
+            plan_out = JsonLinesWriter(run.file("plan.jsonl"))
             for item in source:
                 result = pipeline.process(item)
                 first_stamp = item.stamp if last is None else first_stamp
-                detections.append(detection_record(item, result.detection))
+                obstacles_out.write(detection_record(item, result.detection))
+                stamps.append(item.stamp)
                 for stage, ms in result.detection.timing_ms.items():
                     samples.setdefault(f"perception.{stage}", []).append(ms)
                 for stage, ms in result.timing_ms.items():
                     samples.setdefault(stage, []).append(ms)
                 if result.plan is not None:
                     plans.append(Pipeline.plan_record(result))
+                    plan_out.write(plans[-1])
+                    stopped += plans[-1]["status"] == STOPPED
                 if result.motion is not None:
                     joints_t.append(item.stamp - first_stamp + result.motion.times)
                     joints_q.append(result.motion.joints)
@@ -85,8 +94,8 @@ def run_plan(
             if last is None:
                 raise SourceError(f"{input}: no frame could be read ({'; '.join(source.errors)})")
             frames_done = time.perf_counter()
-            write_jsonl(run.file("obstacles.jsonl"), detections)
-            write_jsonl(run.file("plan.jsonl"), plans)
+            obstacles_out.close()
+            plan_out.close()
             if names is not None:
                 from octonav.sinks.joints import write_joints_csv
 
@@ -103,24 +112,26 @@ def run_plan(
                 static = missing_transforms(source, light, frame=frame, extrinsic=cfg.extrinsic)
                 write_annotated_bag(bag_file, fmt, source, light, frame=frame, static=static)
             summary = timing_summary(samples)
-            (run.file("timing.json")).write_text(json.dumps(summary, indent=1))
+            (run.file("timing.json")).write_text(dumps(summary, indent=1))
             save_config(run.file("config.yaml"), input=str(input), target=target, frame=frame,
                         source=source.describe(), options=_plain(options or {}),
                         perception=cfg, robot=robot_cfg)  # fmt: skip
             seconds = time.perf_counter() - began
-            stamps = [d["stamp"] for d in detections]
             period = (stamps[-1] - stamps[0]) / (len(stamps) - 1) if len(stamps) > 1 else 0.0
             recording_s = stamps[-1] - stamps[0] + period  # frames × frame period
             report = {
-                "input": str(input), "status": "ok", "frames": len(detections),
+                "input": str(input), "status": "ok", "frames": len(stamps),
                 "seconds": seconds, "recording_s": recording_s,
                 "x_real_time": recording_s / seconds, "cpu_s": time.process_time() - cpu,
                 "outputs_s": time.perf_counter() - frames_done,
                 "skipped_frames": source.errors, "plan_cycles": len(plans),
                 "final_status": plans[-1]["status"] if plans else None,
+                "perception_stops": stopped,
                 "results": str(run.final), "annotated_bag": bag_file and bag_file.name,
             }  # fmt: skip
-            run.file(DONE).write_text(json.dumps(report, indent=1))
+            # Written last, listing every file with its size and hash: whole means all of them.
+            done = {**report, "files": file_manifest(run.path)}
+            run.file(DONE).write_text(dumps(done, indent=1))
     if show:
         print_table(timing_table(summary, title=f"{input.name}: per-stage timing (ms)"))
     return report

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
-import json
+import hashlib
 import os
 import shutil
 from collections.abc import Iterable
@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.table import Table
 
 from octonav.sinks.bagio import BagWriter, pointcloud2_msg
+from octonav.sinks.strict_json import dumps
 from octonav.sources import Source
 from octonav.sources.rosbag import RosbagSource
 
@@ -34,6 +35,8 @@ class RunFolder:
         self.path = self.out / f".{self.name}.part"
 
     def __enter__(self) -> RunFolder:
+        if self.out.exists() and not self.out.is_dir():
+            raise NotADirectoryError(f"{self.out}: --out must be a folder (runs go inside it)")
         self.path.mkdir(parents=True, exist_ok=False)
         return self
 
@@ -53,9 +56,45 @@ class RunFolder:
 
 
 def latest_complete(out: Path | str) -> Path | None:
-    """The `latest` run under `out` if it finished (has `done.json`), else None."""
+    """The `latest` run under `out` if it finished and every file it lists is whole, else None."""
     latest = Path(out) / "latest"
-    return latest.resolve() if (latest / DONE).is_file() else None
+    if not (latest / DONE).is_file():
+        return None
+    run = latest.resolve()
+    return run if is_complete(run) else None
+
+
+def file_manifest(folder: Path, *, skip: tuple[str, ...] = (DONE,)) -> dict[str, dict[str, Any]]:
+    """Every file under `folder` (relative name → bytes and sha256), for `done.json`."""
+    out: dict[str, dict[str, Any]] = {}
+    for path in sorted(folder.rglob("*")):
+        name = path.relative_to(folder).as_posix()
+        if path.is_file() and name not in skip:
+            out[name] = {"bytes": path.stat().st_size, "sha256": _sha256(path)}
+    return out
+
+
+def is_complete(run: Path) -> bool:
+    """True when `done.json` parses and every file it lists has its size and hash."""
+    import json
+
+    try:
+        files = json.loads((run / DONE).read_text())["files"]
+        return isinstance(files, dict) and all(
+            (run / name).is_file() and (run / name).stat().st_size == entry["bytes"]
+            and _sha256(run / name) == entry["sha256"]
+            for name, entry in files.items()
+        )  # fmt: skip
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def save_config(path: Path, **sections: Any) -> None:
@@ -97,10 +136,32 @@ def print_table(table: Table) -> None:
 
 
 def write_jsonl(path: Path, records: Iterable[dict[str, Any]]) -> None:
-    """One JSON object per line."""
+    """One JSON object per line (strict JSON: non-finite numbers are null with a reason)."""
     with path.open("w") as handle:
         for record in records:
-            handle.write(json.dumps(record) + "\n")
+            handle.write(dumps(record) + "\n")
+
+
+class JsonLinesWriter:
+    """A JSON-lines file appended and flushed line by line, so a killed run leaves whole lines."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.handle = path.open("w")
+        self.count = 0
+
+    def write(self, record: dict[str, Any]) -> None:
+        """Append one record, flushed."""
+        self.handle.write(dumps(record) + "\n")
+        self.handle.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        """Flush to disk and close."""
+        if not self.handle.closed:
+            self.handle.flush()
+            os.fsync(self.handle.fileno())
+            self.handle.close()
 
 
 def annotated_bag_name(source: Source) -> tuple[str, str]:

@@ -51,9 +51,9 @@ def test_batch_on_two_local_workers(tmp_path: Path) -> None:
     assert {r["worker"] for r in rows} <= addresses  # run on the cluster's workers
     assert rows[0]["frames"] == 4 and rows[2]["frames"] == 4 and rows[0]["seconds"] > 0
     assert str(bad) in rows[1]["error"] and "cannot open bag" in rows[1]["error"]
-    assert (out / "a.bag" / "latest" / "plan.jsonl").is_file()
-    assert (out / "b_sqlite" / "latest" / "annotated").is_dir()
-    assert not (out / "cut.bag").exists() or not (out / "cut.bag" / "latest").exists()
+    assert (Path(rows[0]["results"]) / "plan.jsonl").is_file()
+    assert (Path(rows[2]["results"]) / "annotated").is_dir()
+    assert not list(out.glob("cut.bag-*/latest"))
 
     rerun = runner.invoke(app, [*args, "--workers", "2"])  # a local cluster of its own
     assert rerun.exit_code == 1
@@ -66,3 +66,4 @@ def test_folder_names_are_unique() -> None:
     taken: set[str] = set()
     names = [folder_name(Path(p), taken) for p in ("x/run.bag", "y/run.bag", "z/bag/metadata.yaml")]
     assert names == ["run.bag", "run.bag-2", "bag"]
+    assert folder_name(Path("x/run.bag"), set(), "abc") == "run.bag-abc"
