@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
+import sys
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +34,8 @@ def read_kitti_bin(path: str | Path) -> np.ndarray:
         raise SensorFileError(
             f"{path}: {size} bytes is not a whole number of 16-byte KITTI points (truncated?)"
         )
-    return np.fromfile(path, dtype="<f4").reshape(-1, KITTI_COLUMNS).astype(np.float32, copy=False)
+    scan = np.fromfile(path, dtype="<f4").reshape(-1, KITTI_COLUMNS).astype(np.float32, copy=False)
+    return scan[np.isfinite(scan).all(axis=1)]  # a NaN/inf point is no measurement
 
 
 def read_pcd_shape(path: str | Path) -> tuple[int, int]:
@@ -48,27 +53,58 @@ def read_pcd_shape(path: str | Path) -> tuple[int, int]:
 def read_point_cloud(path: str | Path, *, keep_invalid: bool = False) -> np.ndarray:
     """Points `(N, 3)` float32 from a PCD (ascii, binary, PCL binary_compressed) or PLY file.
 
-    Organized clouds lose their NaN points unless `keep_invalid=True`, which keeps one row per
-    pixel in row-major order (pixel (u, v) is row v·width + u).
+    Every file is checked against its header (point counts, sizes): a file holding less than
+    its header promises is a `SensorFileError`. Organized clouds lose their non-finite points
+    unless `keep_invalid=True`, which keeps one row per pixel in row-major order (pixel
+    (u, v) is row v·width + u).
     """
-    import open3d as o3d
+    from perception.pcd import read_pcd
+    from perception.ply import read_ply
 
     path = _existing(path)
-    if path.suffix.lower() not in {".pcd", ".ply"}:
+    suffix = path.suffix.lower()
+    if suffix not in {".pcd", ".ply"}:
         raise SensorFileError(f"{path}: unsupported point-cloud format (use .pcd or .ply)")
-    if path.suffix.lower() == ".pcd":
-        height, width = read_pcd_shape(path)
-    cloud = o3d.t.io.read_point_cloud(path, remove_nan_points=False, remove_infinite_points=False)
-    if "positions" not in cloud.point:
-        raise SensorFileError(f"{path}: no x y z points could be read")
-    points = cloud.point.positions.numpy().astype(np.float32, copy=False)
-    if path.suffix.lower() == ".pcd" and len(points) != height * width:
-        raise SensorFileError(
-            f"{path}: header says {height * width} points, read {len(points)} (truncated?)"
-        )
+    if suffix == ".pcd":
+        points, _ = read_pcd(path)
+    else:
+        ply = read_ply(path)
+        points = _open3d_ply(path) if ply is None else ply
     if keep_invalid:
         return points
     return points[np.isfinite(points).all(axis=1)]
+
+
+def _open3d_ply(path: Path) -> np.ndarray:
+    """A PLY layout our reader leaves to Open3D (faces first, list properties), stdout kept clean."""
+    import open3d as o3d
+
+    from perception.ply import read_ply_header
+
+    expected = read_ply_header(path, path.read_bytes()[: 1 << 16]).vertices
+    with _stdout_to_stderr():  # Open3D's C++ warnings would land between JSON lines
+        cloud = o3d.t.io.read_point_cloud(
+            str(path), remove_nan_points=False, remove_infinite_points=False
+        )
+    if "positions" not in cloud.point:
+        raise SensorFileError(f"{path}: no x y z points could be read")
+    points = cloud.point.positions.numpy().astype(np.float32, copy=False)
+    if len(points) != expected:
+        raise SensorFileError(f"{path}: PLY header promises {expected} vertices, read {len(points)}")
+    return points
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr() -> Iterator[None]:
+    """File descriptor 1 pointed at 2 for the block (C++ libraries print to it directly)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def read_depth_image(
@@ -85,6 +121,8 @@ def read_depth_image(
     import cv2
 
     path = _existing(path)
+    if not (np.isfinite(depth_scale) and depth_scale > 0.0):
+        raise SensorFileError(f"{path}: depth scale {depth_scale} must be a finite number > 0")
     raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if raw is None:
         raise SensorFileError(f"{path}: not a readable image")
@@ -94,6 +132,10 @@ def read_depth_image(
         raise SensorFileError(
             f"{path}: depth image is {raw.shape[1]}x{raw.shape[0]}, "
             f"expected {expected_shape[1]}x{expected_shape[0]}"
+        )
+    if raw.dtype in (np.uint8, np.int8):
+        raise SensorFileError(
+            f"{path}: 8-bit image: depth needs 16-bit integers (mm) or 32-bit floats (m)"
         )
     if np.issubdtype(raw.dtype, np.integer):
         depth = raw.astype(np.float32) * np.float32(1.0 / depth_scale)
