@@ -148,7 +148,13 @@ def read_depth_image(
 def intrinsics_from_values(
     fx: float, fy: float, cx: float, cy: float, *, width: int = 640, height: int = 480
 ) -> Intrinsics:
-    """Intrinsics from fx fy cx cy (pixels) and the image size."""
+    """Intrinsics from fx fy cx cy (pixels) and the image size; all finite, fx fy > 0."""
+    if not all(np.isfinite([fx, fy, cx, cy])) or fx <= 0 or fy <= 0:
+        raise SensorFileError(
+            f"intrinsics fx {fx} fy {fy} cx {cx} cy {cy}: need finite numbers, fx and fy > 0"
+        )
+    if not (np.isfinite([width, height]).all() and 0 < width <= 1 << 16 and 0 < height <= 1 << 16):
+        raise SensorFileError(f"intrinsics image size {width}x{height}: need 1-65536 pixels")
     return Intrinsics(width=int(width), height=int(height), fx=fx, fy=fy, cx=cx, cy=cy)
 
 
@@ -163,29 +169,38 @@ def read_intrinsics(path: str | Path, *, width: int = 640, height: int = 480) ->
         if path.suffix.lower() == ".json":
             data = json.loads(text)
             k = np.asarray(data["intrinsic_matrix"], dtype=float).reshape(3, 3).T  # column-major
-            return Intrinsics(
-                width=int(data.get("width", width)),
-                height=int(data.get("height", height)),
-                fx=float(k[0, 0]),
-                fy=float(k[1, 1]),
-                cx=float(k[0, 2]),
-                cy=float(k[1, 2]),
-            )
+            return _checked(path, float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]),
+                            width=float(data.get("width", width)),
+                            height=float(data.get("height", height)))  # fmt: skip
         if path.suffix.lower() == ".xml":
             body = re.sub(r"<\?xml[^>]*\?>", "", text)
             root = ET.fromstring(f"<root>{body}</root>")
             node = next((n for n in (root.find("depth"), root.find("rgb")) if n is not None), root)
             keys = ("focal_length_x", "focal_length_y", "principal_point_x", "principal_point_y")
             fx, fy, cx, cy = (float(node.findtext(key)) for key in keys)  # type: ignore[arg-type]
-            return intrinsics_from_values(fx, fy, cx, cy, width=width, height=height)
+            return _checked(path, fx, fy, cx, cy, width=width, height=height)
         values = [float(v) for v in re.split(r"[\s,]+", text.strip()) if v]
+    except SensorFileError:
+        raise
     except (KeyError, ValueError, TypeError, ET.ParseError) as exc:
         raise SensorFileError(f"{path}: cannot read intrinsics: {exc}") from None
     if len(values) not in (4, 6):
         raise SensorFileError(f"{path}: expected 'fx fy cx cy [width height]', got {len(values)}")
     if len(values) == 6:
-        width, height = int(values[4]), int(values[5])
-    return intrinsics_from_values(*values[:4], width=width, height=height)
+        width, height = values[4], values[5]  # type: ignore[assignment]
+    return _checked(path, *values[:4], width=width, height=height)
+
+
+def _checked(
+    path: Path, fx: float, fy: float, cx: float, cy: float, *, width: float, height: float
+) -> Intrinsics:
+    """`intrinsics_from_values`, its error naming the file; the size whole pixels."""
+    try:
+        if width != int(width) or height != int(height):
+            raise SensorFileError(f"image size {width}x{height} is not whole pixels")
+        return intrinsics_from_values(fx, fy, cx, cy, width=int(width), height=int(height))
+    except (SensorFileError, OverflowError, ValueError) as exc:
+        raise SensorFileError(f"{path}: {exc}") from None
 
 
 def depth_from_organized(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:

@@ -52,16 +52,22 @@ class FrameTruth:
 
 def _circles_of(items: list[dict[str, Any]], where: str) -> NDArray[np.float64]:
     try:
-        return np.array([[o["x"], o["y"], o["r"]] for o in items], dtype=np.float64).reshape(-1, 3)
-    except (KeyError, TypeError) as exc:
-        raise TruthError(f"{where}: every obstacle needs x, y, r ({exc})") from None
+        out = np.array([[o["x"], o["y"], o["r"]] for o in items], dtype=np.float64).reshape(-1, 3)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise TruthError(f"{where}: every obstacle needs numbers x, y, r ({exc})") from None
+    if not np.isfinite(out).all():
+        raise TruthError(f"{where}: obstacle x, y, r must be finite numbers")
+    return out
 
 
 def _pose_of(pose: Any) -> tuple[float, float, float]:
     """A robot pose `{x, y, yaw}` (yaw in radians) or `[x, y, yaw]`."""
     if isinstance(pose, dict):
-        return float(pose["x"]), float(pose["y"]), float(pose["yaw"])
-    x, y, yaw = (float(v) for v in pose[:3])
+        x, y, yaw = float(pose["x"]), float(pose["y"]), float(pose["yaw"])
+    else:
+        x, y, yaw = (float(v) for v in pose[:3])
+    if not all(np.isfinite([x, y, yaw])):
+        raise ValueError("x, y, yaw must be finite numbers")
     return x, y, yaw
 
 
@@ -85,13 +91,22 @@ def read_sim_truth(path: Path) -> list[FrameTruth]:
         data = json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise TruthError(f"{path}: {exc}") from None
+    if not isinstance(data, dict):
+        raise TruthError(f"{path}: a truth file is a JSON object, not a {type(data).__name__}")
     world = _circles_of(data.get("obstacles", []), f"{path}: obstacles")
     in_map = data.get("frame") == "map"
     frames = data.get("frames")
     if frames is None:
         return [FrameTruth("0", world)]
+    if not isinstance(frames, list) or not all(isinstance(f, dict) for f in frames):
+        raise TruthError(f"{path}: frames must be a list of objects")
     out = []
     for k, frame in enumerate(frames):
+        if in_map and "pose" not in frame:
+            raise TruthError(
+                f"{path}: frames[{k}] has no pose: its map-frame obstacles cannot be put in "
+                "the robot's frame"
+            )
         name = str(frame.get("name", frame.get("stamp", k)))
         items = frame.get("circles", frame.get("obstacles"))
         try:

@@ -43,7 +43,12 @@ class DepthImageSource(FileSeriesSource):
 
         if self.intrinsics is not None and not isinstance(self.intrinsics, str | Path):
             if isinstance(self.intrinsics, tuple | list):
-                return intrinsics_from_values(*self.intrinsics)
+                values = list(self.intrinsics)
+                if len(values) not in (4, 6):
+                    raise SourceError(f"--intrinsics: expected 'fx fy cx cy [width height]', "
+                                      f"got {len(values)} numbers")  # fmt: skip
+                size = {"width": values[4], "height": values[5]} if len(values) == 6 else {}
+                return intrinsics_from_values(*values[:4], **size)
             return self.intrinsics
         if self.intrinsics is not None:
             return read_intrinsics(self.intrinsics)
