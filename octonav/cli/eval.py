@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +12,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from octonav.sinks.atomic import atomic_write_text
+from octonav.sinks.strict_json import dumps as strict_dumps
 
 eval_app = typer.Typer(
     help="Evaluate against ground truth: detections, ground segmentation, planners.",
@@ -35,7 +35,7 @@ def _fmt(value: object, digits: int = 3) -> str:
 
 def _write_json(path: Path | None, data: object) -> None:
     if path is not None:
-        atomic_write_text(path, json.dumps(data, indent=2) + "\n")
+        atomic_write_text(path, strict_dumps(data, indent=2) + "\n")
         err.print(f"figures → {path}")
 
 
