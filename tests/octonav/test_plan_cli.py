@@ -56,8 +56,11 @@ def test_real_vlp16_bag(shared_data: Path, tmp_path: Path) -> None:
     assert report["frames"] == 4 and run.resolve() == Path(str(report["results"]))
     assert OUTPUTS <= {p.name for p in run.iterdir()}
     assert len((run / "obstacles.jsonl").read_text().splitlines()) == 4
-    assert json.loads((run / "plan.jsonl").read_text().splitlines()[0])["status"] in {
-        "walking", "blocked"}  # fmt: skip
+    plans = [json.loads(line) for line in (run / "plan.jsonl").read_text().splitlines()]
+    # This recording's first scan has no ground within the preset's limits: fail-safe stop.
+    assert plans[0]["status"] in {"walking", "blocked", "stopped"}
+    for line in plans:
+        assert (line["status"] == "stopped") == (line["perception"] != "ok")
     msgs = read_bag(run / "annotated", ros1=False)  # sqlite3, like the input
     assert len(msgs["/velodyne_packets"]) == 4 and len(msgs["/octonav/obstacles"]) == 4
     # the input has no tf: the viewer gets odom ← base_link and base_link ← velodyne (preset)
