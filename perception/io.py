@@ -76,7 +76,7 @@ def read_point_cloud(path: str | Path, *, keep_invalid: bool = False) -> np.ndar
 
 
 def _open3d_ply(path: Path) -> np.ndarray:
-    """A PLY layout our reader leaves to Open3D (faces first, list properties), stdout kept clean."""
+    """A PLY layout left to Open3D (faces first, list properties), its stdout kept clean."""
     import open3d as o3d
 
     from perception.ply import read_ply_header
@@ -84,13 +84,15 @@ def _open3d_ply(path: Path) -> np.ndarray:
     expected = read_ply_header(path, path.read_bytes()[: 1 << 16]).vertices
     with _stdout_to_stderr():  # Open3D's C++ warnings would land between JSON lines
         cloud = o3d.t.io.read_point_cloud(
-            str(path), remove_nan_points=False, remove_infinite_points=False
+            path, remove_nan_points=False, remove_infinite_points=False
         )
     if "positions" not in cloud.point:
         raise SensorFileError(f"{path}: no x y z points could be read")
     points = cloud.point.positions.numpy().astype(np.float32, copy=False)
     if len(points) != expected:
-        raise SensorFileError(f"{path}: PLY header promises {expected} vertices, read {len(points)}")
+        raise SensorFileError(
+            f"{path}: PLY header promises {expected} vertices, read {len(points)}"
+        )
     return points
 
 

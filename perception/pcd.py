@@ -18,8 +18,9 @@ from perception.errors import SensorFileError
 MAX_HEADER_BYTES = 1 << 16
 MAX_DATA_BYTES = 1 << 31  # 2 GiB of points: beyond any scan; a header saying more is corrupt
 LZF_MAX_RATIO = 100  # an LZF back-reference of 3 bytes expands to at most 264
-_TYPES = {("F", 4): "<f4", ("F", 8): "<f8", ("I", 1): "i1", ("I", 2): "<i2", ("I", 4): "<i4",
-          ("I", 8): "<i8", ("U", 1): "u1", ("U", 2): "<u2", ("U", 4): "<u4", ("U", 8): "<u8"}  # fmt: skip
+_TYPES = {("F", 4): "<f4", ("F", 8): "<f8", ("I", 1): "i1", ("I", 2): "<i2",
+          ("I", 4): "<i4", ("I", 8): "<i8", ("U", 1): "u1", ("U", 2): "<u2",
+          ("U", 4): "<u4", ("U", 8): "<u8"}  # fmt: skip
 _DATA = ("ascii", "binary", "binary_compressed")
 
 
@@ -39,9 +40,9 @@ class PcdHeader:
 
     def dtype(self) -> np.dtype:
         """One point as a numpy record (little-endian, as PCL writes)."""
+        layout = zip(self.fields, self.sizes, self.types, self.counts, strict=True)
         return np.dtype([(f"{name}_{i}", _TYPES[(kind, size)], (count,))
-                         for i, (name, size, kind, count) in
-                         enumerate(zip(self.fields, self.sizes, self.types, self.counts))])  # fmt: skip
+                         for i, (name, size, kind, count) in enumerate(layout)])  # fmt: skip
 
 
 def _ints(path: Path, key: str, values: list[str]) -> tuple[int, ...]:

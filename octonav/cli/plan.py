@@ -7,7 +7,6 @@ from pathlib import Path
 import typer
 
 from octonav.cli._checks import finite, target_xy
-from octonav.sinks.strict_json import dumps
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -23,6 +22,7 @@ from octonav.cli._options import (
     fail,
     source_options,
 )
+from octonav.sinks.strict_json import dumps
 
 
 def plan(

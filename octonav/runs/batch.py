@@ -158,7 +158,8 @@ class BatchInterrupted(Exception):
 
 def _unfinished(input: str, interrupted: str | None) -> dict[str, Any]:
     return {"input": input, "status": "unfinished", "frames": 0, "seconds": 0.0,
-            "results": None, "error": f"not finished: batch interrupted by {interrupted}"}  # fmt: skip
+            "results": None,
+            "error": f"not finished: batch interrupted by {interrupted}"}  # fmt: skip
 
 
 @contextlib.contextmanager

@@ -18,12 +18,12 @@ from octonav.sinks.results import (
     JsonLinesWriter,
     RunFolder,
     annotated_bag_name,
+    file_manifest,
     missing_transforms,
     print_table,
     save_config,
     timing_summary,
     timing_table,
-    file_manifest,
     write_annotated_bag,
 )
 from octonav.sinks.strict_json import dumps

@@ -37,7 +37,9 @@ def stopped_plan(
 def navigator_stop(navigator: Any, config: Any, target: Any, reason: str) -> CyclePlan:
     """`stopped_plan` numbered like the navigator's cycles (any navigator, or a baseline)."""
     cycle = int(getattr(navigator, "cycle", 0))
-    return stopped_plan(config, target, reason, cycle=cycle, mode=getattr(navigator, "mode", "direct"))
+    return stopped_plan(
+        config, target, reason, cycle=cycle, mode=getattr(navigator, "mode", "direct")
+    )
 
 
 __all__ = ["STOPPED", "navigator_stop", "perception_failure", "stopped_plan"]

@@ -1,4 +1,4 @@
-"""`--out` never replaces what is not a regular file: FIFOs streamed, links followed, folders refused."""
+"""`--out` never replaces a non-regular file: FIFOs streamed, links followed, folders refused."""
 
 from __future__ import annotations
 

@@ -31,7 +31,9 @@ def _one_error(result, *words: str) -> None:  # noqa: ANN001
 def test_plan_target_must_be_finite(tmp_path: Path, target: list[str]) -> None:
     """The defect: `--target nan 6` was accepted and plan.jsonl held NaN (not JSON)."""
     bag = pole_bag(tmp_path / "a.bag", "ros1", frames=2)
-    result = runner.invoke(app, ["plan", str(bag), "--target", *target, "--out", str(tmp_path / "o")])
+    result = runner.invoke(
+        app, ["plan", str(bag), "--target", *target, "--out", str(tmp_path / "o")]
+    )
     _one_error(result, "--target")
     assert not (tmp_path / "o").exists()
 
@@ -52,8 +54,9 @@ def test_pcd_without_ground_plans_stopped(tmp_path: Path) -> None:
     """The defect: `plan office.pcd --target 3 0` got no_ground and walked 0.75 m; now stopped."""
     cloud = tmp_path / "office.pcd"
     rng = np.random.default_rng(0)
-    wall = np.column_stack([np.full(3000, 3.0), rng.uniform(-3, 3, 3000), rng.uniform(0.5, 2.5, 3000),
-                            np.zeros(3000)]).astype(np.float32)  # fmt: skip
+    wall = np.column_stack([np.full(3000, 3.0), rng.uniform(-3, 3, 3000),
+                            rng.uniform(0.5, 2.5, 3000), np.zeros(3000)])  # fmt: skip
+    wall = wall.astype(np.float32)
     cloud.write_bytes(files.pcd(wall, "ascii"))
     result = runner.invoke(app, ["plan", str(cloud), "--target", "3", "0", "--config", "vlp16",
                                  "--out", str(tmp_path / "o"), "--no-bag"])  # fmt: skip
@@ -75,7 +78,9 @@ def test_missing_input_error_printed_once(tmp_path: Path) -> None:
 def test_truth_json_list_and_missing_pose(tmp_path: Path) -> None:
     """The defects: a JSON-list truth was a traceback; a truth without pose scored recall 0."""
     pred = tmp_path / "pred.jsonl"
-    pred.write_text(json.dumps({"stamp": 0.0, "obstacles": [{"x": 1.0, "y": 0.0, "r": 0.2}]}) + "\n")
+    pred.write_text(
+        json.dumps({"stamp": 0.0, "obstacles": [{"x": 1.0, "y": 0.0, "r": 0.2}]}) + "\n"
+    )
     listed = tmp_path / "list.truth.json"
     listed.write_text("[1, 2]")
     _one_error(runner.invoke(app, ["eval", "detections", str(pred), "--truth", str(listed)]),

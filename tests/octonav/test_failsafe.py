@@ -103,8 +103,11 @@ def _scene(drop: float = 0.0) -> np.ndarray:
 
 @pytest.mark.parametrize(
     ("points", "status"),
-    [(np.full((500, 3), np.nan), "empty"), (np.zeros((0, 3)), "empty"),
-     (_scene(drop=RAISE_M), "no_ground")],  # fmt: skip
+    [
+        (np.full((500, 3), np.nan), "empty"),
+        (np.zeros((0, 3)), "empty"),
+        (_scene(drop=RAISE_M), "no_ground"),
+    ],  # fmt: skip
     ids=["all-nan", "no-points", "ground-outside-mount-limits"],
 )
 def test_pipeline_stops_when_perception_is_not_ok(points: np.ndarray, status: str) -> None:

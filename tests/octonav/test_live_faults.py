@@ -94,3 +94,26 @@ def test_sigkill_leaves_readable_outputs(shared_data: Path, tmp_path: Path) -> N
     summary = json.loads((tmp_path / SUMMARY).read_text())  # refreshed while running: whole
     assert summary["state"] == "running" and summary["error"] is None
     assert not list(tmp_path.glob(".*.part"))
+
+
+def test_plan_sigkill_leaves_readable_lines(tmp_path: Path) -> None:
+    """`plan` flushes its JSON lines as it goes: a killed run's `.part` folder holds whole lines."""
+    from tests.octonav.test_plan_cli import pole_bag
+
+    bag = pole_bag(tmp_path / "long.bag", "ros1", frames=400)
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.Popen([*OCTONAV, "plan", str(bag), "--target", "6", "0", "--out", str(out),
+                             "--no-bag"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=env)  # fmt: skip
+    try:
+        _wait(lambda: any(_lines(p / OBSTACLES) >= 3 for p in out.glob(".*.part")), 120.0)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()
+    (part,) = out.glob(".*.part")
+    assert not (out / "latest").exists()  # a killed run never looks whole
+    assert _lines(part / OBSTACLES) >= 3 and _lines(part / PLAN) >= 1

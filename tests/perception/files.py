@@ -1,4 +1,4 @@
-"""Small valid sensor files of every format the readers take, as bytes (for header and fuzz tests)."""
+"""Small valid sensor files of every format the readers take, as bytes (header and fuzz tests)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,9 @@ def pcd(points: np.ndarray, data: str = "binary", *, promise: int | None = None)
     return head + struct.pack("<II", len(packed), len(columns)) + packed
 
 
-def ply(points: np.ndarray, fmt: str = "binary_little_endian", *, promise: int | None = None) -> bytes:
+def ply(
+    points: np.ndarray, fmt: str = "binary_little_endian", *, promise: int | None = None
+) -> bytes:
     """A PLY of the points' x y z (float) and intensity."""
     n = len(points) if promise is None else promise
     head = (f"ply\nformat {fmt} 1.0\nelement vertex {n}\nproperty float x\nproperty float y\n"

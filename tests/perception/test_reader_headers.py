@@ -36,12 +36,14 @@ def test_pcd_promising_more_points_is_an_error(tmp_path: Path, data: str) -> Non
 
 @pytest.mark.parametrize(
     ("edit", "message"),
-    [((b"SIZE 4 4 4 4", b"SIZE 4 4 4"), "4 FIELDS but 3 SIZE"),
-     ((b"TYPE F F F F", b"TYPE F F F Q"), "TYPE Q"),
-     ((b"FIELDS x y z", b"FIELDS a y z"), "no x field"),
-     ((b"POINTS 50", b"POINTS 49"), "POINTS 49"),
-     ((b"WIDTH 50", b"WIDTH fifty"), "WIDTH"),
-     ((b"DATA binary", b"DATA zip"), "DATA 'zip'")],  # fmt: skip
+    [
+        ((b"SIZE 4 4 4 4", b"SIZE 4 4 4"), "4 FIELDS but 3 SIZE"),
+        ((b"TYPE F F F F", b"TYPE F F F Q"), "TYPE Q"),
+        ((b"FIELDS x y z", b"FIELDS a y z"), "no x field"),
+        ((b"POINTS 50", b"POINTS 49"), "POINTS 49"),
+        ((b"WIDTH 50", b"WIDTH fifty"), "WIDTH"),
+        ((b"DATA binary", b"DATA zip"), "DATA 'zip'"),
+    ],  # fmt: skip
 )
 def test_pcd_header_inconsistent(tmp_path: Path, edit: tuple[bytes, bytes], message: str) -> None:
     raw = files.pcd(files.cloud()).replace(*edit)
