@@ -20,7 +20,7 @@ class Stepper(Protocol):
     """Anything stepped like `planning.Navigator` (the paper's navigator or a baseline)."""
 
     def step(
-        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64], t: float
+        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64]
     ) -> CyclePlan: ...
 
 
@@ -151,7 +151,7 @@ def run_closed_loop(
             t += robot.planner.cycle_s
             continue
         tic = time.perf_counter()
-        plan = nav.step(position, yaw, seen, t)
+        plan = nav.step(position, yaw, seen)
         decision_ms.append((time.perf_counter() - tic) * 1e3)
         if plan.status in TERMINAL:
             break
