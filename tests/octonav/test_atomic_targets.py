@@ -49,8 +49,17 @@ def test_fifo_written_through_not_replaced(tmp_path: Path) -> None:
 
 
 def test_character_device_written_through() -> None:
-    atomic_write_text("/dev/null", "nothing")
-    assert Path("/dev/null").is_char_device()
+    """A terminal of the test's own (never a system device: the old code, run as root,
+    renamed a file over /dev/null)."""
+    master, slave = os.openpty()
+    try:
+        name = os.ttyname(slave)
+        atomic_write_text(name, "through\n")
+        assert Path(name).is_char_device()
+        assert b"through" in os.read(master, 100)
+    finally:
+        os.close(master)
+        os.close(slave)
 
 
 def test_folder_is_an_error(tmp_path: Path) -> None:
