@@ -8,6 +8,13 @@ from collections.abc import Sequence
 MAX_TARGET_M = 1.0e4  # 10 km: farther is a typo, not a walk
 
 
+def quiet_source_logs() -> None:
+    """The commands report skipped frames themselves: the sources' log lines would repeat them."""
+    import logging
+
+    logging.getLogger("octonav.sources").setLevel(logging.ERROR)
+
+
 def finite(
     value: float | None, option: str, *, positive: bool = False, limit: float | None = None
 ) -> float | None:

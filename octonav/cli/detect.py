@@ -9,7 +9,7 @@ import numpy as np
 import typer
 from rich.markup import escape
 
-from octonav.cli._checks import finite
+from octonav.cli._checks import finite, quiet_source_logs
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -60,6 +60,7 @@ def detect(
     from octonav.runs.processing import detect_record_and_labels
     from perception import PerceptionError
 
+    quiet_source_logs()
     try:
         check_target(out)  # a folder or socket named by --out: say so before any work
         for value, option in ((start, "--start"), (end, "--end")):
@@ -83,10 +84,15 @@ def detect(
                         multi = frame.topic != "" or input.suffix == ".pcap"
                         np.save(labels_out / labels_name(frame, multi), labels)
                     advance()
+            if not lines:  # the reason once, in the error itself
+                why = "; ".join(source.errors) or "no frame in it"
+                raise SourceError(
+                    why if len(source.errors) == 1 and why.startswith(str(input))
+                    else f"{input}: no frame could be read: {why}"
+                )  # fmt: skip
             for message in source.errors:
-                err.print(f"[yellow]skipped:[/yellow] {escape(message)}", highlight=False)
-            if not lines:
-                raise SourceError(f"{input}: no frame could be read ({len(source.errors)} skipped)")
+                err.print(f"[yellow]skipped:[/yellow] {escape(message)}", highlight=False,
+                          soft_wrap=True)  # fmt: skip
     except (*EXPECTED, PerceptionError) as exc:
         raise fail(exc) from None
     if out is not None:

@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 
-from octonav.cli._checks import finite, target_xy
+from octonav.cli._checks import finite, quiet_source_logs, target_xy
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -22,6 +23,7 @@ from octonav.cli._options import (
     fail,
     source_options,
 )
+from octonav.runs.progress import err
 from octonav.sinks.strict_json import dumps
 
 
@@ -55,6 +57,7 @@ def plan(
     from octonav.runs.plan import run_plan
     from perception import PerceptionError
 
+    quiet_source_logs()
     if frame not in ("map", "odom"):
         raise fail(ValueError(f"--frame must be map or odom, not {frame!r}"))
     try:
@@ -68,6 +71,8 @@ def plan(
                           options=options, bag=not no_bag, memory=memory)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:
         raise fail(exc) from None
+    for message in report.get("skipped_frames", []):  # each once, here (the source logs quiet)
+        err.print(f"[yellow]skipped:[/yellow] {escape(message)}", highlight=False, soft_wrap=True)
     typer.echo(dumps({k: v for k, v in report.items() if k != "skipped_frames"}))
 
 

@@ -63,7 +63,9 @@ class FileSeriesSource(Source):
             except SourceError:
                 raise
             except Exception as exc:  # perception.io raises SensorFileError naming the file
-                raise FrameError(f"{path}: {exc}") from None
+                text = str(exc)  # named once: the readers' messages start with the path
+                text = text if text.startswith(str(path)) else f"{path}: {text}"
+                raise FrameError(text) from None
             return Frame(
                 stamp=index * self.period, source=str(path), topic="", frame_id=self.frame_id,
                 index=index, **fields,

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -103,3 +104,27 @@ def test_seeds_are_valid() -> None:
             path.write_bytes(data)
             result = readers[path.suffix](path)
             assert result is not None
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          derandomize=True)  # fmt: skip
+@given(data=_mutations(SEEDS["binary.pcd"]), suffix=st.sampled_from([".pcd", ".ply", ".bin"]))
+def test_fuzz_detect_cli_exit_2_or_json(data: bytes, suffix: str) -> None:
+    """Through `octonav detect`: exit 2 with one `error:` line, or exit 0 with JSON lines."""
+    from typer.testing import CliRunner
+
+    from octonav.cli import app
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / f"fuzz{suffix}"
+        path.write_bytes(data)
+        result = CliRunner().invoke(app, ["detect", str(path), "--config", "vlp16"])
+    assert result.exit_code in (0, 2), result.output
+    assert "Traceback" not in result.output
+    if result.exit_code == 2:
+        errors = [line for line in result.stderr.splitlines() if line.strip()]
+        assert len(errors) == 1 and errors[0].startswith("error:") and result.stdout == ""
+    else:
+        for line in result.stdout.splitlines():
+            assert "NaN" not in line and "Infinity" not in line
+            assert json.loads(line)["frame_id"] == "base_link"
