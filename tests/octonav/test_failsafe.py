@@ -23,9 +23,9 @@ from octonav.sources import Frame
 from perception import detect
 
 COVERED, RAISED = "covered", "raised"
-# The sensor sits this much higher than its mount says: the ground is then outside the mount's
-# limits (the preset's height tolerance). Smaller offsets are for the ground check to catch.
-RAISE_M = 1.5
+# The sensor sits this much higher than its mount says (the issue's case): the ground is then
+# outside the mount's limits, which the ground check reports as `no_ground`.
+RAISE_M = 0.6
 
 
 class FaultySensing(Sensing):
@@ -54,7 +54,7 @@ class FaultySensing(Sensing):
 
 
 def test_closed_loop_stops_on_each_failed_cycle_and_walks_again(tmp_path: Path) -> None:
-    """Covered for cycles 2-3, mount off on 6: three stops in place, then the target reached."""
+    """Covered for cycles 2-3, mount 0.6 m off on 6: three stops in place, then the target reached."""
     scenario = load_scenario("experiment1")
     robot = load_robot()
     faults = {2: COVERED, 3: COVERED, 6: RAISED}
