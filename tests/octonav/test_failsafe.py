@@ -54,7 +54,7 @@ class FaultySensing(Sensing):
 
 
 def test_closed_loop_stops_on_each_failed_cycle_and_walks_again(tmp_path: Path) -> None:
-    """Covered for cycles 2-3, mount 0.6 m off on 6: three stops in place, then the target reached."""
+    """Covered on cycles 2-3, mount 0.6 m off on 6: three stops in place, then the target."""
     scenario = load_scenario("experiment1")
     robot = load_robot()
     faults = {2: COVERED, 3: COVERED, 6: RAISED}
