@@ -151,3 +151,27 @@ def _vlp16():  # noqa: ANN202
     from octonav.config import load_sensor
 
     return load_sensor("vlp16")
+
+
+def test_missing_frame_stops_the_closed_loop() -> None:
+    """A sensing that got no frame this cycle (its `failure` says so): stopped, then walks on."""
+    scenario = load_scenario("experiment1")
+
+    class Dropout:
+        """Ideal circles, but no frame on calls 1 and 2."""
+
+        def __init__(self) -> None:
+            self.calls = 0
+            self.failure: str | None = None
+
+        def __call__(self, x: float, y: float, yaw: float, t: float) -> np.ndarray:
+            self.failure = "no frame this cycle" if self.calls in (1, 2) else None
+            self.calls += 1
+            return scenario.circles_at(t)
+
+        def report(self, truth: np.ndarray) -> dict[str, object]:
+            return {}
+
+    result = run_closed_loop(scenario, load_robot(), sensing=Dropout())
+    assert result.reached and [s["reason"] for s in result.stops] == ["no frame this cycle"] * 2
+    assert [s["after"] for s in result.stops] == [1, 1]
