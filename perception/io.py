@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
+import sys
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +34,8 @@ def read_kitti_bin(path: str | Path) -> np.ndarray:
         raise SensorFileError(
             f"{path}: {size} bytes is not a whole number of 16-byte KITTI points (truncated?)"
         )
-    return np.fromfile(path, dtype="<f4").reshape(-1, KITTI_COLUMNS).astype(np.float32, copy=False)
+    scan = np.fromfile(path, dtype="<f4").reshape(-1, KITTI_COLUMNS).astype(np.float32, copy=False)
+    return scan[np.isfinite(scan).all(axis=1)]  # a NaN/inf point is no measurement
 
 
 def read_pcd_shape(path: str | Path) -> tuple[int, int]:
@@ -48,27 +53,60 @@ def read_pcd_shape(path: str | Path) -> tuple[int, int]:
 def read_point_cloud(path: str | Path, *, keep_invalid: bool = False) -> np.ndarray:
     """Points `(N, 3)` float32 from a PCD (ascii, binary, PCL binary_compressed) or PLY file.
 
-    Organized clouds lose their NaN points unless `keep_invalid=True`, which keeps one row per
-    pixel in row-major order (pixel (u, v) is row v·width + u).
+    Every file is checked against its header (point counts, sizes): a file holding less than
+    its header promises is a `SensorFileError`. Organized clouds lose their non-finite points
+    unless `keep_invalid=True`, which keeps one row per pixel in row-major order (pixel
+    (u, v) is row v·width + u).
     """
-    import open3d as o3d
+    from perception.pcd import read_pcd
+    from perception.ply import read_ply
 
     path = _existing(path)
-    if path.suffix.lower() not in {".pcd", ".ply"}:
+    suffix = path.suffix.lower()
+    if suffix not in {".pcd", ".ply"}:
         raise SensorFileError(f"{path}: unsupported point-cloud format (use .pcd or .ply)")
-    if path.suffix.lower() == ".pcd":
-        height, width = read_pcd_shape(path)
-    cloud = o3d.t.io.read_point_cloud(path, remove_nan_points=False, remove_infinite_points=False)
-    if "positions" not in cloud.point:
-        raise SensorFileError(f"{path}: no x y z points could be read")
-    points = cloud.point.positions.numpy().astype(np.float32, copy=False)
-    if path.suffix.lower() == ".pcd" and len(points) != height * width:
-        raise SensorFileError(
-            f"{path}: header says {height * width} points, read {len(points)} (truncated?)"
-        )
+    if suffix == ".pcd":
+        points, _ = read_pcd(path)
+    else:
+        ply = read_ply(path)
+        points = _open3d_ply(path) if ply is None else ply
     if keep_invalid:
         return points
     return points[np.isfinite(points).all(axis=1)]
+
+
+def _open3d_ply(path: Path) -> np.ndarray:
+    """A PLY layout left to Open3D (faces first, list properties), its stdout kept clean."""
+    import open3d as o3d
+
+    from perception.ply import read_ply_header
+
+    expected = read_ply_header(path, path.read_bytes()[: 1 << 16]).vertices
+    with _stdout_to_stderr():  # Open3D's C++ warnings would land between JSON lines
+        cloud = o3d.t.io.read_point_cloud(
+            path, remove_nan_points=False, remove_infinite_points=False
+        )
+    if "positions" not in cloud.point:
+        raise SensorFileError(f"{path}: no x y z points could be read")
+    points = cloud.point.positions.numpy().astype(np.float32, copy=False)
+    if len(points) != expected:
+        raise SensorFileError(
+            f"{path}: PLY header promises {expected} vertices, read {len(points)}"
+        )
+    return points
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr() -> Iterator[None]:
+    """File descriptor 1 pointed at 2 for the block (C++ libraries print to it directly)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def read_depth_image(
@@ -85,6 +123,8 @@ def read_depth_image(
     import cv2
 
     path = _existing(path)
+    if not (np.isfinite(depth_scale) and depth_scale > 0.0):
+        raise SensorFileError(f"{path}: depth scale {depth_scale} must be a finite number > 0")
     raw: np.ndarray | None = (
         read_pgm16(path) if path.suffix.lower() == ".pgm"
         else cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
@@ -97,6 +137,10 @@ def read_depth_image(
         raise SensorFileError(
             f"{path}: depth image is {raw.shape[1]}x{raw.shape[0]}, "
             f"expected {expected_shape[1]}x{expected_shape[0]}"
+        )
+    if raw.dtype in (np.uint8, np.int8):
+        raise SensorFileError(
+            f"{path}: 8-bit image: depth needs 16-bit integers (mm) or 32-bit floats (m)"
         )
     if np.issubdtype(raw.dtype, np.integer):
         depth = raw.astype(np.float32) * np.float32(1.0 / depth_scale)
@@ -148,7 +192,13 @@ def read_pgm16(path: str | Path) -> np.ndarray:
 def intrinsics_from_values(
     fx: float, fy: float, cx: float, cy: float, *, width: int = 640, height: int = 480
 ) -> Intrinsics:
-    """Intrinsics from fx fy cx cy (pixels) and the image size."""
+    """Intrinsics from fx fy cx cy (pixels) and the image size; all finite, fx fy > 0."""
+    if not all(np.isfinite([fx, fy, cx, cy])) or fx <= 0 or fy <= 0:
+        raise SensorFileError(
+            f"intrinsics fx {fx} fy {fy} cx {cx} cy {cy}: need finite numbers, fx and fy > 0"
+        )
+    if not (np.isfinite([width, height]).all() and 0 < width <= 1 << 16 and 0 < height <= 1 << 16):
+        raise SensorFileError(f"intrinsics image size {width}x{height}: need 1-65536 pixels")
     return Intrinsics(width=int(width), height=int(height), fx=fx, fy=fy, cx=cx, cy=cy)
 
 
@@ -163,29 +213,38 @@ def read_intrinsics(path: str | Path, *, width: int = 640, height: int = 480) ->
         if path.suffix.lower() == ".json":
             data = json.loads(text)
             k = np.asarray(data["intrinsic_matrix"], dtype=float).reshape(3, 3).T  # column-major
-            return Intrinsics(
-                width=int(data.get("width", width)),
-                height=int(data.get("height", height)),
-                fx=float(k[0, 0]),
-                fy=float(k[1, 1]),
-                cx=float(k[0, 2]),
-                cy=float(k[1, 2]),
-            )
+            return _checked(path, float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]),
+                            width=float(data.get("width", width)),
+                            height=float(data.get("height", height)))  # fmt: skip
         if path.suffix.lower() == ".xml":
             body = re.sub(r"<\?xml[^>]*\?>", "", text)
             root = ET.fromstring(f"<root>{body}</root>")
             node = next((n for n in (root.find("depth"), root.find("rgb")) if n is not None), root)
             keys = ("focal_length_x", "focal_length_y", "principal_point_x", "principal_point_y")
             fx, fy, cx, cy = (float(node.findtext(key)) for key in keys)  # type: ignore[arg-type]
-            return intrinsics_from_values(fx, fy, cx, cy, width=width, height=height)
+            return _checked(path, fx, fy, cx, cy, width=width, height=height)
         values = [float(v) for v in re.split(r"[\s,]+", text.strip()) if v]
+    except SensorFileError:
+        raise
     except (KeyError, ValueError, TypeError, ET.ParseError) as exc:
         raise SensorFileError(f"{path}: cannot read intrinsics: {exc}") from None
     if len(values) not in (4, 6):
         raise SensorFileError(f"{path}: expected 'fx fy cx cy [width height]', got {len(values)}")
     if len(values) == 6:
-        width, height = int(values[4]), int(values[5])
-    return intrinsics_from_values(*values[:4], width=width, height=height)
+        width, height = values[4], values[5]  # type: ignore[assignment]
+    return _checked(path, *values[:4], width=width, height=height)
+
+
+def _checked(
+    path: Path, fx: float, fy: float, cx: float, cy: float, *, width: float, height: float
+) -> Intrinsics:
+    """`intrinsics_from_values`, its error naming the file; the size whole pixels."""
+    try:
+        if width != int(width) or height != int(height):
+            raise SensorFileError(f"image size {width}x{height} is not whole pixels")
+        return intrinsics_from_values(fx, fy, cx, cy, width=int(width), height=int(height))
+    except (SensorFileError, OverflowError, ValueError) as exc:
+        raise SensorFileError(f"{path}: {exc}") from None
 
 
 def depth_from_organized(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -10,6 +9,7 @@ import numpy as np
 import typer
 from rich.markup import escape
 
+from octonav.cli._checks import finite, quiet_source_logs
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -30,7 +30,8 @@ from octonav.cli._options import (
 )
 from octonav.runs.progress import err, progress
 from octonav.runs.sensor_choice import load_perception
-from octonav.sinks.atomic import atomic_path
+from octonav.sinks.atomic import atomic_path, check_target
+from octonav.sinks.strict_json import dumps
 from octonav.sources import SourceError, open_source
 
 
@@ -65,7 +66,12 @@ def detect(
     from octonav.runs.processing import detect_record_and_labels
     from perception import PerceptionError
 
+    quiet_source_logs()
     try:
+        check_target(out)  # a folder or socket named by --out: say so before any work
+        for value, option in ((start, "--start"), (end, "--end")):
+            finite(value, option)
+        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(
             topic,
             n_frames,
@@ -86,7 +92,7 @@ def detect(
             with progress(None, f"detect {input.name}", enabled=out is not None) as advance:
                 for frame in source:
                     record, labels = detect_record_and_labels(frame, cfg)
-                    lines.append(json.dumps(record))
+                    lines.append(dumps(record))
                     if out is None:
                         typer.echo(lines[-1])
                     if labels_out is not None:
@@ -94,15 +100,23 @@ def detect(
                         multi = frame.topic != "" or input.suffix == ".pcap"
                         np.save(labels_out / labels_name(frame, multi), labels)
                     advance()
+            if not lines:  # the reason once, in the error itself
+                why = "; ".join(source.errors) or "no frame in it"
+                raise SourceError(
+                    why if len(source.errors) == 1 and why.startswith(str(input))
+                    else f"{input}: no frame could be read: {why}"
+                )  # fmt: skip
             for message in source.errors:
-                err.print(f"[yellow]skipped:[/yellow] {escape(message)}", highlight=False)
-            if not lines:
-                raise SourceError(f"{input}: no frame could be read ({len(source.errors)} skipped)")
+                err.print(f"[yellow]skipped:[/yellow] {escape(message)}", highlight=False,
+                          soft_wrap=True)  # fmt: skip
     except (*EXPECTED, PerceptionError) as exc:
         raise fail(exc) from None
     if out is not None:
-        with atomic_path(out) as tmp:
-            tmp.write_text("".join(line + "\n" for line in lines))
+        try:
+            with atomic_path(out) as tmp, open(tmp, "w") as handle:
+                handle.write("".join(line + "\n" for line in lines))
+        except OSError as exc:
+            raise fail(exc) from None
         err.print(f"{len(lines)} frames → {out}")
 
 

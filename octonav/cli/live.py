@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 
@@ -11,7 +10,9 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from octonav.cli._checks import finite, target_xy
 from octonav.runs.live.status import percentiles
+from octonav.sinks.strict_json import dumps
 
 err = Console(stderr=True)
 HELP = (
@@ -81,9 +82,12 @@ def live(
     try:
         if frame not in ("map", "odom"):
             raise ValueError(f"--frame must be map or odom, not {frame!r}")
+        finite(duration, "--duration")
+        finite(watchdog, "--watchdog", positive=True)
         url, preset = sensor_stream(velodyne, ouster, meta, returns, sensor_model, calibration)
         options = LiveOptions(
-            endpoint=parse_endpoint(url, default_port=7502 if ouster else 2368), target=target,
+            endpoint=parse_endpoint(url, default_port=7502 if ouster else 2368),
+            target=target_xy(target),  # type: ignore[arg-type]
             out=out, duration_s=duration, watchdog_s=watchdog, robot=robot,
             perception=config or preset, frame=frame, calibration=calibration,
             status=not quiet, sensor_model=sensor_model, ouster_meta=meta if ouster else None,
@@ -94,6 +98,11 @@ def live(
     except (LiveError, ConfigError, PerceptionError, SourceError, ValueError, OSError) as exc:
         err.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
+    except Exception as exc:  # a fault, not bad input: a stop was sent, outputs and live.json kept
+        err.print(f"[red]error:[/red] live run failed: {escape(type(exc).__name__)}: "
+                  f"{escape(str(exc))} (outputs kept in {escape(str(out))})",
+                  highlight=False, soft_wrap=True)  # fmt: skip
+        raise typer.Exit(1) from None
     record = summary.live_json()
     joints = percentiles(summary.joint_latencies_ms)
     extra = {"scans assembled": summary.scans_assembled, "datagrams": summary.datagrams,
@@ -102,7 +111,7 @@ def live(
                 for k, v in joints.items()}}  # fmt: skip
     if not quiet:
         print_summary(record, out, extra)
-    typer.echo(json.dumps(record))
+    typer.echo(dumps(record))
 
 
 def sensor_stream(
@@ -127,8 +136,7 @@ def sensor_stream(
     model = resolve_model(sensor_model)
     if calibration is not None:
         load_calibration(calibration, model=model)
-    assert velodyne is not None
-    return velodyne, "vlp16"
+    return str(velodyne), "vlp16"
 
 
 def register(app: typer.Typer) -> None:

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 
+from octonav.cli._checks import finite, quiet_source_logs, target_xy
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -25,6 +26,8 @@ from octonav.cli._options import (
     fail,
     source_options,
 )
+from octonav.runs.progress import err
+from octonav.sinks.strict_json import dumps
 
 
 def plan(
@@ -60,16 +63,23 @@ def plan(
     from octonav.runs.plan import run_plan
     from perception import PerceptionError
 
+    quiet_source_logs()
     if frame not in ("map", "odom"):
         raise fail(ValueError(f"--frame must be map or odom, not {frame!r}"))
     try:
+        target = target_xy(target)  # type: ignore[assignment]
+        for value, option in ((start, "--start"), (end, "--end")):
+            finite(value, option)
+        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration, sensor_model, meta, returns)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
                           options=options, bag=not no_bag, memory=memory)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:
         raise fail(exc) from None
-    typer.echo(json.dumps({k: v for k, v in report.items() if k != "skipped_frames"}))
+    for message in report.get("skipped_frames", []):  # each once, here (the source logs quiet)
+        err.print(f"[yellow]skipped:[/yellow] {escape(message)}", highlight=False, soft_wrap=True)
+    typer.echo(dumps({k: v for k, v in report.items() if k != "skipped_frames"}))
 
 
 def register(app: typer.Typer) -> None:
