@@ -31,7 +31,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps",
          "-w", str(dist), str(REPO)],
-        check=True, cwd=root, capture_output=True,
+        check=True, cwd=root, capture_output=True, env=_clean_env(),
     )  # fmt: skip
     (wheel,) = dist.glob("octonav-*.whl")
     with zipfile.ZipFile(wheel) as archive:
@@ -44,19 +44,26 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     subprocess.run(
         [sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
          "--no-index", str(wheel)],
-        check=True, cwd=root, capture_output=True,
+        check=True, cwd=root, capture_output=True, env=_clean_env(),
     )  # fmt: skip
     site = Path(
         subprocess.check_output(
-            [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True
+            [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            text=True,
+            env=_clean_env(),
         ).strip()
     )
     (site / "test-deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     return env_dir
 
 
+def _clean_env() -> dict[str, str]:
+    """The environment without what would put the checkout on the path."""
+    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+
+
 def _run(env_dir: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env = _clean_env()
     return subprocess.run(
         [str(env_dir / "bin" / "octonav"), *args], cwd=cwd, env=env, text=True,
         capture_output=True, timeout=600,
@@ -68,7 +75,7 @@ def test_wheel_holds_the_presets_and_no_checkout_paths(installed: Path) -> None:
     out = subprocess.check_output(
         [python, "-c", "import octonav, octonav.config as c; print(octonav.__file__); "
          "print(c.preset_names('robots'), c.preset_names('sensors'), c.preset_names('scenarios'))"],
-        text=True, cwd=installed,
+        text=True, cwd=installed, env=_clean_env(),
     )  # fmt: skip
     where, names = out.splitlines()
     assert str(REPO) not in where, where  # the wheel's copy, not the checkout's
