@@ -72,9 +72,21 @@ def bag_holds_ouster(path: Path) -> bool:
     return bool(types & set(PACKET_TYPES)) and not types & sensors
 
 
+def ouster_sdk() -> Any:
+    """The `ouster.sdk` module; a clear SourceError when it is not installed."""
+    try:
+        from ouster import sdk
+    except ImportError:
+        raise SourceError(
+            "Ouster sources need ouster-sdk: pip install --no-deps ouster-sdk==1.0.1 "
+            "(it pins an old rosbags; ./setup.sh installs it)"
+        ) from None
+    return sdk
+
+
 def read_metadata(path: Path | str) -> Any:
     """An ouster-sdk `SensorInfo` from a metadata JSON; a bad file is a one-line SourceError."""
-    from ouster.sdk import core
+    core = ouster_sdk().core
 
     path = Path(path)
     if not path.is_file():
@@ -120,7 +132,8 @@ class OusterSource(Source):
 
     def open(self) -> None:
         """Check the metadata against the packets, then open ouster-sdk's source."""
-        from ouster.sdk import core, open_source
+        sdk = ouster_sdk()
+        core, open_source = sdk.core, sdk.open_source
 
         meta = self.meta
         if self.path.suffix.lower() == ".pcap":

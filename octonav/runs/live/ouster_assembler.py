@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from octonav.runs.live.receiver import Scan
-from octonav.sources.ouster import describe_info, frame_points, read_metadata
+from octonav.sources.ouster import describe_info, frame_points, ouster_sdk, read_metadata
 
 log = logging.getLogger(__name__)
 
@@ -28,9 +28,7 @@ class OusterAssembler:
     """
 
     def __init__(self, meta: Path | str, *, returns: str = "first", gap_s: float = 0.3) -> None:
-        from ouster.sdk import core
-
-        self.core = core
+        self.core = ouster_sdk().core
         self.info = read_metadata(meta)
         self.format = core.PacketFormat(self.info)
         self.size = int(self.format.lidar_packet_size)
