@@ -28,7 +28,7 @@ class OusterAssembler:
     """
 
     def __init__(self, meta: Path | str, *, returns: str = "first", gap_s: float = 0.3) -> None:
-        self.core = ouster_sdk().core
+        self.core = core = ouster_sdk().core
         self.info = read_metadata(meta)
         self.format = core.PacketFormat(self.info)
         self.size = int(self.format.lidar_packet_size)
