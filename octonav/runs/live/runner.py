@@ -15,11 +15,13 @@ from octonav.runs.live.endpoint import Endpoint, bound_port, bound_socket
 from octonav.runs.live.errors import LiveError
 from octonav.runs.live.handoff import LatestSlot
 from octonav.runs.live.motion_commands import command_record, log_command, plan_command
+from octonav.runs.live.ouster_assembler import make_assembler
 from octonav.runs.live.outputs import LiveOutputs
 from octonav.runs.live.receiver import IDLE_FLUSH_S, Receiver, Scan, ScanAssembler
 from octonav.runs.live.signals import stop_on_signals
 from octonav.runs.live.status import ScanRate, StatusLine, percentiles
 from octonav.runs.live.watchdog import Watchdog
+from octonav.runs.safety import STOPPED
 from octonav.sources import Frame
 
 log = logging.getLogger("octonav.runs.live")
@@ -51,6 +53,9 @@ class LiveOptions:
     frame: str = "odom"
     calibration: Path | None = None
     status: bool = True
+    sensor_model: str | None = None  # Velodyne model; None: from the packets' factory bytes
+    ouster_meta: Path | None = None  # set: the stream is an Ouster's, described by this JSON
+    returns: str = "first"  # Ouster: first or both returns
 
 
 @dataclass
@@ -70,6 +75,9 @@ class LiveSummary:
     commands: int = 0
     seconds: float = 0.0
     stopped_by: str = ""
+    perception_stops: int = 0  # plan cycles stopped because perception was not ok
+    error: str | None = None  # why the run failed (live.json says it; the exit code is 2)
+    state: str = "running"
 
     def live_json(self) -> dict[str, Any]:
         """The `live.json` fields."""
@@ -77,8 +85,18 @@ class LiveSummary:
             "scans_processed": self.scans_processed, "scans_skipped": self.scans_skipped,
             "malformed_datagrams": self.malformed_datagrams,
             "watchdog_stops": self.watchdog_stops, "latency_ms": percentiles(self.latencies_ms),
-            "plans": self.plans,
+            "plans": self.plans, "perception_stops": self.perception_stops,
+            "commands": self.commands, "state": self.state, "stopped_by": self.stopped_by or None,
+            "error": self.error,
         }  # fmt: skip
+
+
+def _describe(exc: BaseException) -> str:
+    """An exception in the user's words: its message, its type only when it has none."""
+    text = str(exc)
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted"
+    return text if isinstance(exc, LiveError) and text else f"{type(exc).__name__}: {text}"
 
 
 def build_pipeline(options: LiveOptions) -> Any:
@@ -99,11 +117,17 @@ class LiveRun:
         self, options: LiveOptions, *, pipeline: FrameProcessor | None = None,
         console: Console | None = None,
     ) -> None:  # fmt: skip
-        from octonav.sources.velodyne import decoder_config
+        from octonav.runs.live.ouster_assembler import OusterLive
+        from octonav.sources.velodyne import VelodyneSettings
 
         self.options = options
+        # The model from the packets (or --sensor-model); a bad calibration or Ouster metadata
+        # fails here, before the socket is bound.
+        self.decoder: Any = (
+            OusterLive(options.ouster_meta, options.returns) if options.ouster_meta is not None
+            else VelodyneSettings(model=options.sensor_model, calibration=options.calibration)
+        )  # fmt: skip
         self.pipeline = pipeline if pipeline is not None else build_pipeline(options)
-        self.decoder = decoder_config(calibration=options.calibration)
         self.console = console or Console(stderr=True)
         self.ready = threading.Event()
         self.port: int | None = None
@@ -126,7 +150,7 @@ class LiveRun:
         with bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock:
             self.port = bound_port(sock)
             slot: LatestSlot[Scan] = LatestSlot()
-            assembler = ScanAssembler(self.decoder, gap_s=options.watchdog_s)
+            assembler = make_assembler(self.decoder, gap_s=options.watchdog_s)
             receiving = threading.Event()
             receiver = Receiver(sock, assembler, slot, receiving)
             with (
@@ -136,16 +160,25 @@ class LiveRun:
             ):
                 receiver.start()
                 self.ready.set()
+                failure: BaseException | None = None
                 try:
                     self._loop(slot, receiver, outputs, status, began)
+                except BaseException as exc:  # a stop is sent and every output kept, then re-raised
+                    failure = exc
+                    self._stop_reason = self._stop_reason or f"error: {_describe(exc)}"
                 finally:
                     receiving.set()
                     receiver.join(timeout=2.0)
-                ended = f"run ended ({self._stop_reason})"
-                self._issue(outputs, command_record("stop", source="shutdown", reason=ended))
-                self._finish(slot, assembler, receiver, began)
-                self._refresh_final(status)
-            outputs.write_summary(self.summary.live_json())
+                    source = "shutdown" if failure is None else "error"
+                    ended = f"run ended ({self._stop_reason})"
+                    self._issue(outputs, command_record("stop", source=source, reason=ended))
+                    self._finish(slot, assembler, receiver, began)
+                    if failure is not None:
+                        self.summary.error, self.summary.state = _describe(failure), "failed"
+                    self._refresh_final(status)
+                    outputs.write_summary(self.summary.live_json())
+                if failure is not None:
+                    raise failure
         return self.summary
 
     def _loop(
@@ -177,6 +210,8 @@ class LiveRun:
             self.summary.watchdog_stops = watchdog.stops
             self.summary.malformed_datagrams = receiver.assembler.malformed
             self._refresh(status, slot)
+            self.summary.scans_skipped = slot.skipped
+            outputs.refresh_summary(self.summary.live_json(), time.monotonic())
 
     def _handle(
         self, scan: Scan, slot: LatestSlot[Scan], watchdog: Watchdog, outputs: LiveOutputs
@@ -202,6 +237,12 @@ class LiveRun:
         except PerceptionError as exc:  # one unusable scan: reported and counted, not fatal
             log.warning("scan %d not processed: %s", scan.index, exc)
             slot.count_skipped()
+            if self.state != "stopped":  # fail-safe: never keep walking on a scan not understood
+                self.state = "stopped"
+                self._issue(outputs, command_record(
+                    "stop", source="perception", reason=f"scan {scan.index} not processed: {exc}"
+                ))  # fmt: skip
+            self.pipeline.next_plan = None  # plan on the next good scan
             return
         outputs.obstacles.write(detection_record(frame, result.detection))
         self._obstacles = len(result.obstacles_map)
@@ -209,6 +250,7 @@ class LiveRun:
             line = Pipeline.plan_record(result)
             outputs.plan.write(line)
             self.summary.plans += 1
+            self.summary.perception_stops += line["status"] == STOPPED
             command = plan_command(line)
             self.state = "walking" if command["command"] == "walk" else line["status"]
             self._issue(outputs, command)
@@ -247,6 +289,7 @@ class LiveRun:
         summary.datagrams = receiver.datagrams
         summary.seconds = time.monotonic() - began
         summary.stopped_by = self._stop_reason
+        summary.state = "ended"
 
     def _refresh_final(self, status: StatusLine) -> None:
         summary = self.summary
