@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.optimize import least_squares
 
 from octonav.config import load_sensor
 from perception import Detection, PerceptionConfig, detect, transform_points
@@ -165,13 +166,31 @@ def test_tum_floor_and_chair_legs(shared_data: Path, tmp_path: Path) -> None:
     folder = shared_data / "tum_rgbd_open3d"
     depth = read_depth_image(folder / "TUM_depth.png", depth_scale=5000)
     intrinsics = read_intrinsics(folder / "camera_primesense.json")
-    # Pose unknown upstream: calibrated on the frame (about 1.77 m up, 29° down).
-    config = calibrated(
-        folder / "TUM_depth.png", tmp_path / "tum.yaml", "kinect-v1", "--depth-scale", "5000",
-        "--intrinsics", str(folder / "camera_primesense.json"),
-    )  # fmt: skip
+
+    # Pose unknown upstream. Measured here, not taken from the detector: roll, pitch and height
+    # that put a floor patch picked by eye (bottom left, rows 440-475, columns 240-330, between
+    # the red chair's wheels and the desk leg) at z = 0. The regions scored below are others.
+    def config_of(mount: np.ndarray) -> PerceptionConfig:
+        roll, pitch, height = (float(v) for v in mount)
+        return load_sensor("kinect-v1").with_updates(
+            mount={"xyz": [0, 0, height], "rpy_deg": [roll, pitch, 0]}
+        )
+
+    def patch_z(mount: np.ndarray) -> np.ndarray:
+        base = depth_to_points(depth, intrinsics, extrinsic=config_of(mount).extrinsic)
+        z = base.reshape(480, 640, 3)[440:475, 240:330, 2].ravel()
+        return z[np.isfinite(z)]
+
+    fit = least_squares(patch_z, [0.0, 30.0, 1.5])
+    # The patch is flat to the Kinect's depth noise (sigma ~ 1.5 mm z^2 = 7 mm at its 2.2 m).
+    assert np.sqrt(np.mean(fit.fun**2)) < 0.01
+    config = config_of(fit.x)
     result = detect(depth, config, intrinsics=intrinsics)
-    assert result.status == "ok" and result.ground is not None and result.ground.tilt_deg < 1.0
+    assert result.status == "ok" and result.ground is not None
+    # Issue 13's plausibility: the floor within 5° and 0.15 m of the mount's floor. (Patches
+    # elsewhere in this frame give mounts up to 11° apart: the depth is not calibrated.)
+    assert result.ground.tilt_deg < 5.0
+    assert abs(result.ground.offset / result.ground.normal[2]) < 0.15
     labels = result.labels.reshape(480, 640)
     assert (labels[430:455, 330:420] == 1).mean() > 0.98  # floor between the chairs
     assert (labels[368:378, 436:456] == 2).mean() > 0.85  # the right chair's star base
@@ -193,8 +212,15 @@ def test_vlp16_reference_cloud_shows_no_floor(shared_data: Path, tmp_path: Path)
         result = detect(cloud, config)
         assert result.status == "no_ground" and result.labels.shape == (len(cloud),)
         assert "octonav calibrate" in result.message and result.ground is None
-        # Obstacles all round, measured from the mount's floor, each inside a circle.
-        assert_circles_cover_obstacles(result, transform_points(cloud, config.extrinsic))
+        # Obstacles all round, measured from the mount's floor (z = 0), each inside a circle:
+        # the obstacle band is then a band of base_link z. Nothing outside it is an obstacle;
+        # inside it only points of cells under min_points_per_cell may be left out.
+        base = transform_points(cloud, config.extrinsic)
+        band, z = config.obstacles, base[:, 2]
+        inside = (z >= band.min_height_m) & (z <= band.max_height_m)
+        assert not (result.labels[~inside] == 2).any()
+        assert (result.labels[inside] == 2).mean() > 0.95
+        assert_circles_cover_obstacles(result, base)
     # Nor can a mount be measured on it.
     from typer.testing import CliRunner
 
@@ -204,3 +230,63 @@ def test_vlp16_reference_cloud_shows_no_floor(shared_data: Path, tmp_path: Path)
     refused = CliRunner().invoke(app, ["calibrate", str(path), "--config", "vlp16",
                                        "--out", str(out)])  # fmt: skip
     assert refused.exit_code == 2 and "frame 0" in refused.output and not out.exists()
+
+
+def _kitti_boxes(folder: Path, stem: str) -> list[tuple[str, np.ndarray, float]]:
+    """KITTI label_2 boxes as (kind, band-point mask, range) for that frame's scan, by hand:
+    points into the rectified camera frame (R0_rect Tr_velo_to_cam), into the box's own axes
+    (rotation_y about the camera's y, location at the bottom centre), then inside l x w and
+    between 0.25 m above the bottom (the preset's min_height_m) and min(h, 2.5 m)."""
+    calib = {}
+    for line in (folder / f"calib/{stem}.txt").read_text().splitlines():
+        if ":" in line:
+            key, values = line.split(":", 1)
+            calib[key] = np.array(values.split(), dtype=float)
+    rect = np.eye(4)
+    rect[:3, :3] = calib["R0_rect"].reshape(3, 3)
+    velo_to_cam = np.eye(4)
+    velo_to_cam[:3, :] = calib["Tr_velo_to_cam"].reshape(3, 4)
+    scan = read_kitti_bin(folder / f"velodyne/{stem}.bin")
+    cam = (rect @ velo_to_cam @ np.column_stack([scan[:, :3], np.ones(len(scan))]).T).T
+    boxes = []
+    for line in (folder / f"label_2/{stem}.txt").read_text().splitlines():
+        fields = line.split()
+        if fields[0] == "DontCare":
+            continue
+        h, w, length, x, y, z, rot = map(float, fields[8:15])
+        d = cam[:, :3] - [x, y, z]
+        along = np.cos(rot) * d[:, 0] - np.sin(rot) * d[:, 2]
+        across = np.sin(rot) * d[:, 0] + np.cos(rot) * d[:, 2]
+        up = -d[:, 1]
+        mask = (np.abs(along) <= length / 2) & (np.abs(across) <= w / 2)
+        mask &= (up > 0.25) & (up <= min(h, 2.5))
+        boxes.append((fields[0], mask, float(np.hypot(x, z))))
+    return boxes
+
+
+@pytest.mark.parametrize("stem", ["000000", "000002"])
+def test_kitti_hdl64_preset_on_frames_it_was_not_tuned_on(shared_data: Path, stem: str) -> None:
+    # kitti-hdl64 was tuned on SemanticKITTI seq 00 scans 000000-000001; these KITTI object
+    # frames come from other drives. Truth: the KITTI set-up (Velodyne 1.73 m above the road)
+    # and the label_2 boxes, read here.
+    folder = shared_data / "kitti_object"
+    scan = read_kitti_bin(folder / f"velodyne/{stem}.bin")
+    result = detect(scan, load_sensor("kitti-hdl64"))
+    assert result.status == "ok" and result.ground is not None
+    # Issue 13's plausibility: the road within 5° and 0.15 m of the mount's floor.
+    assert result.ground.tilt_deg < 5.0
+    assert abs(result.ground.offset / result.ground.normal[2]) < 0.15
+    boxes = _kitti_boxes(folder, stem)
+    assert boxes
+    for kind, mask, distance in boxes:
+        xy = scan[mask, :2]
+        inside = np.zeros(len(xy), dtype=bool)
+        for cx, cy, r in result.circles:
+            inside |= np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) <= r + 1e-6
+        assert mask.sum() >= 20 and inside.any(), kind  # every labelled object is touched
+        if distance <= 20.0:
+            # Issue 14's cover target (>= 95 % of obstacle points inside circles), within the
+            # 20 m the pole evaluation uses; beyond it the 0.5 m cells hold single returns.
+            assert (result.labels[mask] == 2).mean() >= 0.95, kind
+            assert inside.mean() >= 0.95, kind
+    assert_circles_cover_obstacles(result, transform_points(scan, result_extrinsic("kitti-hdl64")))
