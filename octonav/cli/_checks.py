@@ -36,6 +36,7 @@ def target_xy(
     """A target `X Y` in metres: both finite and within `MAX_TARGET_M`."""
     if target is None:
         return None
-    x, y = (finite(float(v), option, limit=MAX_TARGET_M) for v in target)
-    assert x is not None and y is not None
+    x, y = (float(v) for v in target)
+    finite(x, option, limit=MAX_TARGET_M)
+    finite(y, option, limit=MAX_TARGET_M)
     return x, y

@@ -8,6 +8,7 @@ from typing import Any
 import typer
 from rich.markup import escape
 
+from octonav.cli._checks import finite
 from octonav.runs.progress import err
 from octonav.sources import SourceError
 
@@ -37,8 +38,10 @@ def source_options(
         read_metadata(meta)
     if returns not in ("first", "both"):
         raise SourceError(f"--returns {returns!r}: expected first or both")
-    if depth_scale is not None and not (depth_scale > 0 and depth_scale < float("inf")):
-        raise SourceError(f"--depth-scale {depth_scale}: must be a finite number > 0")
+    try:
+        finite(depth_scale, "--depth-scale", positive=True)
+    except ValueError as exc:
+        raise SourceError(str(exc)) from None
     if intrinsics is not None and not Path(intrinsics).exists():
         try:
             intrinsics = tuple(float(v) for v in intrinsics.replace(",", " ").split())  # type: ignore[assignment]

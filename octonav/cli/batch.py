@@ -57,7 +57,6 @@ def batch(
         target = target_xy(target)  # type: ignore[assignment]
         for value, option in ((start, "--start"), (end, "--end")):
             finite(value, option)
-        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration, sensor_model, meta, returns)  # fmt: skip
         settings = {"force": force, "plan": {"target": target, "frame": frame, "robot": robot,

@@ -71,7 +71,6 @@ def detect(
         check_target(out)  # a folder or socket named by --out: say so before any work
         for value, option in ((start, "--start"), (end, "--end")):
             finite(value, option)
-        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(
             topic,
             n_frames,

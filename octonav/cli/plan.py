@@ -70,7 +70,6 @@ def plan(
         target = target_xy(target)  # type: ignore[assignment]
         for value, option in ((start, "--start"), (end, "--end")):
             finite(value, option)
-        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration, sensor_model, meta, returns)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
