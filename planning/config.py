@@ -26,7 +26,7 @@ class NavigatorConfig(_Frozen):
     stuck_cycles: int = Field(default=2, ge=1)
     progress_m: float = Field(default=0.10, gt=0.0)
     circling_cycles: int = Field(default=12, ge=2)
-    route_resolution_m: float = Field(default=0.05, gt=0.0)
+    route_resolution_m: float = Field(default=0.1, gt=0.0)
     route_margin_m: float = Field(default=0.10, ge=0.0)
     lookahead_m: float = Field(default=1.5, gt=0.0)
     route_candidates_deg: float = Field(default=15.0, gt=0.0, le=90.0)

@@ -1,16 +1,21 @@
 """Plan cycles until the target: the paper's optimiser, made safe and freed from local minima.
 
 Where the paper's greedy optimiser (§3.2) makes progress, the navigator does exactly what it
-does. Beyond the paper: eq. (4) is a hard constraint (no candidate that breaks d_min is walked;
-none left → `blocked`); when no progress is made for `stuck_cycles` cycles, a route over the
-circle map hands out sub-goals: each cycle walks straight to the farthest route point one cycle
-reaches with d_min kept (the optimiser over the full circle when none is); no progress — along
-the route once routing — over `circling_cycles` → `circling`.
+does. Beyond the paper: eq. (4) is a hard constraint (no candidate that breaks d_min is walked);
+when no progress is made for `stuck_cycles` cycles, or every candidate breaks d_min, a route over
+the circle map of the static obstacles (for the robot's footprint at its fixed heading) hands
+out sub-goals: each cycle walks straight to the farthest route point one cycle reaches with
+d_min kept, which cuts the corners the footprint allows. `blocked` only when no such route
+exists (or the robot or the target stands within d_min), with the reason. Moving obstacles are
+predicted at constant velocity over the cycle and the next one (the robot standing at its end):
+a walk that a mover would come within d_min of is not taken; the navigator then waits,
+sidesteps or backs off (whichever keeps it clear), and such cycles do not count as lack of
+progress. No progress — along the route once routing — over `circling_cycles` → `circling`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,7 +24,7 @@ from planning.angles import heading_to_paper_deg
 from planning.config import PlannerConfig
 from planning.direction import Decision, choose_direction, walking_capability
 from planning.geometry import as_circles, min_clearance, robot_circle_offsets
-from planning.route import plan_route, point_along
+from planning.route import plan_route, point_along, resample
 
 WALKING = "walking"
 REACHED = "reached"
@@ -30,6 +35,20 @@ TERMINAL = (REACHED, BLOCKED, CIRCLING, MAX_CYCLES)
 
 # When no full-length candidate is feasible, shorter cycles are tried before giving up.
 _REACH_SCALES = (1.0, 0.5, 0.25)
+# Slower than this (m/s) an obstacle counts as static: the route goes around it.
+_STATIC_MPS = 0.02
+# Sub-goals are tried every this many metres along the route.
+_SUBGOAL_SPACING_M = 0.1
+# A robot within this distance of its last route keeps the route (m).
+_ON_ROUTE_M = 0.3
+
+
+def split_movers(obstacles: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(static, moving) obstacles of a `(Q, 3)` or `(Q, 5)` array."""
+    if obstacles.shape[1] < 5 or len(obstacles) == 0:
+        return obstacles, obstacles[:0]
+    moving = np.hypot(obstacles[:, 3], obstacles[:, 4]) > _STATIC_MPS
+    return obstacles[~moving], obstacles[moving]
 
 
 @dataclass(frozen=True)
@@ -88,72 +107,78 @@ class Navigator:
             return CyclePlan(self.cycle, REACHED, self.mode, None, self.target, empty, dt)
         if self.cycle >= self.max_cycles:
             return CyclePlan(self.cycle, MAX_CYCLES, self.mode, None, self.target, empty, dt)
-        static = (
-            obstacles[np.hypot(obstacles[:, 3], obstacles[:, 4]) == 0.0]
-            if obstacles.shape[1] >= 5
-            else obstacles
-        )
-        if min_clearance(self.target, yaw, static, self.config) <= self.config.d_min:
+        static, movers = split_movers(obstacles)
+
+        def stop(status: str, reason: str, decision: Decision | None = None) -> CyclePlan:
             return CyclePlan(
-                self.cycle,
-                BLOCKED,
-                self.mode,
-                None,
-                self.target,
-                empty,
-                dt,
-                reason="the robot cannot stand at the target: an obstacle is within d_min of it",
+                self.cycle, status, self.mode, decision, self.target, empty, dt, reason=reason
+            )
+
+        if min_clearance(self.target, yaw, static, self.config) <= self.config.d_min:
+            return stop(
+                BLOCKED, "the robot cannot stand at the target: an obstacle is within d_min of it"
             )
         nav = self.config.navigator
+        decision = None
+        goal = self.target
         if self.mode == "direct":
             self.history.append(distance)
             if nav.enabled and self._no_progress(nav.stuck_cycles):
                 self.mode = "route"
                 self.history = []  # progress is now measured along the route
-        route = None
+            else:
+                decision = self._decide(position, yaw, goal, obstacles, None)
+                if decision.status == BLOCKED and len(movers):
+                    decision = self._decide(position, yaw, goal, static, None)
+                if decision.status == BLOCKED and nav.enabled:
+                    self.mode = "route"  # every candidate breaks d_min: look for a way out
+                    self.history = []
+                    decision = None
         if self.mode == "route":
-            route, reason = self._route(position, yaw, obstacles)
+            route, reason = self._route(position, yaw, static)
             if route is None:
-                return CyclePlan(
-                    self.cycle, BLOCKED, self.mode, None, self.target, empty, dt, reason=reason
-                )
+                if min_clearance(position, yaw, static, self.config) <= self.config.d_min:
+                    reason = f"the robot already stands within d_min of an obstacle; {reason}"
+                return stop(BLOCKED, reason)
             self.history.append(float(np.hypot(*np.diff(route, axis=0).T).sum()))
         if self._no_progress(nav.circling_cycles):
-            return CyclePlan(
-                self.cycle,
-                CIRCLING,
-                self.mode,
-                None,
-                self.target,
-                empty,
-                dt,
-                reason=f"no progress of {nav.progress_m} m in {nav.circling_cycles} cycles",
+            return stop(
+                CIRCLING, f"no progress of {nav.progress_m} m in {nav.circling_cycles} cycles"
             )
-
-        goal = self.target
-        decision = None
-        if route is not None:
-            goal, decision = self._follow(position, yaw, route, obstacles)
-        if decision is None or decision.status == BLOCKED:
-            grid = self._full_circle() if self.mode == "route" else None
-            decision = self._decide(position, yaw, goal, obstacles, grid)
+        if self.mode == "route":
+            goal, decision = self._follow(position, yaw, self.route, static, movers)
+            if decision is None:
+                decision = self._decide(position, yaw, goal, static, self._full_circle())
+        if decision is None:
+            raise RuntimeError("no decision was made")  # unreachable: every branch decides
+        waiting = dodged = False
+        if len(movers) and decision.status == "ok":
+            safe = self._safe_choice(position, yaw, decision, movers)
+            if safe is None:
+                # Nothing walked toward the goal keeps clear of the movers: wait, or sidestep
+                # or back off (whatever keeps the most room), keeping d_min from the rest.
+                decision, waiting = self._evade(position, yaw, goal, static, movers)
+                dodged = True
+            else:
+                dodged = safe.index != decision.index
+                decision = safe
         if decision.status == BLOCKED:
-            return CyclePlan(
-                self.cycle,
+            return stop(
                 BLOCKED,
-                self.mode,
+                "the robot already stands within d_min of an obstacle"
+                if min_clearance(position, yaw, static, self.config) <= self.config.d_min
+                else "every candidate direction comes closer than d_min",
                 decision,
-                goal,
-                empty,
-                dt,
-                reason=(
-                    "the robot already stands within d_min of an obstacle"
-                    if min_clearance(position, yaw, obstacles, self.config) <= self.config.d_min
-                    else "every candidate direction comes closer than d_min"
-                ),
             )
-        steps = self._walk(position, decision, goal)
+        if dodged and self.history:
+            self.history.pop()  # a cycle spent on a mover is not a lack of progress
         self.cycle += 1
+        if waiting:
+            return CyclePlan(
+                self.cycle, WALKING, self.mode, decision, goal, empty, dt,
+                reason="waiting for a moving obstacle to pass", full_steps=self.config.n_t,
+            )  # fmt: skip
+        steps = self._walk(position, decision, goal)
         return CyclePlan(
             self.cycle, WALKING, self.mode, decision, goal, steps, dt, full_steps=self.config.n_t
         )
@@ -190,7 +215,8 @@ class Navigator:
                 )
                 if decision.status == "ok":
                     return decision
-        assert decision is not None
+        if decision is None:
+            raise RuntimeError("no reach scale was tried")
         return decision
 
     def _walk(
@@ -215,22 +241,21 @@ class Navigator:
         return steps
 
     def _route(
-        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64]
+        self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64] | None, str]:
-        """A route to the target keeping d_min (plus a margin where there is room).
+        """A route to the target around the static obstacles, keeping d_min (plus a margin
+        where there is room).
 
-        While the obstacles stay the same and the robot stands on the last route, the rest of
-        that route is reused instead of searching again.
+        While the static obstacles stay the same and the robot stands near the last route,
+        the rest of that route is reused instead of searching again.
         """
         nav = self.config.navigator
-        key = (round(yaw, 9), obstacles.tobytes())
-        if self.route is not None and self._route_key == key:
-            gaps = np.hypot(*(self.route - position).T)
-            nearest = int(np.argmin(gaps))
-            if gaps[nearest] <= 2.0 * nav.route_resolution_m:
-                self.route = np.vstack([position[None, :], self.route[nearest + 1 :]])
-                if len(self.route) >= 2:
-                    return self.route, ""
+        key = (round(yaw, 9), static[:, :3].tobytes())
+        if self.route is not None and self._route_key == key and len(self.route) >= 2:
+            rest = _rest_of_route(self.route, position)
+            if rest is not None:
+                self.route = rest
+                return self.route, ""
         offsets, radii = robot_circle_offsets(self.config, yaw)
         self._route_key = key
         # With the margin where there is room, else d_min; the wide area only at d_min.
@@ -241,7 +266,7 @@ class Navigator:
             self.route = plan_route(
                 position,
                 self.target,
-                obstacles,
+                static[:, :3],
                 offsets,
                 radii,
                 clearance=clearance,
@@ -250,46 +275,192 @@ class Navigator:
             )
             if self.route is not None:
                 return self.route, ""
-        return None, "no route to the target keeps d_min from the obstacles"
+        return None, (
+            "no route to the target keeps d_min from the obstacles"
+            " for the robot's footprint at its heading"
+        )
 
     def _follow(
         self,
         position: NDArray[np.float64],
         yaw: float,
-        route: NDArray[np.float64],
-        obstacles: NDArray[np.float64],
+        route: NDArray[np.float64] | None,
+        static: NDArray[np.float64],
+        movers: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], Decision | None]:
         """The farthest route point one straight plan cycle reaches while keeping d_min.
 
         The cycle walks straight at it (u_T pointed at the sub-goal, its length cut to the
-        sub-goal's distance); eq. (4) is checked over every time-step of that walk.
+        sub-goal's distance); eq. (4) is checked over every time-step of that walk against the
+        static obstacles, and the movers over this cycle and the next. All route points within
+        reach are checked at once.
         """
-        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
-        reach_max = float(max(m for _, m in self.config.walking_capability))
-        ahead = np.nonzero(run <= reach_max * 1.5)[0][::-1]  # farthest first
-        for k in ahead:
-            goal = route[k]
-            delta = goal - position
-            distance = float(np.hypot(*delta))
-            if distance < 1e-6:
-                continue
-            heading = float(np.arctan2(delta[1], delta[0]))
-            reach = float(walking_capability(heading_to_paper_deg(heading, yaw), self.config))
-            if distance > reach:
-                continue
+        if route is None:
+            return self.target, None
+        cfg = self.config
+        points = resample(route, _SUBGOAL_SPACING_M)
+        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
+        reach_max = float(max(m for _, m in cfg.walking_capability))
+        points = points[(run <= reach_max * 1.5) & (run > 0.0)]
+        delta = points - position[None, :]
+        distance = np.hypot(delta[:, 0], delta[:, 1])
+        headings = np.arctan2(delta[:, 1], delta[:, 0])
+        reach = walking_capability(heading_to_paper_deg(headings, yaw), cfg)
+        ok = (distance > 1e-6) & (distance <= reach)
+        points, delta, distance, reach = points[ok], delta[ok], distance[ok], reach[ok]
+        if len(points) == 0:
+            return point_along(route, cfg.navigator.lookahead_m), None
+        steps = np.arange(1, cfg.n_t + 1, dtype=np.float64) / cfg.n_t
+        walks = position[None, None, :] + steps[None, :, None] * delta[:, None, :]  # (K, n_t, 2)
+        near = static[
+            np.hypot(static[:, 0] - position[0], static[:, 1] - position[1]) - static[:, 2]
+            < reach_max * 1.5 + _body(cfg) + cfg.d_max
+        ]
+        clear = _min_gap(walks, None, near, cfg, yaw) > cfg.d_min
+        if len(movers):
+            clear &= self._mover_gap(walks, movers, yaw) > cfg.d_min
+        for k in np.nonzero(clear)[0][::-1]:  # farthest first
             decision = choose_direction(
                 position,
                 yaw,
-                goal,
-                obstacles,
-                self.config,
+                points[k],
+                static,
+                cfg,
                 grid_deg=np.zeros(0),
                 include_goal=True,
-                reach_scale=distance / reach,
+                reach_scale=float(distance[k] / reach[k]),
             )
             if decision.status == "ok":
-                return goal, decision
-        return point_along(route, self.config.navigator.lookahead_m), None
+                return points[k], decision
+        return point_along(route, cfg.navigator.lookahead_m), None
+
+    def _mover_gap(
+        self, walks: NDArray[np.float64], movers: NDArray[np.float64], yaw: float
+    ) -> NDArray[np.float64]:
+        """Smallest eq. (1) distance to the movers of each walk `(K, n_t, 2)`, then standing.
+
+        Movers go on at constant velocity; the robot walks this cycle, then stands at its end
+        for another (what it can count on before it decides again, however it decides).
+        """
+        cfg = self.config
+        dt = cfg.cycle_s / cfg.n_t
+        stand = np.repeat(walks[:, -1:, :], cfg.n_t, axis=1)
+        both = np.concatenate([walks, stand], axis=1)  # (K, 2 n_t, 2)
+        times = dt * np.arange(1, 2 * cfg.n_t + 1, dtype=np.float64)
+        return _min_gap(both, times, movers, cfg, yaw)
+
+    def _safe_choice(
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        decision: Decision,
+        movers: NDArray[np.float64],
+    ) -> Decision | None:
+        """The best-scoring feasible candidate of `decision` that keeps d_min from the movers."""
+        walks = _candidate_walks(position, decision, self.config)
+        gap = self._mover_gap(walks, movers, yaw)
+        usable = decision.feasible & (gap > self.config.d_min)
+        if not usable.any():
+            return None
+        index = int(np.argmin(np.where(usable, decision.scores, np.inf)))
+        return replace(decision, index=index, status="ok")
+
+    def _evade(
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        goal: NDArray[np.float64],
+        static: NDArray[np.float64],
+        movers: NDArray[np.float64],
+    ) -> tuple[Decision, bool]:
+        """Wait, sidestep or back off: whichever keeps the most room from the movers.
+
+        Every direction of the full circle at full and half reach (d_min kept from the static
+        obstacles) and standing still are compared by their smallest distance to the movers
+        over this cycle and the next; the second value is True for standing still.
+        """
+        cfg = self.config
+        best: tuple[float, Decision, bool] | None = None
+        stand = np.repeat(position[None, None, :], cfg.n_t, axis=1)
+        standing_gap = float(self._mover_gap(stand, movers, yaw)[0])
+        for scale in (1.0, 0.5):
+            decision = choose_direction(
+                position, yaw, goal, static, cfg, grid_deg=self._full_circle(), reach_scale=scale
+            )
+            if decision.status != "ok":
+                continue
+            gap = self._mover_gap(_candidate_walks(position, decision, cfg), movers, yaw)
+            gap = np.where(decision.feasible, gap, -np.inf)
+            k = int(np.argmax(gap))
+            if best is None or gap[k] > best[0]:
+                best = (float(gap[k]), replace(decision, index=k), False)
+        if best is None or standing_gap >= min(best[0], cfg.d_max):
+            # Standing is as good as moving (or nothing else keeps d_min): wait.
+            fallback = (
+                best[1]
+                if best is not None
+                else self._decide(position, yaw, goal, static, self._full_circle())
+            )
+            return fallback, True
+        return best[1], False
+
+
+def _rest_of_route(
+    route: NDArray[np.float64], position: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
+    """The route from the robot's projection onto it, or None when the robot has left it."""
+    a, b = route[:-1], route[1:]
+    ab = b - a
+    length2 = np.maximum((ab**2).sum(axis=1), 1e-12)
+    u = np.clip(((position - a) * ab).sum(axis=1) / length2, 0.0, 1.0)
+    foot = a + u[:, None] * ab
+    gap = np.hypot(*(foot - position).T)
+    k = int(np.argmin(gap))
+    if gap[k] > _ON_ROUTE_M:
+        return None
+    return np.vstack([position[None, :], route[k + 1 :]])
+
+
+def _body(config: PlannerConfig) -> float:
+    """The footprint's reach from the robot's centre (m)."""
+    return max(float(np.hypot(c.x, c.y) + c.r) for c in config.robot_circles)
+
+
+def _candidate_walks(
+    position: NDArray[np.float64], decision: Decision, config: PlannerConfig
+) -> NDArray[np.float64]:
+    """Every candidate's time-step positions over one cycle `(K, n_t, 2)`."""
+    steps = np.arange(1, config.n_t + 1, dtype=np.float64) / config.n_t
+    reach = decision.reach_m[:, None] * steps[None, :]
+    return np.stack(
+        [
+            position[0] + reach * np.cos(decision.headings)[:, None],
+            position[1] + reach * np.sin(decision.headings)[:, None],
+        ],
+        axis=-1,
+    )
+
+
+def _min_gap(
+    walks: NDArray[np.float64],
+    times: NDArray[np.float64] | None,
+    obstacles: NDArray[np.float64],
+    config: PlannerConfig,
+    yaw: float,
+) -> NDArray[np.float64]:
+    """Smallest eq. (1) distance of each walk `(K, S, 2)` to the obstacles (moved to `times`)."""
+    if len(obstacles) == 0:
+        return np.full(len(walks), np.inf)
+    offsets, radii = robot_circle_offsets(config, yaw)
+    centres = (walks[..., 0] + 1j * walks[..., 1])[:, :, None] + offsets[None, None, :]
+    obs = obstacles[:, 0] + 1j * obstacles[:, 1]
+    if times is not None:
+        obs = obs[None, :] + (obstacles[:, 3] + 1j * obstacles[:, 4])[None, :] * times[:, None]
+        diff = centres[:, :, :, None] - obs[None, :, None, :]
+    else:
+        diff = centres[:, :, :, None] - obs[None, None, None, :]
+    d = np.abs(diff) - radii[None, None, :, None] - obstacles[None, None, None, :, 2]
+    return d.min(axis=(1, 2, 3))
 
 
 __all__ = [

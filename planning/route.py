@@ -2,17 +2,23 @@
 
 The robot keeps its heading, so its footprint (the envelope circles) is a fixed shape: a grid
 cell is free when every robot circle, placed there, keeps `clearance` from every obstacle.
-Shortest 8-connected path by Dijkstra (scipy's csgraph).
+Shortest 8-connected path by Dijkstra (scipy's csgraph), coarse to fine: a coarse grid first;
+where it finds nothing, the same grid with every cell counted free that any point of it could
+be — if even that has no path, none exists and the fine grid is never searched. The grid path
+is then pulled straight (string pulling) wherever the free cells allow, so the route cuts the
+corners the footprint allows.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import coo_matrix
+from scipy.ndimage import maximum_filter
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-_NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
+_STEP_COST = np.hypot(_NEIGHBOURS[:, 0], _NEIGHBOURS[:, 1])
 
 
 def free_space(
@@ -26,27 +32,29 @@ def free_space(
     """`(ny, nx)` mask of robot positions keeping `clearance` (eq. 1) from all obstacles.
 
     `xs`, `ys` are evenly spaced cell centres. Each robot circle and obstacle blocks a disc of
-    positions; only the cells of the disc's bounding window are visited.
+    positions; all discs are rasterised at once, each over a window of the largest disc's size.
     """
     free = np.ones((len(ys), len(xs)), dtype=bool)
-    if len(xs) == 0 or len(ys) == 0:
+    if len(xs) == 0 or len(ys) == 0 or len(obstacles) == 0:
         return free
     step_x = float(xs[1] - xs[0]) if len(xs) > 1 else 1.0
     step_y = float(ys[1] - ys[0]) if len(ys) > 1 else 1.0
-    for offset, radius in zip(offsets, radii, strict=True):
-        # The robot at p puts this circle at p + offset: it is blocked within `reach` of o - offset.
-        centres = obstacles[:, 0] - offset.real, obstacles[:, 1] - offset.imag
-        reach = obstacles[:, 2] + radius + clearance
-        for cx, cy, rc in zip(*centres, reach, strict=True):
-            i0 = max(0, int(np.floor((cx - rc - xs[0]) / step_x)))
-            i1 = min(len(xs), int(np.ceil((cx + rc - xs[0]) / step_x)) + 1)
-            j0 = max(0, int(np.floor((cy - rc - ys[0]) / step_y)))
-            j1 = min(len(ys), int(np.ceil((cy + rc - ys[0]) / step_y)) + 1)
-            if i0 >= i1 or j0 >= j1:
-                continue
-            dx = xs[i0:i1] - cx
-            dy = ys[j0:j1] - cy
-            free[j0:j1, i0:i1] &= dy[:, None] ** 2 + dx[None, :] ** 2 > rc * rc
+    # The robot at p puts circle k at p + offset_k: it is blocked within `reach` of o - offset_k.
+    cx = (obstacles[None, :, 0] - offsets.real[:, None]).ravel()
+    cy = (obstacles[None, :, 1] - offsets.imag[:, None]).ravel()
+    reach = (obstacles[None, :, 2] + radii[:, None] + clearance).ravel()
+    i0 = np.floor((cx - reach - xs[0]) / step_x).astype(np.int64)
+    j0 = np.floor((cy - reach - ys[0]) / step_y).astype(np.int64)
+    wx = int(np.ceil(2.0 * reach.max() / step_x)) + 2
+    wy = int(np.ceil(2.0 * reach.max() / step_y)) + 2
+    ii = i0[:, None] + np.arange(wx)[None, :]  # (D, wx) column of every window cell
+    jj = j0[:, None] + np.arange(wy)[None, :]  # (D, wy)
+    dx2 = (xs[0] + ii * step_x - cx[:, None]) ** 2
+    dy2 = (ys[0] + jj * step_y - cy[:, None]) ** 2
+    blocked = dy2[:, :, None] + dx2[:, None, :] <= (reach * reach)[:, None, None]
+    blocked &= ((ii >= 0) & (ii < len(xs)))[:, None, :] & ((jj >= 0) & (jj < len(ys)))[:, :, None]
+    d, j, i = np.nonzero(blocked)
+    free[jj[d, j], ii[d, i]] = False
     return free
 
 
@@ -55,30 +63,66 @@ def shortest_grid_path(
 ) -> list[tuple[int, int]] | None:
     """8-connected shortest path between two free cells (row, col), or None."""
     ny, nx = free.shape
-    index = np.arange(ny * nx).reshape(ny, nx)
-    rows, cols, weights = [], [], []
-    for dr, dc in _NEIGHBOURS:
-        src = free[max(0, -dr) : ny - max(0, dr), max(0, -dc) : nx - max(0, dc)]
-        dst = free[max(0, dr) : ny + min(0, dr) or None, max(0, dc) : nx + min(0, dc) or None]
-        both = src & dst
-        a = index[max(0, -dr) : ny - max(0, dr), max(0, -dc) : nx - max(0, dc)][both]
-        b = index[max(0, dr) : ny + min(0, dr) or None, max(0, dc) : nx + min(0, dc) or None][both]
-        rows.append(a)
-        cols.append(b)
-        weights.append(np.full(len(a), np.hypot(dr, dc)))
-    graph = coo_matrix(
-        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
-        shape=(ny * nx, ny * nx),
-    ).tocsr()
-    source = index[start]
-    dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
-    target = index[goal]
-    if not np.isfinite(dist[target]):
+    nodes = np.flatnonzero(free)  # the graph has only the free cells: a band costs its size
+    k = len(nodes)
+    number = np.full(ny * nx, -1, dtype=np.int32)
+    number[nodes] = np.arange(k, dtype=np.int32)
+    rows, cols = np.divmod(nodes, nx)
+    nr = rows[:, None] + _NEIGHBOURS[None, :, 0]
+    nc = cols[:, None] + _NEIGHBOURS[None, :, 1]
+    inside = (nr >= 0) & (nr < ny) & (nc >= 0) & (nc < nx)
+    other = number[np.where(inside, nr * nx + nc, 0)]
+    ok = inside & (other >= 0)
+    # Every node has eight edge slots; a slot without a free neighbour is a self-loop, so the
+    # sparse graph is built without sorting or deduplication.
+    self_ = np.arange(k, dtype=np.int32)[:, None]
+    indices = np.where(ok, other, self_).ravel()
+    weights = np.broadcast_to(_STEP_COST, (k, 8)).ravel()
+    indptr = np.arange(0, 8 * k + 1, 8, dtype=np.int32)
+    graph = csr_matrix((weights, indices, indptr), shape=(k, k))
+    source = int(number[start[0] * nx + start[1]])
+    end = int(number[goal[0] * nx + goal[1]])
+    if source < 0 or end < 0:
         return None
-    path = [int(target)]
+    dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
+    if not np.isfinite(dist[end]):
+        return None
+    path = [end]
     while path[-1] != source:
         path.append(int(pred[path[-1]]))
-    return [divmod(i, nx) for i in reversed(path)]
+    return [divmod(int(nodes[i]), nx) for i in reversed(path)]
+
+
+def pull_straight(cells: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """String pulling: from each kept cell, straight to the farthest later cell in free sight.
+
+    A straight line is in sight when every cell it passes (sampled at a third of a cell) is
+    free. `cells` is `(N, 2)` row, col, a chain of neighbours; the result keeps its ends.
+    """
+    if len(cells) <= 2:
+        return cells
+    # Only the grid path's turns (and its ends) can be corners of the pulled path.
+    step = np.diff(cells, axis=0)
+    turns = np.nonzero(np.any(step[1:] != step[:-1], axis=1))[0] + 1
+    cells = cells[np.concatenate([[0], turns, [len(cells) - 1]])]
+    out = [0]
+    i = 0
+    while i < len(cells) - 1:
+        later = np.arange(i + 1, len(cells))
+        a = cells[i].astype(np.float64)
+        span = cells[later] - a
+        n_samples = int(np.ceil(3.0 * np.abs(span).max())) + 1
+        u = np.linspace(0.0, 1.0, n_samples)
+        r = np.rint(a[0] + u[None, :] * span[:, None, 0]).astype(np.int64)
+        c = np.rint(a[1] + u[None, :] * span[:, None, 1]).astype(np.int64)
+        seen = free[r, c].all(axis=1)
+        seen[0] = True  # the next cell is always reachable along the grid path
+        # The farthest cell of the first unbroken run of sight (the grid path's own order).
+        blocked = np.nonzero(~seen)[0]
+        j = int(later[blocked[0] - 1]) if len(blocked) else int(later[-1])
+        out.append(j)
+        i = j
+    return cells[out]
 
 
 def plan_route(
@@ -90,35 +134,36 @@ def plan_route(
     *,
     clearance: float,
     resolution: float,
-    margin: float = 2.5,
+    margin: float = 2.0,
     max_cells: int = 400,
     widen: bool = True,
+    coarse: float = 0.2,
 ) -> NDArray[np.float64] | None:
     """Route from `start` to `goal` (map metres) as an `(N, 2)` polyline, or None if none exists.
 
-    First searched in the box around start and goal, widened by `margin` (or half their
-    distance, if more) on every side; if no route lies in it and `widen`, in the box around
-    every obstacle too. Only obstacles reaching into the area count, and the grid is coarsened so
-    that an area never has more than `max_cells` cells along a side (a 30 m LiDAR view must
-    not cost seconds).
+    First searched in the box around start and goal, widened by `margin` on every side; if no
+    route lies in it and `widen`, in the box around every obstacle too. Each box is searched on
+    a `coarse` grid, then (only where a route may exist that the coarse grid missed) on the
+    `resolution` grid. Only obstacles reaching into
+    the area count, and no grid has more than `max_cells` cells along a side.
     """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
-    spread = max(margin, 0.5 * float(np.hypot(*(goal[:2] - start[:2]))))
-    lo = np.minimum(start[:2], goal[:2]) - spread - body
-    hi = np.maximum(start[:2], goal[:2]) + spread + body
-    route = _route_in_area(
-        start, goal, obstacles, offsets, radii, clearance, resolution, max_cells, lo, hi
-    )
-    if route is None and widen and len(obstacles):
+    lo = np.minimum(start[:2], goal[:2]) - margin - body
+    hi = np.maximum(start[:2], goal[:2]) + margin + body
+    areas = [(lo, hi)]
+    if widen and len(obstacles):
         wide_lo = np.minimum(lo, obstacles[:, :2].min(axis=0) - margin - body)
         wide_hi = np.maximum(hi, obstacles[:, :2].max(axis=0) + margin + body)
         if np.any(wide_lo < lo) or np.any(wide_hi > hi):
-            # A detour this wide only needs a coarse grid: half the cells along a side.
-            route = _route_in_area(
-                start, goal, obstacles, offsets, radii, clearance, resolution, max_cells // 2,
-                wide_lo, wide_hi,
-            )  # fmt: skip
-    return route
+            areas.append((wide_lo, wide_hi))
+    for a_lo, a_hi in areas:
+        route = _route_in_area(
+            start, goal, obstacles, offsets, radii, clearance, max(coarse, resolution),
+            resolution, max_cells, a_lo, a_hi,
+        )  # fmt: skip
+        if route is not None:
+            return route
+    return None
 
 
 def _route_in_area(
@@ -128,42 +173,90 @@ def _route_in_area(
     offsets: NDArray[np.complex128],
     radii: NDArray[np.float64],
     clearance: float,
-    resolution: float,
+    coarse: float,
+    fine: float,
     max_cells: int,
     lo: NDArray[np.float64],
     hi: NDArray[np.float64],
 ) -> NDArray[np.float64] | None:
     """The shortest grid route inside the box lo..hi (its edge counts as blocked)."""
     body = float(np.max(np.abs(offsets)) + np.max(radii))
-    resolution = max(resolution, float((hi - lo).max()) / max_cells)
+    floor = float((hi - lo).max()) / max_cells
+    coarse, fine = max(coarse, floor), max(fine, floor)
     if len(obstacles):
-        reach = obstacles[:, 2] + body + clearance
+        reach = obstacles[:, 2] + body + clearance + coarse
         inside = np.all(
             (obstacles[:, :2] > lo - reach[:, None]) & (obstacles[:, :2] < hi + reach[:, None]),
             axis=1,
         )
         obstacles = obstacles[inside]
+    route, _ = _grid_route(start, goal, obstacles, offsets, radii, clearance, coarse, lo, hi)
+    if route is not None or fine >= coarse:
+        return route
+    # Optimistic: a cell counts free if any point within half a diagonal of its centre may be.
+    # No path even then means no path at all, at any resolution: the fine grid is not needed.
+    loose = clearance - coarse / np.sqrt(2.0)
+    hint, cells = _grid_route(start, goal, obstacles, offsets, radii, loose, coarse, lo, hi)
+    if hint is None:
+        return None
+    # The fine search first keeps to a band around the optimistic path (the narrow passage
+    # it found), then, if that band holds no route, takes the whole box.
+    route, _ = _grid_route(
+        start, goal, obstacles, offsets, radii, clearance, fine, lo, hi, band=(cells, coarse)
+    )
+    if route is None:
+        route, _ = _grid_route(start, goal, obstacles, offsets, radii, clearance, fine, lo, hi)
+    return route
+
+
+_BAND_M = 0.6  # half-width of the fine search's band around the optimistic coarse path
+
+
+def _grid_route(
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    offsets: NDArray[np.complex128],
+    radii: NDArray[np.float64],
+    clearance: float,
+    resolution: float,
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    band: tuple[NDArray[np.int64], float] | None = None,
+) -> tuple[NDArray[np.float64] | None, NDArray[np.int64]]:
+    """Dijkstra on one grid over lo..hi, pulled straight, and the raw grid cells it went by.
+
+    `band`: another grid's path cells and spacing (same origin); only cells within `_BAND_M`
+    of them are searched.
+    """
     xs = np.arange(lo[0], hi[0] + resolution, resolution)
     ys = np.arange(lo[1], hi[1] + resolution, resolution)
-    free = (
-        free_space(xs, ys, obstacles, offsets, radii, clearance)
-        if len(obstacles)
-        else np.ones((len(ys), len(xs)), bool)
-    )
+    free = free_space(xs, ys, obstacles, offsets, radii, clearance)
+    free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False  # the box edge is a wall
+    if band is not None:
+        path, spacing = band
+        near = np.zeros_like(free)
+        r = np.clip(np.rint(path[:, 0] * spacing / resolution).astype(np.int64), 0, len(ys) - 1)
+        c = np.clip(np.rint(path[:, 1] * spacing / resolution).astype(np.int64), 0, len(xs) - 1)
+        near[r, c] = True
+        free &= maximum_filter(near, size=2 * int(np.ceil(_BAND_M / resolution)) + 1)
 
     def cell(p: NDArray[np.float64]) -> tuple[int, int]:
-        return int(round((p[1] - lo[1]) / resolution)), int(round((p[0] - lo[0]) / resolution))
+        r = int(np.clip(round((p[1] - lo[1]) / resolution), 0, len(ys) - 1))
+        return r, int(np.clip(round((p[0] - lo[0]) / resolution), 0, len(xs) - 1))
 
     s, g = cell(start), cell(goal)
     # The robot stands where it stands, and the goal is asked for: both count as free.
     free[s] = True
     free[g] = True
-    cells = shortest_grid_path(free, s, g)
-    if cells is None:
-        return None
-    route = np.array([[xs[c], ys[r]] for r, c in cells])
+    found = shortest_grid_path(free, s, g)
+    if found is None:
+        return None, np.zeros((0, 2), dtype=np.int64)
+    cells = np.array(found, dtype=np.int64)
+    kept = pull_straight(cells, free)
+    route = np.column_stack([xs[kept[:, 1]], ys[kept[:, 0]]])
     route[0], route[-1] = start[:2], goal[:2]
-    return route
+    return route, cells
 
 
 def point_along(route: NDArray[np.float64], distance: float) -> NDArray[np.float64]:
@@ -173,3 +266,11 @@ def point_along(route: NDArray[np.float64], distance: float) -> NDArray[np.float
     if distance >= run[-1]:
         return route[-1].copy()
     return np.array([np.interp(distance, run, route[:, 0]), np.interp(distance, run, route[:, 1])])
+
+
+def resample(route: NDArray[np.float64], spacing: float) -> NDArray[np.float64]:
+    """Points every `spacing` metres along a polyline, its vertices and its end included."""
+    seg = np.hypot(*np.diff(route, axis=0).T)
+    run = np.concatenate([[0.0], np.cumsum(seg)])
+    at = np.union1d(np.arange(0.0, run[-1], spacing), run)
+    return np.column_stack([np.interp(at, run, route[:, 0]), np.interp(at, run, route[:, 1])])

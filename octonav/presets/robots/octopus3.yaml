@@ -31,7 +31,7 @@ planner:
     stuck_cycles: 2      # cycles without progress before the route hands out sub-goals
     progress_m: 0.10     # progress that counts
     circling_cycles: 12  # cycles without progress before giving up with `circling`
-    route_resolution_m: 0.05
+    route_resolution_m: 0.10 # the fine grid (a coarse 0.2 m one is searched first)
     route_margin_m: 0.10 # clearance kept by the route beyond d_min
     lookahead_m: 1.5     # how far along the route the sub-goal is placed
     route_candidates_deg: 15   # candidate spacing over the full circle when routing
