@@ -194,7 +194,10 @@ def planner(
     seed: int = typer.Option(0, "--seed", help="Seed of the random worlds."),
     planners: str = typer.Option("paper,vfh+,apf,ftg", "--planners", help="Comma-separated."),
     kinds: str = typer.Option(
-        "sparse,medium,dense,corridor,dead_end", "--kinds", help="Random world kinds, cycled."
+        "random",
+        "--kinds",
+        help="World kinds, cycled: sparse, medium, dense, corridor, dead_end, door, trap, slalom,"
+        " clutter, movers, or the groups random (the first five), hard (the last five), all.",
     ),
     robot: str = typer.Option("octopus3", "--robot", help="Robot config name or YAML path."),
     json_out: Path | None = JSON,
@@ -204,7 +207,7 @@ def planner(
     from octonav.config import ConfigError, load_robot
     from octonav.evaluation.planner_runs import PLANNERS, evaluate_planners
     from octonav.runs.progress import progress
-    from octonav.sim.planner_worlds import make_worlds
+    from octonav.sim.random_worlds import make_worlds
     from octonav.sim.scenario import load_scenario
 
     names = [p.strip() for p in planners.split(",") if p.strip()]
@@ -227,13 +230,16 @@ def planner(
     with progress(len(worlds), "worlds") as advance:
         report, runs = evaluate_planners(worlds, robot_cfg, planners=names, progress=advance)
     table = Table(title=f"octonav eval planner — {len(worlds)} worlds")
-    for col in ("planner", "success", "collision", "time-out", "blocked", "path (m)",
-                "min clearance (m)", "decision (ms)", "BARN"):  # fmt: skip
+    for col in ("planner", "success", "collision", "d_min viol.", "time-out", "blocked",
+                "path (m)", "÷ shortest", "min clearance (m)", "decision (ms)", "max (ms)",
+                "BARN"):  # fmt: skip
         table.add_column(col, justify="right")
     for name, f in report["planners"].items():
         table.add_row(name, _fmt(f["success_rate"]), _fmt(f["collision_rate"]),
-                      _fmt(f["timeout_rate"]), _fmt(f["blocked_rate"]), _fmt(f["path_length_m"], 2),
-                      _fmt(f["min_clearance_m"]), _fmt(f["decision_ms"]),
+                      _fmt(f["dmin_violation_rate"]), _fmt(f["timeout_rate"]),
+                      _fmt(f["blocked_rate"]), _fmt(f["path_length_m"], 2),
+                      _fmt(f["shortest_ratio_median"]), _fmt(f["min_clearance_m"]),
+                      _fmt(f["decision_ms"]), _fmt(f["decision_max_ms"]),
                       _fmt(f["barn_score"]))  # fmt: skip
     console.print(table)
     if len(report["by_kind"]) > 1:

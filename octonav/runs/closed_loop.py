@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 
 from octonav.config import RobotConfig
 from octonav.sim.scenario import Scenario
-from planning import TERMINAL, CyclePlan, Navigator, min_clearance
+from planning import TERMINAL, CyclePlan, Navigator
+from planning.geometry import robot_circle_offsets
 
 
 class Stepper(Protocol):
@@ -91,10 +92,16 @@ def truth_clearance(
     robot: RobotConfig,
 ) -> float:
     """Smallest eq. (1) distance between the robot and the true obstacles over the given samples."""
-    best = float("inf")
-    for p, t in zip(positions, times, strict=True):
-        best = min(best, min_clearance(p, yaw, scenario.circles_at(float(t)), robot.planner))
-    return best
+    if len(positions) == 0 or not scenario.obstacles:
+        return float("inf")
+    # Obstacles move at constant velocity: their circles at every sample time in one array.
+    c = scenario.circles_at(0.0)
+    t = np.asarray(times, dtype=np.float64)[:, None]
+    obs = (c[:, 0] + c[:, 3] * t) + 1j * (c[:, 1] + c[:, 4] * t)  # (S, M)
+    offsets, radii = robot_circle_offsets(robot.planner, yaw)
+    centres = (positions[:, 0] + 1j * positions[:, 1])[:, None] + offsets[None, :]  # (S, P)
+    d = np.abs(centres[:, :, None] - obs[:, None, :]) - radii[None, :, None] - c[None, None, :, 2]
+    return float(d.min())
 
 
 def run_closed_loop(
