@@ -39,6 +39,8 @@ _REACH_SCALES = (1.0, 0.5, 0.25)
 _STATIC_MPS = 0.02
 # Sub-goals are tried every this many metres along the route.
 _SUBGOAL_SPACING_M = 0.1
+# The route's coarse grid (m); the fine one is `route_resolution_m`.
+_COARSE_M = 0.2
 # A robot within this distance of its last route keeps the route (m).
 _ON_ROUTE_M = 0.3
 
@@ -258,23 +260,20 @@ class Navigator:
                 return self.route, ""
         offsets, radii = robot_circle_offsets(self.config, yaw)
         self._route_key = key
-        # With the margin where there is room, else d_min; the wide area only at d_min.
-        for clearance, widen in (
-            (self.config.d_min + nav.route_margin_m, False),
-            (self.config.d_min, True),
-        ):
-            self.route = plan_route(
-                position,
-                self.target,
-                static[:, :3],
-                offsets,
-                radii,
-                clearance=clearance,
-                resolution=nav.route_resolution_m,
-                widen=widen,
-            )
-            if self.route is not None:
-                return self.route, ""
+        # d_min kept; the margin beyond it kept where that costs little.
+        self.route = plan_route(
+            position,
+            self.target,
+            static[:, :3],
+            offsets,
+            radii,
+            clearance=self.config.d_min,
+            resolution=nav.route_resolution_m,
+            coarse=_COARSE_M,
+            prefer=nav.route_margin_m,
+        )
+        if self.route is not None:
+            return self.route, ""
         return None, (
             "no route to the target keeps d_min from the obstacles"
             " for the robot's footprint at its heading"

@@ -34,34 +34,55 @@ def free_space(
     `xs`, `ys` are evenly spaced cell centres. Each robot circle and obstacle blocks a disc of
     positions; all discs are rasterised at once, each over a window of the largest disc's size.
     """
-    free = np.ones((len(ys), len(xs)), dtype=bool)
+    return free_spaces(xs, ys, obstacles, offsets, radii, (clearance,))[0]
+
+
+def free_spaces(
+    xs: NDArray[np.float64],
+    ys: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    offsets: NDArray[np.complex128],
+    radii: NDArray[np.float64],
+    clearances: tuple[float, ...],
+) -> list[NDArray[np.bool_]]:
+    """`free_space` for several clearances from one pass over the discs."""
+    masks = [np.ones((len(ys), len(xs)), dtype=bool) for _ in clearances]
     if len(xs) == 0 or len(ys) == 0 or len(obstacles) == 0:
-        return free
+        return masks
     step_x = float(xs[1] - xs[0]) if len(xs) > 1 else 1.0
     step_y = float(ys[1] - ys[0]) if len(ys) > 1 else 1.0
     # The robot at p puts circle k at p + offset_k: it is blocked within `reach` of o - offset_k.
     cx = (obstacles[None, :, 0] - offsets.real[:, None]).ravel()
     cy = (obstacles[None, :, 1] - offsets.imag[:, None]).ravel()
-    reach = (obstacles[None, :, 2] + radii[:, None] + clearance).ravel()
-    i0 = np.floor((cx - reach - xs[0]) / step_x).astype(np.int64)
-    j0 = np.floor((cy - reach - ys[0]) / step_y).astype(np.int64)
-    wx = int(np.ceil(2.0 * reach.max() / step_x)) + 2
-    wy = int(np.ceil(2.0 * reach.max() / step_y)) + 2
+    base = (obstacles[None, :, 2] + radii[:, None]).ravel()
+    widest = base + max(clearances)
+    i0 = np.floor((cx - widest - xs[0]) / step_x).astype(np.int64)
+    j0 = np.floor((cy - widest - ys[0]) / step_y).astype(np.int64)
+    wx = int(np.ceil(2.0 * widest.max() / step_x)) + 2
+    wy = int(np.ceil(2.0 * widest.max() / step_y)) + 2
     ii = i0[:, None] + np.arange(wx)[None, :]  # (D, wx) column of every window cell
     jj = j0[:, None] + np.arange(wy)[None, :]  # (D, wy)
-    dx2 = (xs[0] + ii * step_x - cx[:, None]) ** 2
-    dy2 = (ys[0] + jj * step_y - cy[:, None]) ** 2
-    blocked = dy2[:, :, None] + dx2[:, None, :] <= (reach * reach)[:, None, None]
-    blocked &= ((ii >= 0) & (ii < len(xs)))[:, None, :] & ((jj >= 0) & (jj < len(ys)))[:, :, None]
-    d, j, i = np.nonzero(blocked)
-    free[jj[d, j], ii[d, i]] = False
-    return free
+    d2 = (ys[0] + jj * step_y - cy[:, None])[:, :, None] ** 2 + (xs[0] + ii * step_x - cx[:, None])[
+        :, None, :
+    ] ** 2
+    inside = ((ii >= 0) & (ii < len(xs)))[:, None, :] & ((jj >= 0) & (jj < len(ys)))[:, :, None]
+    for mask, clearance in zip(masks, clearances, strict=True):
+        reach = base + clearance
+        d, j, i = np.nonzero((d2 <= (reach * reach)[:, None, None]) & inside)
+        mask[jj[d, j], ii[d, i]] = False
+    return masks
 
 
 def shortest_grid_path(
-    free: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int]
+    free: NDArray[np.bool_],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    roomy: NDArray[np.bool_] | None = None,
 ) -> list[tuple[int, int]] | None:
-    """8-connected shortest path between two free cells (row, col), or None."""
+    """8-connected shortest path between two free cells (row, col), or None.
+
+    With `roomy`, a step touching a cell that is not roomy costs `_CROWDED_COST` times more.
+    """
     ny, nx = free.shape
     nodes = np.flatnonzero(free)  # the graph has only the free cells: a band costs its size
     k = len(nodes)
@@ -77,7 +98,12 @@ def shortest_grid_path(
     # sparse graph is built without sorting or deduplication.
     self_ = np.arange(k, dtype=np.int32)[:, None]
     indices = np.where(ok, other, self_).ravel()
-    weights = np.broadcast_to(_STEP_COST, (k, 8)).ravel()
+    weights = np.broadcast_to(_STEP_COST, (k, 8))
+    if roomy is not None:
+        crowded = ~roomy.ravel()[nodes]
+        weights = weights * np.where(crowded[:, None] | crowded[np.maximum(other, 0)],
+                                     _CROWDED_COST, 1.0)  # fmt: skip
+    weights = weights.ravel()
     indptr = np.arange(0, 8 * k + 1, 8, dtype=np.int32)
     graph = csr_matrix((weights, indices, indptr), shape=(k, k))
     source = int(number[start[0] * nx + start[1]])
@@ -105,23 +131,21 @@ def pull_straight(cells: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[
     step = np.diff(cells, axis=0)
     turns = np.nonzero(np.any(step[1:] != step[:-1], axis=1))[0] + 1
     cells = cells[np.concatenate([[0], turns, [len(cells) - 1]])]
+    n = len(cells)
+    # Sight between every pair of corners at once: (n, n) samples along each line.
+    span = cells[None, :, :] - cells[:, None, :]
+    u = np.linspace(0.0, 1.0, int(np.ceil(3.0 * np.abs(span).max())) + 1)
+    r = np.rint(cells[:, None, None, 0] + u * span[:, :, None, 0]).astype(np.int64)
+    c = np.rint(cells[:, None, None, 1] + u * span[:, :, None, 1]).astype(np.int64)
+    sight: NDArray[np.bool_] = np.asarray(free[r, c].all(axis=2))
+    sight[np.arange(n - 1), np.arange(1, n)] = True  # neighbours along the grid path
     out = [0]
     i = 0
-    while i < len(cells) - 1:
-        later = np.arange(i + 1, len(cells))
-        a = cells[i].astype(np.float64)
-        span = cells[later] - a
-        n_samples = int(np.ceil(3.0 * np.abs(span).max())) + 1
-        u = np.linspace(0.0, 1.0, n_samples)
-        r = np.rint(a[0] + u[None, :] * span[:, None, 0]).astype(np.int64)
-        c = np.rint(a[1] + u[None, :] * span[:, None, 1]).astype(np.int64)
-        seen = free[r, c].all(axis=1)
-        seen[0] = True  # the next cell is always reachable along the grid path
-        # The farthest cell of the first unbroken run of sight (the grid path's own order).
-        blocked = np.nonzero(~seen)[0]
-        j = int(later[blocked[0] - 1]) if len(blocked) else int(later[-1])
-        out.append(j)
-        i = j
+    while i < n - 1:
+        # The farthest corner of the first unbroken run of sight (the grid path's own order).
+        blocked = np.nonzero(~sight[i, i + 1 :])[0]
+        i = i + (int(blocked[0]) if len(blocked) else n - 1 - i)
+        out.append(i)
     return cells[out]
 
 
@@ -138,14 +162,19 @@ def plan_route(
     max_cells: int = 400,
     widen: bool = True,
     coarse: float = 0.2,
+    prefer: float = 0.0,
 ) -> NDArray[np.float64] | None:
     """Route from `start` to `goal` (map metres) as an `(N, 2)` polyline, or None if none exists.
 
+    The route keeps `clearance`; cells with less than `clearance + prefer` cost more (a step
+    there counts `_CROWDED_COST` times), so it keeps the extra room wherever a detour is short.
+
     First searched in the box around start and goal, widened by `margin` on every side; if no
-    route lies in it and `widen`, in the box around every obstacle too. Each box is searched on
+    route lies in it and `widen`, in the box around every obstacle too (at once, when that is
+    hardly larger). Each box is searched on
     a `coarse` grid, then (only where a route may exist that the coarse grid missed) on the
-    `resolution` grid. Only obstacles reaching into
-    the area count, and no grid has more than `max_cells` cells along a side.
+    `resolution` grid. Only obstacles reaching into the area count, and no grid has more than
+    `max_cells` cells along a side.
     """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
     lo = np.minimum(start[:2], goal[:2]) - margin - body
@@ -154,12 +183,14 @@ def plan_route(
     if widen and len(obstacles):
         wide_lo = np.minimum(lo, obstacles[:, :2].min(axis=0) - margin - body)
         wide_hi = np.maximum(hi, obstacles[:, :2].max(axis=0) + margin + body)
-        if np.any(wide_lo < lo) or np.any(wide_hi > hi):
+        if np.prod(wide_hi - wide_lo) <= _WIDE_ONLY * np.prod(hi - lo):
+            areas = [(wide_lo, wide_hi)]  # hardly larger: one search instead of two
+        elif np.any(wide_lo < lo) or np.any(wide_hi > hi):
             areas.append((wide_lo, wide_hi))
-    for a_lo, a_hi in areas:
+    for n, (a_lo, a_hi) in enumerate(areas):
         route = _route_in_area(
             start, goal, obstacles, offsets, radii, clearance, max(coarse, resolution),
-            resolution, max_cells, a_lo, a_hi,
+            resolution, max_cells, a_lo, a_hi, thorough=n == len(areas) - 1, prefer=prefer,
         )  # fmt: skip
         if route is not None:
             return route
@@ -178,8 +209,15 @@ def _route_in_area(
     max_cells: int,
     lo: NDArray[np.float64],
     hi: NDArray[np.float64],
+    *,
+    thorough: bool = True,
+    prefer: float = 0.0,
 ) -> NDArray[np.float64] | None:
-    """The shortest grid route inside the box lo..hi (its edge counts as blocked)."""
+    """The shortest grid route inside the box lo..hi (its edge counts as blocked).
+
+    Not `thorough`: when the band around the optimistic path holds no fine route, give up
+    instead of searching the whole box finely (a later, wider search will).
+    """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
     floor = float((hi - lo).max()) / max_cells
     coarse, fine = max(coarse, floor), max(fine, floor)
@@ -190,7 +228,9 @@ def _route_in_area(
             axis=1,
         )
         obstacles = obstacles[inside]
-    route, _ = _grid_route(start, goal, obstacles, offsets, radii, clearance, coarse, lo, hi)
+    route, _ = _grid_route(
+        start, goal, obstacles, offsets, radii, clearance, coarse, lo, hi, prefer=prefer
+    )
     if route is not None or fine >= coarse:
         return route
     # Optimistic: a cell counts free if any point within half a diagonal of its centre may be.
@@ -202,14 +242,19 @@ def _route_in_area(
     # The fine search first keeps to a band around the optimistic path (the narrow passage
     # it found), then, if that band holds no route, takes the whole box.
     route, _ = _grid_route(
-        start, goal, obstacles, offsets, radii, clearance, fine, lo, hi, band=(cells, coarse)
-    )
-    if route is None:
-        route, _ = _grid_route(start, goal, obstacles, offsets, radii, clearance, fine, lo, hi)
+        start, goal, obstacles, offsets, radii, clearance, fine, lo, hi, band=(cells, coarse),
+        prefer=prefer,
+    )  # fmt: skip
+    if route is None and thorough:
+        route, _ = _grid_route(
+            start, goal, obstacles, offsets, radii, clearance, fine, lo, hi, prefer=prefer
+        )
     return route
 
 
 _BAND_M = 0.6  # half-width of the fine search's band around the optimistic coarse path
+_WIDE_ONLY = 2.5  # the wide area alone is searched when it is at most this many times larger
+_CROWDED_COST = 3.0  # a step between cells without the preferred room counts this many times
 
 
 def _grid_route(
@@ -223,6 +268,7 @@ def _grid_route(
     lo: NDArray[np.float64],
     hi: NDArray[np.float64],
     band: tuple[NDArray[np.int64], float] | None = None,
+    prefer: float = 0.0,
 ) -> tuple[NDArray[np.float64] | None, NDArray[np.int64]]:
     """Dijkstra on one grid over lo..hi, pulled straight, and the raw grid cells it went by.
 
@@ -231,7 +277,7 @@ def _grid_route(
     """
     xs = np.arange(lo[0], hi[0] + resolution, resolution)
     ys = np.arange(lo[1], hi[1] + resolution, resolution)
-    free = free_space(xs, ys, obstacles, offsets, radii, clearance)
+    free, roomy = free_spaces(xs, ys, obstacles, offsets, radii, (clearance, clearance + prefer))
     free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False  # the box edge is a wall
     if band is not None:
         path, spacing = band
@@ -249,11 +295,17 @@ def _grid_route(
     # The robot stands where it stands, and the goal is asked for: both count as free.
     free[s] = True
     free[g] = True
-    found = shortest_grid_path(free, s, g)
+    found = shortest_grid_path(free, s, g, roomy if prefer else None)
     if found is None:
         return None, np.zeros((0, 2), dtype=np.int64)
     cells = np.array(found, dtype=np.int64)
-    kept = pull_straight(cells, free)
+    if prefer:
+        # Pulled straight only across cells with the room (or cells the path itself took).
+        sight = roomy & free
+        sight[cells[:, 0], cells[:, 1]] = True
+    else:
+        sight = free
+    kept = pull_straight(cells, sight)
     route = np.column_stack([xs[kept[:, 1]], ys[kept[:, 0]]])
     route[0], route[-1] = start[:2], goal[:2]
     return route, cells
