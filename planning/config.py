@@ -30,6 +30,10 @@ class NavigatorConfig(_Frozen):
     route_margin_m: float = Field(default=0.10, ge=0.0)
     lookahead_m: float = Field(default=1.5, gt=0.0)
     route_candidates_deg: float = Field(default=15.0, gt=0.0, le=90.0)
+    # When the straight line to the target is blocked and the route around is longer than
+    # this many times the distance, the greedy optimiser is walking into a trap: route at once
+    # (0 = only when stuck).
+    detour_ratio: float = Field(default=1.25, ge=0.0)
 
 
 class PlannerConfig(_Frozen):

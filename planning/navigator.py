@@ -1,16 +1,18 @@
 """Plan cycles until the target: the paper's optimiser, made safe and freed from local minima.
 
 Where the paper's greedy optimiser (§3.2) makes progress, the navigator does exactly what it
-does. Beyond the paper: eq. (4) is a hard constraint (no candidate that breaks d_min is walked);
-when no progress is made for `stuck_cycles` cycles, or every candidate breaks d_min, a route over
-the circle map of the static obstacles (for the robot's footprint at its fixed heading) hands
-out sub-goals: each cycle walks straight to the farthest route point one cycle reaches with
-d_min kept, which cuts the corners the footprint allows. `blocked` only when no such route
-exists (or the robot or the target stands within d_min), with the reason. Moving obstacles are
-predicted at constant velocity over the cycle and the next one (the robot standing at its end):
-a walk that a mover would come within d_min of is not taken; the navigator then waits,
-sidesteps or backs off (whichever keeps it clear), and such cycles do not count as lack of
-progress. No progress — along the route once routing — over `circling_cycles` → `circling`.
+does. Beyond the paper: eq. (4) is a hard constraint (no candidate that breaks d_min is walked).
+A route over the circle map of the static obstacles (for the robot's footprint at its fixed
+heading) takes over when no progress is made for `stuck_cycles` cycles, when every candidate
+breaks d_min, or when the straight line to the target is blocked and the way round is over
+`detour_ratio` times the distance (a trap the greedy steps would walk into). It hands out
+sub-goals: each cycle walks straight to the farthest route point one cycle reaches with d_min
+kept, which cuts the corners the footprint allows. `blocked` only when no such route exists
+(or the target stands within d_min), with the reason. Moving obstacles are predicted at
+constant velocity over the cycle and the next one (the robot standing at its end): a walk that
+a mover would come within d_min of is not taken; the navigator then waits, sidesteps or backs
+off (whichever keeps it clear), and such cycles do not count as lack of progress. No progress
+— along the route once routing — over `circling_cycles` → `circling`.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from planning.angles import heading_to_paper_deg
 from planning.config import PlannerConfig
 from planning.direction import Decision, choose_direction, walking_capability
 from planning.geometry import as_circles, min_clearance, robot_circle_offsets
-from planning.route import plan_route, point_along, resample
+from planning.route import RouteField, point_along, resample, route_field
 
 WALKING = "walking"
 REACHED = "reached"
@@ -88,6 +90,7 @@ class Navigator:
     history: list[float] = field(default_factory=list)  # distance to target at each cycle start
     route: NDArray[np.float64] | None = None
     _route_key: tuple[float, bytes] | None = None
+    _field: RouteField | None = None
 
     def __post_init__(self) -> None:
         self.target = np.asarray(self.target, dtype=np.float64)
@@ -123,6 +126,14 @@ class Navigator:
         nav = self.config.navigator
         decision = None
         goal = self.target
+        if self.mode == "direct" and nav.enabled and nav.detour_ratio > 0.0:
+            if _line_blocked(position, self.target, yaw, static, self.config):
+                field = self._route_field(position, yaw, static)
+                if field is None:
+                    return stop(BLOCKED, self._no_route(position, yaw, static))
+                if field.length_from(position) > nav.detour_ratio * distance:
+                    self.mode = "route"  # the way round is long: greedy steps lead into a trap
+                    self.history = []
         if self.mode == "direct":
             self.history.append(distance)
             if nav.enabled and self._no_progress(nav.stuck_cycles):
@@ -137,11 +148,9 @@ class Navigator:
                     self.history = []
                     decision = None
         if self.mode == "route":
-            route, reason = self._route(position, yaw, static)
+            route, _ = self._route(position, yaw, static)
             if route is None:
-                if min_clearance(position, yaw, static, self.config) <= self.config.d_min:
-                    reason = f"the robot already stands within d_min of an obstacle; {reason}"
-                return stop(BLOCKED, reason)
+                return stop(BLOCKED, self._no_route(position, yaw, static))
             self.history.append(float(np.hypot(*np.diff(route, axis=0).T).sum()))
         if self._no_progress(nav.circling_cycles):
             return stop(
@@ -246,22 +255,58 @@ class Navigator:
         self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64] | None, str]:
         """A route to the target around the static obstacles, keeping d_min (plus a margin
-        where there is room).
+        where that costs little).
 
-        While the static obstacles stay the same and the robot stands near the last route,
-        the rest of that route is reused instead of searching again.
+        While the static obstacles stay the same, the rest of the last route is reused while
+        the robot stands near it, and a new one is read off the same route field otherwise.
         """
-        nav = self.config.navigator
-        key = (round(yaw, 9), static[:, :3].tobytes())
-        if self.route is not None and self._route_key == key and len(self.route) >= 2:
+        field = self._route_field(position, yaw, static)
+        if field is None:
+            self.route = None
+            return None, (
+                "no route to the target keeps d_min from the obstacles"
+                " for the robot's footprint at its heading"
+            )
+        if self.route is not None and len(self.route) >= 2:
             rest = _rest_of_route(self.route, position)
             if rest is not None:
                 self.route = rest
                 return self.route, ""
+        self.route = field.route_from(position)
+        if self.route is None:  # the robot left the field's reach: search from here
+            self._route_key = None
+            field = self._route_field(position, yaw, static)
+            self.route = None if field is None else field.route_from(position)
+        if self.route is None:
+            return None, "no route to the target from here keeps d_min from the obstacles"
+        return self.route, ""
+
+    def _no_route(
+        self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
+    ) -> str:
+        """Why no route exists."""
+        reason = (
+            "no route to the target keeps d_min from the obstacles"
+            " for the robot's footprint at its heading"
+        )
+        if min_clearance(position, yaw, static, self.config) <= self.config.d_min:
+            return f"the robot already stands within d_min of an obstacle; {reason}"
+        return reason
+
+    def _route_field(
+        self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
+    ) -> RouteField | None:
+        """The route field of these static obstacles (searched once while they stay)."""
+        key = (round(yaw, 9), static[:, :3].tobytes())
+        if self._route_key == key:
+            if self._field is None or np.isfinite(self._field.length_from(position)):
+                return self._field
+        nav = self.config.navigator
         offsets, radii = robot_circle_offsets(self.config, yaw)
         self._route_key = key
+        self.route = None
         # d_min kept; the margin beyond it kept where that costs little.
-        self.route = plan_route(
+        self._field = route_field(
             position,
             self.target,
             static[:, :3],
@@ -272,12 +317,7 @@ class Navigator:
             coarse=_COARSE_M,
             prefer=nav.route_margin_m,
         )
-        if self.route is not None:
-            return self.route, ""
-        return None, (
-            "no route to the target keeps d_min from the obstacles"
-            " for the robot's footprint at its heading"
-        )
+        return self._field
 
     def _follow(
         self,
@@ -418,6 +458,27 @@ def _rest_of_route(
     if gap[k] > _ON_ROUTE_M:
         return None
     return np.vstack([position[None, :], route[k + 1 :]])
+
+
+def _line_blocked(
+    position: NDArray[np.float64],
+    target: NDArray[np.float64],
+    yaw: float,
+    static: NDArray[np.float64],
+    config: PlannerConfig,
+) -> bool:
+    """True when the footprint, slid straight to the target, comes within d_min of an obstacle."""
+    if len(static) == 0:
+        return False
+    delta = target - position
+    n = max(2, int(np.ceil(np.hypot(*delta) / _SUBGOAL_SPACING_M)) + 1)
+    line = position[None, :] + np.linspace(0.0, 1.0, n)[:, None] * delta[None, :]
+    # Only obstacles near the segment's box can touch it.
+    pad = _body(config) + config.d_min + static[:, 2]
+    lo, hi = np.minimum(position, target), np.maximum(position, target)
+    near = static[np.all((static[:, :2] > lo - pad[:, None]) & (static[:, :2] < hi + pad[:, None]),
+                         axis=1)]  # fmt: skip
+    return bool(_min_gap(line[None, 1:], None, near, config, yaw)[0] <= config.d_min)
 
 
 def _body(config: PlannerConfig) -> float:

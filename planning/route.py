@@ -11,6 +11,8 @@ corners the footprint allows.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import maximum_filter
@@ -73,15 +75,75 @@ def free_spaces(
     return masks
 
 
-def shortest_grid_path(
+@dataclass(frozen=True)
+class RouteField:
+    """Shortest distances to the goal over one grid's free cells, and the next cell toward it.
+
+    One Dijkstra from the goal serves every start: while the obstacles stay, a robot that left
+    its route (a mover made it step aside) gets a new route without a new search.
+    """
+
+    lo: NDArray[np.float64]  # centre of cell (0, 0), map metres
+    resolution: float
+    shape: tuple[int, int]  # (ny, nx)
+    number: NDArray[np.int32]  # flat cell index -> node, -1 where blocked
+    nodes: NDArray[np.int64]  # node -> flat cell index
+    dist: NDArray[np.float64]  # node -> metres to the goal along the grid (inf: cut off)
+    pred: NDArray[np.int32]  # node -> the next node toward the goal
+    sight: NDArray[np.bool_]  # cells a pulled-straight line may cross
+    goal: NDArray[np.float64]
+
+    def _start(self, p: NDArray[np.float64]) -> tuple[int, float]:
+        """The reachable node nearest p (its own cell or one next to it), and its cost to p."""
+        ny, nx = self.shape
+        r0 = int(round((p[1] - self.lo[1]) / self.resolution))
+        c0 = int(round((p[0] - self.lo[0]) / self.resolution))
+        best, cost = -1, np.inf
+        for dr in (0, -1, 1):
+            for dc in (0, -1, 1):
+                r, c = r0 + dr, c0 + dc
+                if not (0 <= r < ny and 0 <= c < nx):
+                    continue
+                node = int(self.number[r * nx + c])
+                if node < 0 or not np.isfinite(self.dist[node]):
+                    continue
+                centre = self.lo + self.resolution * np.array([c, r])
+                total = float(self.dist[node] + np.hypot(*(centre - p[:2])))
+                if total < cost:
+                    best, cost = node, total
+            if best >= 0 and dr == 0:
+                break  # its own row holds a reachable cell: no need to look farther
+        return best, cost
+
+    def length_from(self, p: NDArray[np.float64]) -> float:
+        """Grid route length from p to the goal (m); inf when p cannot reach it."""
+        return self._start(p)[1]
+
+    def route_from(self, p: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The route from p to the goal, pulled straight, as an `(N, 2)` polyline, or None."""
+        node, _ = self._start(p)
+        if node < 0:
+            return None
+        chain = [node]
+        while self.dist[chain[-1]] > 0.0:
+            chain.append(int(self.pred[chain[-1]]))
+        rows, cols = np.divmod(self.nodes[chain], self.shape[1])
+        sight = self.sight.copy()
+        sight[rows, cols] = True  # the grid path's own cells may always be crossed
+        kept = pull_straight(np.column_stack([rows, cols]), sight)
+        route = self.lo[None, :] + self.resolution * kept[:, ::-1].astype(np.float64)
+        return np.vstack([p[None, :2], route[1:-1], self.goal[None, :2]])
+
+
+def grid_field(
     free: NDArray[np.bool_],
-    start: tuple[int, int],
     goal: tuple[int, int],
     roomy: NDArray[np.bool_] | None = None,
-) -> list[tuple[int, int]] | None:
-    """8-connected shortest path between two free cells (row, col), or None.
+) -> tuple[NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int32]]:
+    """8-connected shortest distances (in cells) from every free cell to `goal` (row, col).
 
-    With `roomy`, a step touching a cell that is not roomy costs `_CROWDED_COST` times more.
+    Returns (number, nodes, dist, pred) as in `RouteField`. With `roomy`, a step touching a
+    cell that is not roomy costs `_CROWDED_COST` times more.
     """
     ny, nx = free.shape
     nodes = np.flatnonzero(free)  # the graph has only the free cells: a band costs its size
@@ -103,20 +165,27 @@ def shortest_grid_path(
         crowded = ~roomy.ravel()[nodes]
         weights = weights * np.where(crowded[:, None] | crowded[np.maximum(other, 0)],
                                      _CROWDED_COST, 1.0)  # fmt: skip
-    weights = weights.ravel()
     indptr = np.arange(0, 8 * k + 1, 8, dtype=np.int32)
-    graph = csr_matrix((weights, indices, indptr), shape=(k, k))
-    source = int(number[start[0] * nx + start[1]])
-    end = int(number[goal[0] * nx + goal[1]])
-    if source < 0 or end < 0:
-        return None
+    graph = csr_matrix((weights.ravel(), indices, indptr), shape=(k, k))
+    source = int(number[goal[0] * nx + goal[1]])
+    if source < 0:
+        return number, nodes, np.full(k, np.inf), np.full(k, -1, dtype=np.int32)
     dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
-    if not np.isfinite(dist[end]):
+    return number, nodes, dist, pred.astype(np.int32)
+
+
+def shortest_grid_path(
+    free: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int]
+) -> list[tuple[int, int]] | None:
+    """8-connected shortest path between two free cells (row, col), or None."""
+    number, nodes, dist, pred = grid_field(free, goal)
+    node = int(number[start[0] * free.shape[1] + start[1]])
+    if node < 0 or not np.isfinite(dist[node]):
         return None
-    path = [end]
-    while path[-1] != source:
-        path.append(int(pred[path[-1]]))
-    return [divmod(int(nodes[i]), nx) for i in reversed(path)]
+    chain = [node]
+    while dist[chain[-1]] > 0.0:
+        chain.append(int(pred[chain[-1]]))
+    return [divmod(int(nodes[i]), free.shape[1]) for i in chain]
 
 
 def pull_straight(cells: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[np.int64]:
@@ -149,7 +218,7 @@ def pull_straight(cells: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[
     return cells[out]
 
 
-def plan_route(
+def route_field(
     start: NDArray[np.float64],
     goal: NDArray[np.float64],
     obstacles: NDArray[np.float64],
@@ -163,8 +232,9 @@ def plan_route(
     widen: bool = True,
     coarse: float = 0.2,
     prefer: float = 0.0,
-) -> NDArray[np.float64] | None:
-    """Route from `start` to `goal` (map metres) as an `(N, 2)` polyline, or None if none exists.
+) -> RouteField | None:
+    """The route field toward `goal` (map metres) that `start` can reach, or None if no route
+    exists.
 
     The route keeps `clearance`; cells with less than `clearance + prefer` cost more (a step
     there counts `_CROWDED_COST` times), so it keeps the extra room wherever a detour is short.
@@ -188,13 +258,26 @@ def plan_route(
         elif np.any(wide_lo < lo) or np.any(wide_hi > hi):
             areas.append((wide_lo, wide_hi))
     for n, (a_lo, a_hi) in enumerate(areas):
-        route = _route_in_area(
+        field = _route_in_area(
             start, goal, obstacles, offsets, radii, clearance, max(coarse, resolution),
             resolution, max_cells, a_lo, a_hi, thorough=n == len(areas) - 1, prefer=prefer,
         )  # fmt: skip
-        if route is not None:
-            return route
+        if field is not None:
+            return field
     return None
+
+
+def plan_route(
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    offsets: NDArray[np.complex128],
+    radii: NDArray[np.float64],
+    **options: float | int | bool,
+) -> NDArray[np.float64] | None:
+    """Route from `start` to `goal` as an `(N, 2)` polyline, or None (`route_field`'s options)."""
+    field = route_field(start, goal, obstacles, offsets, radii, **options)  # type: ignore[arg-type]
+    return None if field is None else field.route_from(np.asarray(start, dtype=np.float64))
 
 
 def _route_in_area(
@@ -212,8 +295,8 @@ def _route_in_area(
     *,
     thorough: bool = True,
     prefer: float = 0.0,
-) -> NDArray[np.float64] | None:
-    """The shortest grid route inside the box lo..hi (its edge counts as blocked).
+) -> RouteField | None:
+    """The route field inside the box lo..hi (its edge counts as blocked), if start reaches it.
 
     Not `thorough`: when the band around the optimistic path holds no fine route, give up
     instead of searching the whole box finely (a later, wider search will).
@@ -228,36 +311,38 @@ def _route_in_area(
             axis=1,
         )
         obstacles = obstacles[inside]
-    route, _ = _grid_route(
-        start, goal, obstacles, offsets, radii, clearance, coarse, lo, hi, prefer=prefer
-    )
-    if route is not None or fine >= coarse:
-        return route
+    field = _grid_field(start, goal, obstacles, offsets, radii, clearance, coarse, lo, hi,
+                        prefer=prefer)  # fmt: skip
+    if field is not None or fine >= coarse:
+        return field
     # Optimistic: a cell counts free if any point within half a diagonal of its centre may be.
     # No path even then means no path at all, at any resolution: the fine grid is not needed.
     loose = clearance - coarse / np.sqrt(2.0)
-    hint, cells = _grid_route(start, goal, obstacles, offsets, radii, loose, coarse, lo, hi)
+    hint = _grid_field(start, goal, obstacles, offsets, radii, loose, coarse, lo, hi)
     if hint is None:
         return None
     # The fine search first keeps to a band around the optimistic path (the narrow passage
     # it found), then, if that band holds no route, takes the whole box.
-    route, _ = _grid_route(
-        start, goal, obstacles, offsets, radii, clearance, fine, lo, hi, band=(cells, coarse),
-        prefer=prefer,
-    )  # fmt: skip
-    if route is None and thorough:
-        route, _ = _grid_route(
-            start, goal, obstacles, offsets, radii, clearance, fine, lo, hi, prefer=prefer
-        )
-    return route
+    node, _ = hint._start(start)
+    chain = [node]
+    while hint.dist[chain[-1]] > 0.0:
+        chain.append(int(hint.pred[chain[-1]]))
+    rows, cols = np.divmod(hint.nodes[chain], hint.shape[1])
+    band = (np.column_stack([rows, cols]), coarse)
+    field = _grid_field(start, goal, obstacles, offsets, radii, clearance, fine, lo, hi,
+                        band=band, prefer=prefer)  # fmt: skip
+    if field is None and thorough:
+        field = _grid_field(start, goal, obstacles, offsets, radii, clearance, fine, lo, hi,
+                            prefer=prefer)  # fmt: skip
+    return field
 
 
 _BAND_M = 0.6  # half-width of the fine search's band around the optimistic coarse path
 _WIDE_ONLY = 2.5  # the wide area alone is searched when it is at most this many times larger
-_CROWDED_COST = 3.0  # a step between cells without the preferred room counts this many times
+_CROWDED_COST = 1.5  # a step between cells without the preferred room counts this many times
 
 
-def _grid_route(
+def _grid_field(
     start: NDArray[np.float64],
     goal: NDArray[np.float64],
     obstacles: NDArray[np.float64],
@@ -269,8 +354,8 @@ def _grid_route(
     hi: NDArray[np.float64],
     band: tuple[NDArray[np.int64], float] | None = None,
     prefer: float = 0.0,
-) -> tuple[NDArray[np.float64] | None, NDArray[np.int64]]:
-    """Dijkstra on one grid over lo..hi, pulled straight, and the raw grid cells it went by.
+) -> RouteField | None:
+    """Dijkstra from the goal on one grid over lo..hi; None when start cannot reach it.
 
     `band`: another grid's path cells and spacing (same origin); only cells within `_BAND_M`
     of them are searched.
@@ -295,20 +380,14 @@ def _grid_route(
     # The robot stands where it stands, and the goal is asked for: both count as free.
     free[s] = True
     free[g] = True
-    found = shortest_grid_path(free, s, g, roomy if prefer else None)
-    if found is None:
-        return None, np.zeros((0, 2), dtype=np.int64)
-    cells = np.array(found, dtype=np.int64)
-    if prefer:
-        # Pulled straight only across cells with the room (or cells the path itself took).
-        sight = roomy & free
-        sight[cells[:, 0], cells[:, 1]] = True
-    else:
-        sight = free
-    kept = pull_straight(cells, sight)
-    route = np.column_stack([xs[kept[:, 1]], ys[kept[:, 0]]])
-    route[0], route[-1] = start[:2], goal[:2]
-    return route, cells
+    number, nodes, dist, pred = grid_field(free, g, roomy if prefer else None)
+    if not np.isfinite(dist[number[s[0] * len(xs) + s[1]]]):
+        return None
+    # Pulled straight only across cells with the room where room was asked for.
+    sight = roomy & free if prefer else free
+    end = np.asarray(goal[:2], dtype=np.float64)
+    return RouteField(lo.astype(np.float64), resolution, (len(ys), len(xs)), number, nodes,
+                      dist * resolution, pred, sight, end)  # fmt: skip
 
 
 def point_along(route: NDArray[np.float64], distance: float) -> NDArray[np.float64]:
