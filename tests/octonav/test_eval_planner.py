@@ -13,7 +13,7 @@ from octonav.cli import app
 from octonav.config import load_robot
 from octonav.evaluation.planner_runs import run_world
 from octonav.runs.closed_loop import run_closed_loop
-from octonav.sim.planner_worlds import make_worlds
+from octonav.sim.random_worlds import make_worlds
 from octonav.sim.scenario import load_scenario
 
 runner = CliRunner()
