@@ -1,20 +1,30 @@
-"""Direction planner: one decision with 4 and 200 obstacles, and random-world success rates.
+"""Direction planner: decisions, route searches (vs the previous route code), world success.
 
     python benchmarks/planner.py [--quick]
 
-Median of repeated runs on one core. The paper quotes ~5 ms per decision.
+Median of repeated runs on one core. The paper quotes ~5 ms per decision. Route searches are
+timed against the previous `planning/route.py` (from git `main~` history, loaded beside the new
+one) on the same scenes. Plan-cycle decisions are timed over hard worlds in every navigator
+mode, each decision repeated on copies of the navigator and the fastest kept (the machine is
+shared; the raw wall-clock figures, neighbours included, are `octonav eval planner`'s).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import importlib.util
 import json
 import os
 import platform
+import subprocess
 import sys
+import time
 import timeit
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 from rich.console import Console
@@ -24,9 +34,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from octonav.config import load_robot  # noqa: E402
 from octonav.runs.closed_loop import run_closed_loop  # noqa: E402
-from octonav.sim.random_worlds import random_field  # noqa: E402
+from octonav.sim.random_worlds import make_worlds, random_field, static_circles  # noqa: E402
 from octonav.sim.scenario import load_scenario  # noqa: E402
-from planning import choose_direction  # noqa: E402
+from planning import CyclePlan, Navigator, choose_direction  # noqa: E402
+from planning.geometry import robot_circle_offsets  # noqa: E402
+from planning.route import plan_route  # noqa: E402
+
+# The route code before issue 17/18's rewrite, timed beside the new one.
+PREVIOUS_ROUTE_COMMIT = "7c3bbef"
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -76,6 +91,119 @@ def decision_times(quick: bool) -> dict[str, float]:
     }
 
 
+def previous_route() -> ModuleType | None:
+    """`planning/route.py` as of PREVIOUS_ROUTE_COMMIT, loaded as a module (None outside git)."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        source = subprocess.run(
+            ["git", "show", f"{PREVIOUS_ROUTE_COMMIT}:planning/route.py"],
+            cwd=root, capture_output=True, text=True, check=True,
+        ).stdout  # fmt: skip
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    spec = importlib.util.spec_from_loader("route_previous", loader=None)
+    assert spec is not None
+    module = importlib.util.module_from_spec(spec)
+    exec(compile(source, "route_previous.py", "exec"), module.__dict__)  # noqa: S102
+    return module
+
+
+def route_times(quick: bool) -> dict[str, float]:
+    """One route search from scratch: 4 obstacles (experiment 1), 200 random ones, and the
+    first search of each hard world; the previous route code on the same scenes."""
+    cfg = load_robot().planner
+    offsets, radii = robot_circle_offsets(cfg, np.pi / 2)
+    rng = np.random.default_rng(1)
+    clutter = np.column_stack(
+        [rng.uniform(-6, 6, 200), rng.uniform(1, 12, 200), rng.uniform(0.1, 0.3, 200)]
+    )
+    scenes = {
+        "4_obstacles": (np.zeros(2), np.array([0.0, 8.0]),
+                        load_scenario("experiment1").circles_at(0.0)[:, :3]),
+        "200_obstacles": (np.array([0.0, -1.5]), np.array([0.0, 13.5]), clutter),
+    }  # fmt: skip
+    hard = make_worlds(5 if quick else 20, seed=5, robot=load_robot(), kinds=("hard",))
+    old = previous_route()
+    out: dict[str, float] = {}
+    repeat = 3 if quick else 7
+
+    def best_ms(fn: Callable[[], object]) -> float:
+        return min(timeit.repeat(fn, number=1, repeat=repeat)) * 1e3
+
+    nav = cfg.navigator
+
+    def new_search(a: np.ndarray, b: np.ndarray, obs: np.ndarray) -> object:
+        return plan_route(a, b, obs, offsets, radii, clearance=cfg.d_min,
+                          resolution=nav.route_resolution_m, prefer=nav.route_margin_m)  # fmt: skip
+
+    def old_search(a: np.ndarray, b: np.ndarray, obs: np.ndarray) -> object:
+        # As the navigator called it: with the margin in the box, then d_min, widened.
+        assert old is not None
+        return old.plan_route(a, b, obs, offsets, radii, clearance=cfg.d_min + nav.route_margin_m,
+                              resolution=0.05, widen=False) or old.plan_route(
+            a, b, obs, offsets, radii, clearance=cfg.d_min, resolution=0.05)  # fmt: skip
+
+    for name, (a, b, obs) in scenes.items():
+        out[f"route_{name}_ms"] = best_ms(partial(new_search, a, b, obs))
+        if old is not None:
+            out[f"route_{name}_previous_ms"] = best_ms(partial(old_search, a, b, obs))
+    new_hard, old_hard = [], []
+    for _, world in hard:
+        a, b, obs = np.array(world.start), np.array(world.target), static_circles(world)
+        new_hard.append(best_ms(partial(new_search, a, b, obs)))
+        if old is not None:
+            old_hard.append(best_ms(partial(old_search, a, b, obs)))
+    out["route_hard_worlds_median_ms"] = float(np.median(new_hard))
+    out["route_hard_worlds_max_ms"] = float(np.max(new_hard))
+    if old_hard:
+        out["route_hard_worlds_previous_median_ms"] = float(np.median(old_hard))
+        out["route_hard_worlds_previous_max_ms"] = float(np.max(old_hard))
+    return out
+
+
+class _BestOf:
+    """Steps a navigator; each decision is also timed on `n` copies and the fastest kept."""
+
+    def __init__(self, nav: Navigator, n: int) -> None:
+        self.nav, self.n = nav, n
+        self.times: list[float] = []
+        self.modes: list[str] = []
+
+    def step(self, position: np.ndarray, yaw: float, obstacles: np.ndarray, t: float) -> CyclePlan:
+        best = float("inf")
+        for _ in range(self.n):
+            twin = copy.deepcopy(self.nav)
+            tic = time.perf_counter()
+            twin.step(position, yaw, obstacles, t)
+            best = min(best, time.perf_counter() - tic)
+        plan = self.nav.step(position, yaw, obstacles, t)
+        self.times.append(best * 1e3)
+        self.modes.append(plan.mode)
+        return plan
+
+
+def hard_world_decisions(quick: bool) -> dict[str, float]:
+    """Plan-cycle decisions of the navigator over hard worlds, per mode: median and max."""
+    robot = load_robot()
+    worlds = make_worlds(10 if quick else 40, seed=9, robot=robot, kinds=("hard",))
+    times: dict[str, list[float]] = {"direct": [], "route": []}
+    reached = 0
+    for _, world in worlds:
+        rec = _BestOf(Navigator(robot.planner, np.array(world.target), max_cycles=world.max_cycles),
+                      2 if quick else 3)  # fmt: skip
+        result = run_closed_loop(world, robot, navigator=rec)
+        reached += result.reached
+        for mode, t in zip(rec.modes, rec.times, strict=True):
+            times[mode].append(t)
+    out: dict[str, float] = {"hard_worlds": len(worlds), "hard_reached": reached / len(worlds)}
+    for mode, values in times.items():
+        if values:
+            out[f"decision_{mode}_median_ms"] = float(np.median(values))
+            out[f"decision_{mode}_max_ms"] = float(np.max(values))
+            out[f"decision_{mode}_count"] = len(values)
+    return out
+
+
 def success_rates(worlds: int) -> dict[str, float]:
     """Reached fraction of random cluttered worlds: the paper's optimiser alone vs the navigator."""
     robot = load_robot()
@@ -107,13 +235,17 @@ def main() -> None:
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    load_before = os.getloadavg()[0]
     figures: dict[str, float | str] = {
         **decision_times(args.quick),
+        **route_times(args.quick),
+        **hard_world_decisions(args.quick),
         **success_rates(40 if args.quick else 200),
     }
     figures["machine"] = (
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used"
     )
+    figures["load_average_1min"] = f"{load_before:.1f} before, {os.getloadavg()[0]:.1f} after"
     table = Table(title="octonav planner (median of repeated runs, one core)")
     table.add_column("measure")
     table.add_column("octonav", justify="right")
@@ -126,6 +258,36 @@ def main() -> None:
     table.add_row(
         "decision, 200 obstacles", f"{figures['decision_200_obstacles_ms']:.3f} ms", "≤ 1 ms"
     )
+    for name in ("4_obstacles", "200_obstacles"):
+        prev = figures.get(f"route_{name}_previous_ms")
+        table.add_row(
+            f"route search, {name.replace('_', ' ')}",
+            f"{figures[f'route_{name}_ms']:.2f} ms"
+            + (f" (previous code {prev:.1f} ms)" if prev is not None else ""),
+            "≤ 5 ms",
+        )
+    prev_h = figures.get("route_hard_worlds_previous_median_ms")
+    table.add_row(
+        "route search, hard worlds (median / max)",
+        f"{figures['route_hard_worlds_median_ms']:.2f} / {figures['route_hard_worlds_max_ms']:.2f}"
+        " ms" + (f" (previous {prev_h:.1f} / {figures['route_hard_worlds_previous_max_ms']:.1f})"
+                 if prev_h is not None else ""),
+        "≤ 5 ms",
+    )  # fmt: skip
+    for mode in ("direct", "route"):
+        if f"decision_{mode}_median_ms" in figures:
+            table.add_row(
+                f"plan-cycle decision, {mode} mode (median / max, hard worlds)",
+                f"{figures[f'decision_{mode}_median_ms']:.2f} / "
+                f"{figures[f'decision_{mode}_max_ms']:.2f} ms",
+                "≤ 1 / ≤ 5 ms",
+            )
+    table.add_row(
+        f"hard worlds reached ({figures['hard_worlds']})",
+        f"{figures['hard_reached']:.0%}",
+        "≥ 97 %",
+    )
+    table.add_row("load average (other users)", str(figures["load_average_1min"]), "")
     table.add_row(
         f"random worlds reached ({figures['worlds']})",
         f"navigator {figures['navigator_success_rate']:.0%}"
