@@ -139,9 +139,11 @@ def route_times(quick: bool) -> dict[str, float]:
     def old_search(a: np.ndarray, b: np.ndarray, obs: np.ndarray) -> object:
         # As the navigator called it: with the margin in the box, then d_min, widened.
         assert old is not None
-        return old.plan_route(a, b, obs, offsets, radii, clearance=cfg.d_min + nav.route_margin_m,
-                              resolution=0.05, widen=False) or old.plan_route(
-            a, b, obs, offsets, radii, clearance=cfg.d_min, resolution=0.05)  # fmt: skip
+        route = old.plan_route(a, b, obs, offsets, radii, clearance=cfg.d_min + nav.route_margin_m,
+                               resolution=0.05, widen=False)  # fmt: skip
+        if route is None:
+            route = old.plan_route(a, b, obs, offsets, radii, clearance=cfg.d_min, resolution=0.05)
+        return route
 
     for name, (a, b, obs) in scenes.items():
         out[f"route_{name}_ms"] = best_ms(partial(new_search, a, b, obs))
