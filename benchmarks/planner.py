@@ -171,14 +171,14 @@ class _BestOf:
         self.times: list[float] = []
         self.modes: list[str] = []
 
-    def step(self, position: np.ndarray, yaw: float, obstacles: np.ndarray, t: float) -> CyclePlan:
+    def step(self, position: np.ndarray, yaw: float, obstacles: np.ndarray) -> CyclePlan:
         best = float("inf")
         for _ in range(self.n):
             twin = copy.deepcopy(self.nav)
             tic = time.perf_counter()
-            twin.step(position, yaw, obstacles, t)
+            twin.step(position, yaw, obstacles)
             best = min(best, time.perf_counter() - tic)
-        plan = self.nav.step(position, yaw, obstacles, t)
+        plan = self.nav.step(position, yaw, obstacles)
         self.times.append(best * 1e3)
         self.modes.append(plan.mode)
         return plan

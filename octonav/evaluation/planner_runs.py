@@ -80,9 +80,9 @@ class _Recorder:
     modes: list[str]
 
     def step(
-        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64], t: float
+        self, position: NDArray[np.float64], yaw: float, obstacles: NDArray[np.float64]
     ) -> CyclePlan:
-        plan = self.inner.step(position, yaw, obstacles, t)
+        plan = self.inner.step(position, yaw, obstacles)
         self.modes.append(plan.mode)
         return plan
 
@@ -135,10 +135,14 @@ def planner_figures(runs: Sequence[Run], d_min: float = 0.05) -> dict[str, Any]:
     n = len(runs)
     status = [r.status for r in runs]
     decisions = np.concatenate([r.decision_ms for r in runs]) if runs else np.zeros(0)
-    modes = np.concatenate([np.array(r.modes, dtype=object) for r in runs]) if runs else []
+    modes: NDArray[np.object_] = (
+        np.concatenate([np.array(r.modes, dtype=object) for r in runs])
+        if runs
+        else np.zeros(0, dtype=object)
+    )
     finite = [r.min_clearance_m for r in runs if np.isfinite(r.min_clearance_m)]
     shortest = [r.length_m / r.shortest_m for r in runs if r.success and r.shortest_m]
-    by_mode = {}
+    by_mode: dict[str, dict[str, float]] = {}
     for mode in ("direct", "route"):
         times = decisions[modes == mode] if len(decisions) == len(modes) else np.zeros(0)
         if len(times):

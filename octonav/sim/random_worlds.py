@@ -301,7 +301,7 @@ KINDS: dict[str, WorldMaker] = {
     "clutter": clutter_world,
     "movers": movers_world,
 }
-GROUPS = {
+GROUPS: dict[str, tuple[str, ...]] = {
     "random": ("sparse", "medium", "dense", "corridor", "dead_end"),
     "hard": ("door", "trap", "slalom", "clutter", "movers"),
 }
