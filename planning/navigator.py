@@ -41,6 +41,8 @@ _REACH_SCALES = (1.0, 0.5, 0.25)
 _STATIC_MPS = 0.02
 # Sub-goals are tried every this many metres along the route.
 _SUBGOAL_SPACING_M = 0.1
+# The route keeps this much more than d_min (m): the grid's tolerance for straight walks.
+ROUTE_SPARE_M = 0.01
 # The route's coarse grid (m); the fine one is `route_resolution_m`.
 _COARSE_M = 0.2
 # A robot within this distance of its last route keeps the route (m).
@@ -307,14 +309,15 @@ class Navigator:
         offsets, radii = robot_circle_offsets(self.config, yaw)
         self._route_key = key
         self.route = None
-        # d_min kept; the margin beyond it kept where that costs little.
+        # d_min kept (and ROUTE_SPARE: a straight walk between grid cells that keep exactly
+        # d_min may dip below it by millimetres); the margin beyond kept where that costs little.
         self._field = route_field(
             position,
             self.target,
             static[:, :3],
             offsets,
             radii,
-            clearance=self.config.d_min,
+            clearance=self.config.d_min + ROUTE_SPARE_M,
             resolution=nav.route_resolution_m,
             coarse=_COARSE_M,
             prefer=nav.route_margin_m,

@@ -298,7 +298,7 @@ def _route_in_area(
 ) -> RouteField | None:
     """The route field inside the box lo..hi (its edge counts as blocked), if start reaches it.
 
-    Not `thorough`: when the band around the optimistic path holds no fine route, give up
+    Not `thorough`: when the band around the optimistic path holds no finer route, give up
     instead of searching the whole box finely (a later, wider search will).
     """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
@@ -311,30 +311,35 @@ def _route_in_area(
             axis=1,
         )
         obstacles = obstacles[inside]
-    field = _grid_field(start, goal, obstacles, offsets, radii, clearance, coarse, lo, hi,
-                        prefer=prefer)  # fmt: skip
-    if field is not None or fine >= coarse:
-        return field
-    # Optimistic: a cell counts free if any point within half a diagonal of its centre may be.
-    # No path even then means no path at all, at any resolution: the fine grid is not needed.
-    loose = clearance - coarse / np.sqrt(2.0)
-    hint = _grid_field(start, goal, obstacles, offsets, radii, loose, coarse, lo, hi)
-    if hint is None:
-        return None
-    # The fine search first keeps to a band around the optimistic path (the narrow passage
-    # it found), then, if that band holds no route, takes the whole box.
-    node, _ = hint._start(start)
-    chain = [node]
-    while hint.dist[chain[-1]] > 0.0:
-        chain.append(int(hint.pred[chain[-1]]))
-    rows, cols = np.divmod(hint.nodes[chain], hint.shape[1])
-    band = (np.column_stack([rows, cols]), coarse)
-    field = _grid_field(start, goal, obstacles, offsets, radii, clearance, fine, lo, hi,
-                        band=band, prefer=prefer)  # fmt: skip
-    if field is None and thorough:
-        field = _grid_field(start, goal, obstacles, offsets, radii, clearance, fine, lo, hi,
-                            prefer=prefer)  # fmt: skip
-    return field
+    # Coarse to fine: at each level an exact search (in the band the previous level's
+    # optimistic path marks; the whole box only at the first level, and at the last when
+    # `thorough`); where it finds nothing, an optimistic one: a cell counts free if any point
+    # within half a diagonal of its centre may be. No path even then means no path at all,
+    # at any resolution: stop.
+    band = None
+    levels = [coarse, *(r for r in (fine, fine / 2.0) if floor <= r < coarse)]
+    for level in levels:
+        last = level == levels[-1]
+        field = None
+        if band is not None:
+            field = _grid_field(start, goal, obstacles, offsets, radii, clearance, level, lo, hi,
+                                band=band, prefer=prefer)  # fmt: skip
+        if field is None and (band is None or (thorough and last)):
+            field = _grid_field(start, goal, obstacles, offsets, radii, clearance, level, lo, hi,
+                                prefer=prefer)  # fmt: skip
+        if field is not None or last:
+            return field
+        loose = clearance - level / np.sqrt(2.0)
+        hint = _grid_field(start, goal, obstacles, offsets, radii, loose, level, lo, hi)
+        if hint is None:
+            return None
+        node, _ = hint._start(start)
+        chain = [node]
+        while hint.dist[chain[-1]] > 0.0:
+            chain.append(int(hint.pred[chain[-1]]))
+        rows, cols = np.divmod(hint.nodes[chain], hint.shape[1])
+        band = (np.column_stack([rows, cols]), level)
+    return None
 
 
 _BAND_M = 0.6  # half-width of the fine search's band around the optimistic coarse path

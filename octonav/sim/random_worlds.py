@@ -18,6 +18,7 @@ from octonav.config import RobotConfig
 from octonav.sim.scenario import Cylinder, Scenario, Wall
 from planning import min_clearance
 from planning.geometry import robot_circle_offsets
+from planning.navigator import ROUTE_SPARE_M
 from planning.route import plan_route
 
 DENSITIES = {"sparse": (3, 8), "medium": (8, 15), "dense": (15, 25)}  # circles per 4 m × 6–12 m
@@ -329,11 +330,12 @@ def static_circles(scenario: Scenario) -> NDArray[np.float64]:
 
 def shortest_path(scenario: Scenario, robot: RobotConfig) -> NDArray[np.float64] | None:
     """The shortest path for the robot's footprint at its heading, d_min kept from the static
-    obstacles: Dijkstra on a 0.05 m grid, string-pulled; None when there is none."""
+    obstacles (with the navigator's 1 cm grid tolerance): Dijkstra on a 0.05 m grid,
+    string-pulled; None when there is none."""
     offsets, radii = robot_circle_offsets(robot.planner, scenario.yaw)
     return plan_route(
         np.array(scenario.start, dtype=np.float64), np.array(scenario.target, dtype=np.float64),
-        static_circles(scenario), offsets, radii, clearance=robot.planner.d_min,
+        static_circles(scenario), offsets, radii, clearance=robot.planner.d_min + ROUTE_SPARE_M,
         resolution=_REFERENCE_GRID_M, coarse=_REFERENCE_GRID_M, max_cells=800,
     )  # fmt: skip
 
