@@ -21,6 +21,7 @@ from scipy.sparse.csgraph import dijkstra
 
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 _STEP_COST = np.hypot(_NEIGHBOURS[:, 0], _NEIGHBOURS[:, 1])
+_AROUND = np.array([(dr, dc) for dr in range(-2, 3) for dc in range(-2, 3)])  # a 5 × 5 window
 
 
 def free_space(
@@ -94,26 +95,23 @@ class RouteField:
     goal: NDArray[np.float64]
 
     def _start(self, p: NDArray[np.float64]) -> tuple[int, float]:
-        """The reachable node nearest p (its own cell or one next to it), and its cost to p."""
+        """The reachable node nearest p (its own cell or one up to two cells away: a robot
+        that stepped aside for a mover may stand where the route would not go), and its cost."""
         ny, nx = self.shape
         r0 = int(round((p[1] - self.lo[1]) / self.resolution))
         c0 = int(round((p[0] - self.lo[0]) / self.resolution))
-        best, cost = -1, np.inf
-        for dr in (0, -1, 1):
-            for dc in (0, -1, 1):
-                r, c = r0 + dr, c0 + dc
-                if not (0 <= r < ny and 0 <= c < nx):
-                    continue
-                node = int(self.number[r * nx + c])
-                if node < 0 or not np.isfinite(self.dist[node]):
-                    continue
-                centre = self.lo + self.resolution * np.array([c, r])
-                total = float(self.dist[node] + np.hypot(*(centre - p[:2])))
-                if total < cost:
-                    best, cost = node, total
-            if best >= 0 and dr == 0:
-                break  # its own row holds a reachable cell: no need to look farther
-        return best, cost
+        r = r0 + _AROUND[:, 0]
+        c = c0 + _AROUND[:, 1]
+        ok = (r >= 0) & (r < ny) & (c >= 0) & (c < nx)
+        node = np.where(ok, self.number[np.where(ok, r * nx + c, 0)], -1)
+        ok &= node >= 0
+        if not ok.any():
+            return -1, np.inf
+        node, r, c = node[ok], r[ok], c[ok]
+        centre = self.lo[None, :] + self.resolution * np.column_stack([c, r])
+        cost = self.dist[node] + np.hypot(*(centre - p[None, :2]).T)
+        k = int(np.argmin(cost))
+        return (int(node[k]), float(cost[k])) if np.isfinite(cost[k]) else (-1, np.inf)
 
     def length_from(self, p: NDArray[np.float64]) -> float:
         """Grid route length from p to the goal (m); inf when p cannot reach it."""
