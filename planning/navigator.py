@@ -131,7 +131,9 @@ class Navigator:
         decision = None
         goal = self.target
         if self.mode == "direct" and nav.enabled and nav.detour_ratio > 0.0:
-            if _line_blocked(position, self.target, yaw, static, self.config):
+            # Known obstacles: the field answers at once; new ones: only a blocked line asks.
+            known = self._route_key == _key(yaw, static)
+            if known or _line_blocked(position, self.target, yaw, static, self.config):
                 field = self._route_field(position, yaw, static)
                 if field is None:
                     return stop(BLOCKED, self._no_route(position, yaw, static))
@@ -301,7 +303,7 @@ class Navigator:
         self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
     ) -> RouteField | None:
         """The route field of these static obstacles (searched once while they stay)."""
-        key = (round(yaw, 9), static[:, :3].tobytes())
+        key = _key(yaw, static)
         if self._route_key == key:
             if self._field is None or np.isfinite(self._field.length_from(position)):
                 return self._field
@@ -463,6 +465,11 @@ def _rest_of_route(
     if gap[k] > _ON_ROUTE_M:
         return None
     return np.vstack([position[None, :], route[k + 1 :]])
+
+
+def _key(yaw: float, static: NDArray[np.float64]) -> tuple[float, bytes]:
+    """What a route field depends on: the heading and the static circles."""
+    return round(yaw, 9), static[:, :3].tobytes()
 
 
 def _line_blocked(
