@@ -164,6 +164,13 @@ class Navigator:
             )
         if self.mode == "route":
             goal, decision = self._follow(position, yaw, self.route, static, movers)
+            if decision is None and self._field is not None:
+                # The reused route's first leg is not walkable from here: read a fresh one
+                # off the field (via the robot's own grid cell).
+                fresh = self._field.route_from(position)
+                if fresh is not None:
+                    self.route = fresh
+                    goal, decision = self._follow(position, yaw, fresh, static, movers)
             if decision is None:
                 decision = self._decide(position, yaw, goal, static, self._full_circle())
         if decision is None:

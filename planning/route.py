@@ -117,20 +117,29 @@ class RouteField:
         """Grid route length from p to the goal (m); inf when p cannot reach it."""
         return self._start(p)[1]
 
-    def route_from(self, p: NDArray[np.float64]) -> NDArray[np.float64] | None:
-        """The route from p to the goal, pulled straight, as an `(N, 2)` polyline, or None."""
+    def cells_from(self, p: NDArray[np.float64]) -> NDArray[np.int64] | None:
+        """The grid path's cells `(N, 2)` (row, col) from near p to the goal, or None."""
         node, _ = self._start(p)
         if node < 0:
             return None
         chain = [node]
         while self.dist[chain[-1]] > 0.0:
             chain.append(int(self.pred[chain[-1]]))
-        rows, cols = np.divmod(self.nodes[chain], self.shape[1])
+        return np.column_stack(np.divmod(self.nodes[chain], self.shape[1]))
+
+    def route_from(self, p: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The route from p to the goal, pulled straight, as an `(N, 2)` polyline, or None."""
+        cells = self.cells_from(p)
+        if cells is None:
+            return None
+        rows, cols = cells[:, 0], cells[:, 1]
         sight = self.sight.copy()
         sight[rows, cols] = True  # the grid path's own cells may always be crossed
-        kept = pull_straight(np.column_stack([rows, cols]), sight)
+        kept = pull_straight(cells, sight)
         route = self.lo[None, :] + self.resolution * kept[:, ::-1].astype(np.float64)
-        return np.vstack([p[None, :2], route[1:-1], self.goal[None, :2]])
+        # p, then its cell's centre (where the sight checks start: p may stand a few cells
+        # off), then the pulled corners, then the goal itself.
+        return np.vstack([p[None, :2], route[:-1], self.goal[None, :2]])
 
 
 def grid_field(
@@ -170,20 +179,6 @@ def grid_field(
         return number, nodes, np.full(k, np.inf), np.full(k, -1, dtype=np.int32)
     dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
     return number, nodes, dist, pred.astype(np.int32)
-
-
-def shortest_grid_path(
-    free: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int]
-) -> list[tuple[int, int]] | None:
-    """8-connected shortest path between two free cells (row, col), or None."""
-    number, nodes, dist, pred = grid_field(free, goal)
-    node = int(number[start[0] * free.shape[1] + start[1]])
-    if node < 0 or not np.isfinite(dist[node]):
-        return None
-    chain = [node]
-    while dist[chain[-1]] > 0.0:
-        chain.append(int(pred[chain[-1]]))
-    return [divmod(int(nodes[i]), free.shape[1]) for i in chain]
 
 
 def pull_straight(cells: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[np.int64]:
@@ -309,34 +304,32 @@ def _route_in_area(
             axis=1,
         )
         obstacles = obstacles[inside]
+
     # Coarse to fine: at each level an exact search (in the band the previous level's
     # optimistic path marks; the whole box only at the first level, and at the last when
     # `thorough`); where it finds nothing, an optimistic one: a cell counts free if any point
     # within half a diagonal of its centre may be. No path even then means no path at all,
     # at any resolution: stop.
+    def search(
+        level: float, room: float, band: tuple[NDArray[np.int64], float] | None = None
+    ) -> RouteField | None:
+        return _grid_field(start, goal, obstacles, offsets, radii, clearance - room, level, lo,
+                           hi, band=band, prefer=prefer if room == 0.0 else 0.0)  # fmt: skip
+
     band = None
     levels = [coarse, *(r for r in (fine, fine / 2.0) if floor <= r < coarse)]
     for level in levels:
         last = level == levels[-1]
-        field = None
-        if band is not None:
-            field = _grid_field(start, goal, obstacles, offsets, radii, clearance, level, lo, hi,
-                                band=band, prefer=prefer)  # fmt: skip
+        field = None if band is None else search(level, 0.0, band)
         if field is None and (band is None or (thorough and last)):
-            field = _grid_field(start, goal, obstacles, offsets, radii, clearance, level, lo, hi,
-                                prefer=prefer)  # fmt: skip
+            field = search(level, 0.0)
         if field is not None or last:
             return field
-        loose = clearance - level / np.sqrt(2.0)
-        hint = _grid_field(start, goal, obstacles, offsets, radii, loose, level, lo, hi)
-        if hint is None:
+        hint = search(level, level / np.sqrt(2.0))
+        cells = None if hint is None else hint.cells_from(start)
+        if cells is None:
             return None
-        node, _ = hint._start(start)
-        chain = [node]
-        while hint.dist[chain[-1]] > 0.0:
-            chain.append(int(hint.pred[chain[-1]]))
-        rows, cols = np.divmod(hint.nodes[chain], hint.shape[1])
-        band = (np.column_stack([rows, cols]), level)
+        band = (cells, level)
     return None
 
 
