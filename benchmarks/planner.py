@@ -248,6 +248,9 @@ def main() -> None:
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used"
     )
     figures["load_average_1min"] = f"{load_before:.1f} before, {os.getloadavg()[0]:.1f} after"
+    # A yardstick for the neighbours' load: the same 4-obstacle decision took 0.088 ms on a
+    # quiet machine (README); every figure of this run is slowed by about this factor.
+    figures["slowdown_vs_quiet"] = round(float(figures["decision_4_obstacles_ms"]) / 0.088, 1)
     table = Table(title="octonav planner (median of repeated runs, one core)")
     table.add_column("measure")
     table.add_column("octonav", justify="right")
@@ -290,6 +293,8 @@ def main() -> None:
         "≥ 97 %",
     )
     table.add_row("load average (other users)", str(figures["load_average_1min"]), "")
+    table.add_row("slowdown vs a quiet machine (4-obstacle decision)",
+                  f"{figures['slowdown_vs_quiet']}×", "1×")  # fmt: skip
     table.add_row(
         f"random worlds reached ({figures['worlds']})",
         f"navigator {figures['navigator_success_rate']:.0%}"
