@@ -234,7 +234,8 @@ def route_field(
 
     First searched in the box around start and goal, widened by `margin` on every side; if no
     route lies in it and `widen`, in the box around every obstacle too (at once, when that is
-    hardly larger). Each box is searched on
+    hardly larger; after the first box, with half the cells along a side: a 30 m LiDAR view
+    must not cost a plan cycle). Each box is searched on
     a `coarse` grid, then (only where a route may exist that the coarse grid missed) on the
     `resolution` grid. Only obstacles reaching into the area count, and no grid has more than
     `max_cells` cells along a side.
@@ -253,7 +254,8 @@ def route_field(
     for n, (a_lo, a_hi) in enumerate(areas):
         field = _route_in_area(
             start, goal, obstacles, offsets, radii, clearance, max(coarse, resolution),
-            resolution, max_cells, a_lo, a_hi, thorough=n == len(areas) - 1, prefer=prefer,
+            resolution, max_cells if n == 0 else max_cells // 2, a_lo, a_hi,
+            thorough=n == len(areas) - 1, prefer=prefer,
         )  # fmt: skip
         if field is not None:
             return field
