@@ -108,15 +108,12 @@ def fit_compact_groups(
     return np.where(stable[:, None], fit, box)
 
 
-def chain_circles_groups(
-    xy: np.ndarray, group: np.ndarray, n_groups: int, pad: float, config: CircleConfig
-) -> np.ndarray:
-    """`(M, 3)` circles of radius ≤ max_radius_m (`pad` included) tiling elongated groups.
+def tile_groups(xy: np.ndarray, group: np.ndarray, n_groups: int, reach: float) -> np.ndarray:
+    """Tile id per point: each group cut along its principal axes into tiles whose points lie
+    within `reach` of the tile's bounding-box centre (two people side by side → two tiles).
 
-    Each group of `(K, 2)` points is cut into tiles along its principal axes; each tile's
-    points get the circle centred on their bounding box, whose radius is their farthest
-    distance (+ `pad`). All groups at once: moments by bincount, 2×2 eigenvectors in closed
-    form, tiles keyed by (group, tile row, tile column).
+    All groups at once: moments by bincount, 2×2 eigenvectors in closed form, tiles keyed by
+    (group, tile row, tile column) and numbered 0 … T−1.
     """
     count = np.bincount(group, minlength=n_groups).astype(np.float64)
     mean = np.column_stack([_group_mean(xy[:, k], group, count) for k in (0, 1)])
@@ -135,7 +132,7 @@ def chain_circles_groups(
     np.minimum.at(lo, group, uv)
     np.maximum.at(hi, group, uv)
     extent = np.maximum(hi - lo, 0.0)
-    reach = max(config.max_radius_m - pad, 1e-3)
+    reach = max(reach, 1e-3)
     side = reach * np.sqrt(2.0)  # square tile whose half-diagonal is `reach`
     tiles = np.maximum(1, np.ceil(extent / side - 1e-9)).astype(np.int64)
     # A thin group: one row of long tiles, each still inside the radius limit.
@@ -148,23 +145,185 @@ def chain_circles_groups(
     first = np.concatenate([[0], np.cumsum(tiles[:, 0] * tiles[:, 1])[:-1]])
     key = first[group] + idx[:, 0] * tiles[group, 1] + idx[:, 1]
     _, tile = np.unique(key, return_inverse=True)
-    n_tiles = int(tile.max()) + 1
-    box = bounding_circles(uv, tile, n_tiles)
-    radius = np.zeros(n_tiles)
-    np.maximum.at(radius, tile, np.hypot(*(uv - box[tile, :2]).T))
-    owner = np.zeros(n_tiles, dtype=np.int64)
-    owner[tile] = group
-    c, s_ = np.cos(theta)[owner], np.sin(theta)[owner]
-    world = mean[owner] + np.column_stack(
-        [box[:, 0] * c - box[:, 1] * s_, box[:, 0] * s_ + box[:, 1] * c]
+    return tile.reshape(-1)
+
+
+def near_side_bulge(
+    circles: np.ndarray,
+    xy: np.ndarray,
+    owner: np.ndarray,
+    origin: tuple[float, float],
+    *,
+    samples: int = 16,
+) -> np.ndarray:
+    """`(G,)` how far (m) each circle's sensor-facing half reaches beyond its group's points.
+
+    The boundary is sampled at `samples` angles; a sample counts when it lies within 60° of
+    the direction to the sensor at `origin` (the far side lies behind the points, unseen;
+    a pole's limbs are seen at grazing angles, sparsely), and its bulge is its distance to
+    the nearest point `xy[k]` of group `owner[k]`.
+    """
+    n = len(circles)
+    angle = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
+    qx = circles[:, 0, None] + circles[:, 2, None] * np.cos(angle)
+    qy = circles[:, 1, None] + circles[:, 2, None] * np.sin(angle)
+    ox, oy = origin
+    to_sensor = np.arctan2(oy - circles[:, 1], ox - circles[:, 0])
+    # within 60° of the sensor's direction: the limbs of a pole's arc are seen at grazing angles
+    near = np.cos(angle[None, :] - to_sensor[:, None]) > 0.5
+    best = np.full((n, samples), np.inf)
+    d = np.hypot(xy[:, 0, None] - qx[owner], xy[:, 1, None] - qy[owner])
+    np.minimum.at(best, owner, d)
+    with np.errstate(invalid="ignore"):
+        return np.where(near, best, 0.0).max(axis=1, initial=0.0)
+
+
+def sagitta_ratio(
+    xy: np.ndarray, group: np.ndarray, n_groups: int, origin: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """`(G,)` how far each group's visible surface bows toward the sensor, and how thick it is,
+    both over its half-width.
+
+    Each group's points get a coordinate t along its principal axis and a depth d across it,
+    pointing away from the sensor at `origin`; d = a + b·t + c·t² is fitted by least squares and
+    the bow is c·h² / h with h the half-width: a pole's or a person's front is convex toward
+    the sensor (≈ 0.2–0.7), a straight wall ≈ 0, the inside of an L or a U negative. The
+    thickness is the fit's RMS residual / h: a surface (wall, L, U) ≈ 0, a blob seen in depth
+    (a walking pedestrian through 64 rings) larger. NaN for fewer than 3 points.
+    """
+    count = np.bincount(group, minlength=n_groups).astype(np.float64)
+    mx, my = _group_mean(xy[:, 0], group, count), _group_mean(xy[:, 1], group, count)
+    ox, oy = xy[:, 0] - mx[group], xy[:, 1] - my[group]
+    suu, svv, suv = (_group_mean(w, group, count) for w in (ox * ox, oy * oy, ox * oy))
+    minor = 0.5 * np.arctan2(2.0 * suv, suu - svv) + 0.5 * np.pi  # minor-axis direction (rad)
+    ux, uy = np.cos(minor), np.sin(minor)
+    away = ux * (mx - origin[0]) + uy * (my - origin[1]) < 0.0
+    ux, uy = np.where(away, -ux, ux), np.where(away, -uy, uy)  # depth: away from the sensor
+    t = -ox * uy[group] + oy * ux[group]
+    d = ox * ux[group] + oy * uy[group]
+    lo = np.full(n_groups, np.inf)
+    hi = np.full(n_groups, -np.inf)
+    np.minimum.at(lo, group, t)
+    np.maximum.at(hi, group, t)
+    half = np.maximum((hi - lo) / 2.0, 1e-9)
+    s = [_group_mean(t**k, group, count) for k in range(5)]
+    r = [_group_mean(d * t**k, group, count) for k in range(3)]
+    m = np.stack(
+        [np.stack([s[0], s[1], s[2]], -1), np.stack([s[1], s[2], s[3]], -1),
+         np.stack([s[2], s[3], s[4]], -1)], axis=-2,
+    )  # fmt: skip
+    rhs = np.stack(r, -1)
+    det = np.linalg.det(m)
+    ok = (count >= 3) & (np.abs(det) > 1e-18)
+    coef = np.zeros((n_groups, 3))
+    if ok.any():
+        coef[ok] = np.linalg.solve(m[ok], rhs[ok][..., None])[..., 0]
+    residual = d - (coef[group, 0] + t * (coef[group, 1] + t * coef[group, 2]))
+    rms = np.sqrt(_group_mean(residual * residual, group, count))
+    sag = np.where(ok, coef[:, 2] * half, np.nan)
+    return sag, np.where(ok, rms / half, np.nan)
+
+
+def finest_cells(resolution: float, max_bulge: float) -> int:
+    """Sub-cells per grid cell side for chains: a sub-cell's diagonal is at most `max_bulge`."""
+    return max(1, int(np.ceil(resolution * np.sqrt(2.0) / max_bulge - 1e-9)))
+
+
+def chain_circles_points(
+    x: np.ndarray,
+    y: np.ndarray,
+    rank: np.ndarray,
+    cell_ix: np.ndarray,
+    cell_iy: np.ndarray,
+    owner: np.ndarray,
+    origin: tuple[float, float],
+    resolution: float,
+    max_bulge: float,
+) -> np.ndarray:
+    """`(M, 3)` circles, each of radius ≤ `max_bulge`, covering every point of chained clusters.
+
+    `x, y` (m) are the points; `rank[k]` indexes point k's grid cell in `cell_ix, cell_iy`
+    (its grid column and row) and `owner` (its cluster); `origin` is the grid's corner (m).
+    Points are binned into sub-cells whose diagonal is ≤ `max_bulge`; each occupied sub-cell
+    has its points' mean and their farthest distance from it. Coarser blocks of 2ʲ × 2ʲ
+    sub-cells of one cluster (up to 2·max_bulge wide) are tried first: a block becomes one
+    circle centred on its sub-cell mean nearest the block's mean when it covers all the
+    block's points (triangle inequality over the sub-cells) within `max_bulge`. The circles
+    thus sit on the points and follow any outline (walls, L and U shapes) — no circle can
+    reach more than `max_bulge` beyond its centre. All clusters at once.
+    """
+    if len(x) == 0:
+        return np.zeros((0, 3))
+    k = finest_cells(resolution, max_bulge)
+    side = resolution / k
+    x64 = np.asarray(x, dtype=np.float64)
+    y64 = np.asarray(y, dtype=np.float64)
+    # Position inside the point's own grid cell, in sub-cells (clipped: float32 cell edges).
+    fx = (x64 - origin[0]) / resolution - cell_ix[rank]
+    fy = (y64 - origin[1]) / resolution - cell_iy[rank]
+    sx = np.clip((fx * k).astype(np.int64), 0, k - 1)
+    sy = np.clip((fy * k).astype(np.int64), 0, k - 1)
+    key = (rank * k + sx) * k + sy
+    size = len(cell_ix) * k * k
+    count = np.bincount(key, minlength=size)
+    filled = np.flatnonzero(count)
+    slot = np.zeros(size, dtype=np.int64)
+    slot[filled] = np.arange(len(filled))
+    sub = slot[key]
+    n = count[filled].astype(np.float64)
+    mean = np.column_stack(
+        [np.bincount(sub, weights=v, minlength=len(filled)) / n for v in (x64, y64)]
     )
-    return np.column_stack([world, radius + pad])
+    reach = np.zeros(len(filled))
+    np.maximum.at(reach, sub, np.hypot(x64 - mean[sub, 0], y64 - mean[sub, 1]))
+    cell = filled // (k * k)
+    gx = cell_ix[cell] * k + (filled // k) % k  # sub-cell column and row on the whole grid
+    gy = cell_iy[cell] * k + filled % k
+    group = owner[cell].astype(np.int64)
+    out = []
+    done = np.zeros(len(filled), dtype=bool)
+    level = int(np.floor(np.log2(max(2.0 * max_bulge / side, 1.0)) + 1e-9))
+    for j in range(level, 0, -1):
+        live = np.flatnonzero(~done)
+        if len(live) == 0:
+            break
+        block_key = (group[live] << 42) | ((gx[live] >> j) << 21) | (gy[live] >> j)
+        _, block = np.unique(block_key, return_inverse=True)
+        nb = int(block.max()) + 1
+        w = n[live]
+        total = np.bincount(block, weights=w, minlength=nb)
+        centre = np.column_stack(
+            [np.bincount(block, weights=w * mean[live, c], minlength=nb) / total for c in (0, 1)]
+        )
+        # Snap each block's centre to its nearest sub-cell mean: the circle sits on points.
+        gap = np.hypot(*(mean[live] - centre[block]).T)
+        order = np.lexsort((gap, block))
+        first = order[np.r_[0, np.flatnonzero(np.diff(block[order])) + 1]]
+        centre = mean[live[first]]
+        radius = np.zeros(nb)
+        np.maximum.at(radius, block, np.hypot(*(mean[live] - centre[block]).T) + reach[live])
+        accept = radius <= max_bulge
+        out.append(np.column_stack([centre[accept], radius[accept]]))
+        done[live[accept[block]]] = True
+    rest = ~done
+    out.append(np.column_stack([mean[rest], reach[rest]]))
+    circles = np.concatenate(out, axis=0)
+    circles[:, 2] += 1e-6  # float rounding of the distances above (m)
+    return circles
 
 
-def chain_circles(xy: np.ndarray, pad: float, config: CircleConfig) -> np.ndarray:
-    """`chain_circles_groups` for one cluster's `(K, 2)` points."""
-    xy = np.asarray(xy, dtype=np.float64)
-    return chain_circles_groups(xy, np.zeros(len(xy), dtype=np.int64), 1, pad, config)
+def chain_circles(xy: np.ndarray, max_bulge: float, *, resolution: float = 0.1) -> np.ndarray:
+    """`chain_circles_points` for one cluster's `(K, 2)` points, on a grid through (0, 0)."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    ix = np.floor(xy[:, 0] / resolution).astype(np.int64)
+    iy = np.floor(xy[:, 1] / resolution).astype(np.int64)
+    lo_x, lo_y = (int(ix.min()), int(iy.min())) if len(xy) else (0, 0)
+    cells, rank = np.unique(np.column_stack([ix - lo_x, iy - lo_y]), axis=0, return_inverse=True)
+    origin = (lo_x * resolution, lo_y * resolution)
+    return chain_circles_points(
+        xy[:, 0], xy[:, 1], rank.reshape(-1), cells[:, 0], cells[:, 1],
+        np.zeros(len(cells), dtype=np.int64), origin, resolution, max_bulge,
+    )  # fmt: skip
 
 
 def cover_radius(circles: np.ndarray, owner: np.ndarray, xy: np.ndarray) -> np.ndarray:

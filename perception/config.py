@@ -144,10 +144,13 @@ class ObstacleConfig(_Frozen):
 
 
 class CircleConfig(_Frozen):
-    """Circle envelopes: arc fit for compact clusters, chains for elongated ones."""
+    """Circle envelopes: one fitted circle for compact clusters, chains that hug the others."""
 
     fit: Literal["taubin", "enclosing"] = "taubin"
     max_radius_m: float = Field(0.6, gt=0.0, description="larger clusters become chains")
+    max_bulge_m: float = Field(
+        0.1, gt=0.0, description="farthest a circle may reach beyond its points into free space"
+    )
     margin_m: float = Field(0.0, ge=0.0, description="added to every radius (m)")
     subcells: int = Field(
         1, ge=1, le=8, description="arc samples per cell side (LiDAR grids: 4; dense depth: 1)"

@@ -194,6 +194,7 @@ def detect(
         cs_[fit],
         config.circles,
         cover=None if lattice is None else (x, y, cells, is_obstacle),
+        origin=(float(matrix[0, 3]), float(matrix[1, 3])),
     )
     timing["circles"] = (clock() - mark) * 1e3
     labels = is_ground.view(np.uint8)  # True → 1 = LABEL_GROUND, without a copy

@@ -9,12 +9,21 @@ from scipy import ndimage
 
 from perception.circles import (
     bounding_circles,
-    chain_circles_groups,
+    chain_circles_points,
     cover_radius,
     fit_compact_groups,
+    near_side_bulge,
+    sagitta_ratio,
+    tile_groups,
 )
 from perception.config import CircleConfig, ObstacleConfig
 from perception.results import HeightGrid
+
+# A cluster (or tile) is compact, one circle, when its visible surface bows toward the sensor
+# (a pole's arc, a person's front: bow ≥ 0.25 of the half-width) or is a thick blob (RMS ≥
+# 0.2 of it off a smooth curve); walls and the insides of L and U shapes are thin surfaces.
+COMPACT_BOW = 0.25
+COMPACT_THICKNESS = 0.2
 
 _STRUCTURE = {4: ndimage.generate_binary_structure(2, 1), 8: np.ones((3, 3), dtype=bool)}
 
@@ -78,15 +87,21 @@ def envelope(
     config: CircleConfig,
     *,
     cover: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+    origin: tuple[float, float] = (0.0, 0.0),
 ) -> np.ndarray:
     """`(M, 3)` circles x, y, r (m) covering every kept cluster's obstacle points.
 
     `point_xy` and `point_cell` are the obstacle points of kept clusters and their cells;
     `cover` = (x, y, cell, mask) over all points, `mask` marking those the circles must
-    cover (default: the fit points themselves).
-    A cluster that fits within `max_radius_m` gets one circle fitted to its per-cell point
-    means (all such clusters at once), grown to cover its points; a larger one gets a chain
-    of circles over its cell centres, padded by half a cell diagonal.
+    cover (default: the fit points themselves); `origin` is the sensor's x, y (m).
+    A cluster wider than `max_radius_m` is first cut into tiles along its principal axes.
+    Every cluster or tile gets one circle fitted to its per-cell (or sub-cell) point means,
+    grown to cover them. It is kept when it is compact by geometry: within `max_radius_m`, and
+    its sensor-facing side reaches at most `max_bulge_m` beyond the points, or its visible
+    surface bows toward the sensor or is thick (a pole's arc, a person, a chair, a crate's
+    corner). The others (walls, fences, L and U shapes, vehicle sides) become chains of
+    circles centred on their points, none reaching more than `max_bulge_m` beyond them
+    (`chain_circles_points`).
     """
     if len(clusters.kept) == 0:
         return np.zeros((0, 3))
@@ -107,33 +122,53 @@ def envelope(
         [np.bincount(point_cell, weights=w, minlength=nx * ny)[cell_ids] for w in point_xy]
     )
     means = np.where((count > 0)[:, None], sums / np.maximum(count, 1)[:, None], centres)
+    # A cluster wider than max_radius_m is cut into tiles first (two people side by side, a
+    # wall's stretches); each tile is then judged like a cluster of its own.
     pad = res * np.sqrt(0.5)  # half a cell diagonal: cell centre to its farthest corner (m)
     box = bounding_circles(means, group, n_labels)
     cells_per = np.bincount(group, minlength=n_labels)
-    elongated = keep & (box[:, 2] + pad > config.max_radius_m) & (cells_per > 1)
-    compact = keep & ~elongated
-    parts = [np.zeros((0, 3))]
-    if compact.any():
-        slot = np.full(n_labels, -1, dtype=np.int64)
-        slot[compact] = np.arange(int(compact.sum()))
-        owner = slot[group]
-        mine = owner >= 0
-        if config.subcells > 1:
-            fit_xy, fit_cell = _subcell_means(point_xy, point_cell, cell_ids, grid, config.subcells)
-            fit_owner = owner[fit_cell]
-        else:
-            fit_xy, fit_owner = means[mine], owner[mine]
-        sel = fit_owner >= 0
-        noise = 0.25 * res / config.subcells
-        circles = fit_compact_groups(
-            fit_xy[sel], fit_owner[sel], int(compact.sum()), config, noise_m=noise
+    large = (box[:, 2] + pad > config.max_radius_m) & (cells_per > 1)
+    piece = group.astype(np.int64)
+    cut = large[group]
+    if cut.any():
+        piece[cut] = n_labels + tile_groups(
+            centres[cut], group[cut], n_labels, config.max_radius_m - pad
         )
-        circles[:, 2] = cover_radius(circles, fit_owner[sel], fit_xy[sel])
+    _, owner = np.unique(piece, return_inverse=True)
+    owner = owner.reshape(-1)
+    n_kept = int(owner.max()) + 1
+    if config.subcells > 1:
+        fit_xy, fit_cell = _subcell_means(point_xy, point_cell, cell_ids, grid, config.subcells)
+        fit_owner = owner[fit_cell]
+    else:
+        fit_xy, fit_owner = means, owner
+    noise = 0.25 * res / config.subcells
+    single = fit_compact_groups(fit_xy, fit_owner, n_kept, config, noise_m=noise)
+    single[:, 2] = cover_radius(single, fit_owner, fit_xy)
+    bulge = near_side_bulge(single, fit_xy, fit_owner, origin)
+    bow, thick = sagitta_ratio(fit_xy, fit_owner, n_kept, origin)
+    with np.errstate(invalid="ignore"):
+        is_compact = (
+            np.isfinite(single).all(axis=1)
+            & (single[:, 2] <= config.max_radius_m)
+            & (
+                (bulge <= config.max_bulge_m)
+                | (bow >= COMPACT_BOW)
+                | (thick >= COMPACT_THICKNESS)
+            )
+        )
+    parts = [np.zeros((0, 3))]
+    if is_compact.any():
+        cslot = np.full(n_kept, -1, dtype=np.int64)
+        cslot[is_compact] = np.arange(int(is_compact.sum()))
+        circles = single[is_compact]
+        owner_c = cslot[owner]
+        mine = owner_c >= 0
         # Only points in cells reaching beyond their circle can grow it: check just those.
         cell_owner = np.full(nx * ny, -1, dtype=np.int64)
-        cell_owner[cell_ids[mine]] = owner[mine]
-        near = np.abs(centres[mine] - circles[owner[mine], :2]) + res / 2
-        outside = np.hypot(near[:, 0], near[:, 1]) > circles[owner[mine], 2]
+        cell_owner[cell_ids[mine]] = owner_c[mine]
+        near = np.abs(centres[mine] - circles[owner_c[mine], :2]) + res / 2
+        outside = np.hypot(near[:, 0], near[:, 1]) > circles[owner_c[mine], 2]
         cell_owner[cell_ids[mine][~outside]] = -1
         if cover is None:
             cover_x, cover_y = point_xy
@@ -151,14 +186,25 @@ def envelope(
         reach = np.sqrt(dx * dx + dy * dy).astype(np.float64) + 1e-6  # float32 rounding (m)
         np.maximum.at(circles[:, 2], owner_check, reach)
         parts.append(circles)
-    if elongated.any():
-        chain_slot = np.full(n_labels, -1, dtype=np.int64)
-        chain_slot[elongated] = np.arange(int(elongated.sum()))
-        mine = chain_slot[group] >= 0
-        n_chains = int(elongated.sum())
+    if not is_compact.all():
+        chained = ~is_compact[owner]
+        chain_cells = cell_ids[chained]
+        rank_of_cell = np.full(nx * ny + 1, -1, dtype=np.int64)
+        rank_of_cell[chain_cells] = np.arange(len(chain_cells))
+        if cover is None:
+            px, py = point_xy
+            rank = rank_of_cell[point_cell]
+            pick = np.flatnonzero(rank >= 0)
+        else:
+            px, py, cover_cell, cover_mask = cover
+            rank = rank_of_cell[cover_cell]
+            pick = np.flatnonzero((rank >= 0) & cover_mask)
         parts.append(
-            chain_circles_groups(centres[mine], chain_slot[group[mine]], n_chains, pad, config)
-        )
+            chain_circles_points(
+                px[pick], py[pick], rank[pick], chain_cells // ny, chain_cells % ny,
+                owner[chained], (grid.x_min, grid.y_min), res, config.max_bulge_m,
+            )
+        )  # fmt: skip
     result = np.concatenate(parts, axis=0)
     result[:, 2] += config.margin_m
     return result
