@@ -247,10 +247,10 @@ def chain_circles_points(
     Points are binned into sub-cells whose diagonal is ≤ `max_bulge`; each occupied sub-cell
     has its points' mean and their farthest distance from it. Coarser blocks of 2ʲ × 2ʲ
     sub-cells of one cluster (up to 2·max_bulge wide) are tried first: a block becomes one
-    circle centred on its sub-cell mean nearest the block's mean when it covers all the
-    block's points (triangle inequality over the sub-cells) within `max_bulge`. The circles
-    thus sit on the points and follow any outline (walls, L and U shapes) — no circle can
-    reach more than `max_bulge` beyond its centre. All clusters at once.
+    circle centred on the mean of its points when that covers all of them (triangle
+    inequality over the sub-cells) within `max_bulge`. The circles thus sit on the points
+    (on a wall's mean line, where the noise averages out) and follow any outline (walls, L and
+    U shapes): no circle reaches more than `max_bulge` beyond its centre. All clusters at once.
     """
     if len(x) == 0:
         return np.zeros((0, 3))
@@ -295,11 +295,6 @@ def chain_circles_points(
         centre = np.column_stack(
             [np.bincount(block, weights=w * mean[live, c], minlength=nb) / total for c in (0, 1)]
         )
-        # Snap each block's centre to its nearest sub-cell mean: the circle sits on points.
-        gap = np.hypot(*(mean[live] - centre[block]).T)
-        order = np.lexsort((gap, block))
-        first = order[np.r_[0, np.flatnonzero(np.diff(block[order])) + 1]]
-        centre = mean[live[first]]
         radius = np.zeros(nb)
         np.maximum.at(radius, block, np.hypot(*(mean[live] - centre[block]).T) + reach[live])
         accept = radius <= max_bulge

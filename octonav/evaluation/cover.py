@@ -38,38 +38,70 @@ def covered_share(circles: NDArray[np.float64], xy: NDArray[np.floating]) -> flo
     return float(inside_any(circles, xy).mean())
 
 
+def beyond_bulge(
+    xy: NDArray[np.floating], obstacle_xy: NDArray[np.floating], bulge_m: float
+) -> NDArray[np.float64]:
+    """The `(K, 2)` points of `xy` farther than `bulge_m` from every obstacle point."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if len(obstacle_xy) == 0 or len(xy) == 0:
+        return xy
+    distance, _ = cKDTree(np.asarray(obstacle_xy, dtype=np.float64)[:, :2]).query(
+        xy, distance_upper_bound=bulge_m
+    )
+    return xy[~np.isfinite(distance)]
+
+
 @dataclass(frozen=True)
 class PointCover:
-    """One frame: shares of the ground and of the object points that lie inside circles."""
+    """One frame: shares of the ground and of the object points that lie inside circles.
+
+    `ground` counts every ground point inside a circle; `ground_beyond_bulge` only those
+    farther than the bulge allowance from every obstacle point (free floor swallowed).
+    """
 
     ground: float | None
+    ground_beyond_bulge: float | None
     objects: float | None
 
     def as_dict(self) -> dict[str, float | None]:
-        """`{"ground_covered", "object_covered"}` as eval and the benchmark report them."""
-        return {"ground_covered": self.ground, "object_covered": self.objects}
+        """The shares under the names eval and the benchmark report."""
+        return {"ground_covered": self.ground, "ground_covered_beyond_bulge":
+                self.ground_beyond_bulge, "object_covered": self.objects}  # fmt: skip
+
+
+FIELDS = ("ground_covered", "ground_covered_beyond_bulge", "object_covered")
 
 
 def point_cover(
     circles: NDArray[np.float64],
     ground_xy: NDArray[np.floating] | None,
     object_xy: NDArray[np.floating] | None,
+    *,
+    bulge_m: float = 0.1,
+    obstacle_xy: NDArray[np.floating] | None = None,
 ) -> PointCover:
-    """Ground points covered (free floor swallowed: want ≈ 0) and object points covered (≈ 1)."""
+    """Ground points covered (free floor swallowed: want ≈ 0) and object points covered (≈ 1).
+
+    `obstacle_xy` (default: the object points) are what the bulge is measured from.
+    """
+    if ground_xy is None or len(ground_xy) == 0:
+        return PointCover(None, None, None if object_xy is None else
+                          covered_share(circles, object_xy))  # fmt: skip
+    ground_xy = np.asarray(ground_xy, dtype=np.float64)[:, :2]
+    inside = ground_xy[inside_any(circles, ground_xy)]
+    reference = obstacle_xy if obstacle_xy is not None else object_xy
+    far = inside if reference is None else beyond_bulge(inside, reference, bulge_m)
     return PointCover(
-        None if ground_xy is None else covered_share(circles, ground_xy),
+        len(inside) / len(ground_xy),
+        len(far) / len(ground_xy),
         None if object_xy is None else covered_share(circles, object_xy),
     )
 
 
 def mean_cover(frames: list[PointCover]) -> dict[str, float | None]:
     """Mean over frames of each share (frames without it left out)."""
-
-    def mean(values: list[float | None]) -> float | None:
-        kept = [v for v in values if v is not None]
-        return float(np.mean(kept)) if kept else None
-
-    return {
-        "ground_covered": mean([f.ground for f in frames]),
-        "object_covered": mean([f.objects for f in frames]),
-    }
+    out: dict[str, float | None] = {}
+    for name in FIELDS:
+        kept = [v for v in (f.as_dict()[name] for f in frames) if v is not None]
+        out[name] = float(np.mean(kept)) if kept else None
+    return out

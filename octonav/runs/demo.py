@@ -82,5 +82,7 @@ def run_demo(
         title=f"{scenario.name}: {result.status} in {len(result.plans)} cycles",
         detected=detected,
         reference=reference,
+        status=result.status,
+        reason=result.reason,
     )
     return DemoRun(result, content, out_dir)

@@ -29,8 +29,11 @@ def plot_trajectory(
     title: str = "",
     detected: NDArray[np.float64] | None = None,
     reference: NDArray[np.float64] | None = None,
+    status: str = "",
+    reason: str = "",
 ) -> None:
-    """Obstacles in red, the robot's two circles at each cycle in blue, the path in black."""
+    """Obstacles in red, the robot's two circles at each cycle in blue, the path in black;
+    the walk's status and, when it stopped short, the reason written in the figure."""
     fig, ax = plt.subplots(figsize=(6, 8))
     for x, y, r in obstacles[:, :3]:
         ax.add_patch(Circle((x, y), r, color="tab:red", alpha=0.35, lw=0))
@@ -62,6 +65,7 @@ def plot_trajectory(
     ax.set_title(title)
     ax.grid(True, lw=0.3)
     ax.legend(loc="lower right", fontsize=8)
+    _status_note(ax, status, reason, path[-1] if len(path) else None)
     with atomic_path(path_out) as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format=path_out.suffix.lstrip(".") or "png")
     plt.close(fig)
@@ -103,8 +107,36 @@ def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.legend(loc="best")
+    last = next((r.plan for r in reversed(results) if r.plan is not None), None)
+    if last is not None:
+        _status_note(ax, str(last.status), str(getattr(last, "reason", "") or ""), poses[-1])
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def status_text(status: str, reason: str) -> str:
+    """The line a figure shows: `status: reason` (the reason wrapped), or just the status."""
+    import textwrap
+
+    if not status:
+        return ""
+    text = f"status: {status}"
+    return text + ("\n" + textwrap.fill(reason, 60) if reason else "")
+
+
+def _status_note(ax: Any, status: str, reason: str, where: NDArray[np.float64] | None) -> None:
+    # Why the walk ended, in the figure: a stopped robot is otherwise just a dot.
+    text = status_text(status, reason)
+    if not text:
+        return
+    stopped = status not in ("reached", "ok", "walking")
+    colour = "tab:red" if stopped else "tab:green"
+    ax.text(0.02, 0.98, text, transform=ax.transAxes, va="top", ha="left", fontsize=8,
+            color=colour, bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": colour},
+            gid="status")  # fmt: skip
+    if stopped and where is not None:
+        ax.plot(where[0], where[1], marker="X", color="tab:red", ms=12, ls="none",
+                label=f"stopped: {status}")  # fmt: skip
 
 
 def plot_grids(path: Path, grids: list[tuple[float, Any]]) -> None:

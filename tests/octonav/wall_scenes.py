@@ -23,6 +23,7 @@ class SimFrame:
     detection: Detection
     xyz: np.ndarray  # (N, 3) base_link points, NaN where invalid (pixels for the Kinect)
     truth: np.ndarray  # (N,) obstacle index, GROUND_ID, or < GROUND_ID for no return
+    max_bulge_m: float  # the preset's circles.max_bulge_m
 
     def truth_xy(self, which: str) -> np.ndarray:
         """x, y of the true ground or obstacle points the grid and range can see."""
@@ -56,9 +57,10 @@ def sim_frame(obstacles: list, mode: str, *, seed: int = 0) -> SimFrame:
         depth, index = camera.render(world, sensor, 0.0, rng=rng)
         detection = detect(depth, config, intrinsics=camera.intrinsics)
         xyz = depth_to_points(depth, camera.intrinsics, extrinsic=config.extrinsic)
-        return SimFrame(detection, xyz, index.ravel())
+        return SimFrame(detection, xyz, index.ravel(), config.circles.max_bulge_m)
     scan = Lidar().scan(world, sensor, 0.0, rng=rng)
     points = scan.points()
     detection = detect(points, config)
     xyz = points[:, :3] @ config.extrinsic[:3, :3].T.astype(np.float32) + config.extrinsic[:3, 3]
-    return SimFrame(detection, xyz.astype(np.float32), scan.obstacle[scan.ranges > 0])
+    truth = scan.obstacle[scan.ranges > 0]
+    return SimFrame(detection, xyz.astype(np.float32), truth, config.circles.max_bulge_m)
