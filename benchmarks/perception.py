@@ -30,9 +30,11 @@ from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
 from octonav.config import load_sensor  # noqa: E402
-from perception import Intrinsics, detect  # noqa: E402
+from octonav.evaluation.cover import point_cover  # noqa: E402
+from perception import Intrinsics, detect, transform_points  # noqa: E402
 from perception.evaluation import ground_score, read_semantic_labels  # noqa: E402
 from perception.io import read_depth_image, read_intrinsics, read_kitti_bin  # noqa: E402
+from perception.points import depth_to_points  # noqa: E402
 
 SHARED = REPO.parent / "shared" / "data"
 RESULTS = REPO / "benchmarks" / "results" / "perception.json"
@@ -136,6 +138,8 @@ def bench_frames(repeats: int) -> list[dict]:
         if ids is not None:
             reach = _depth_reach(depth, intr, cfg)
             row["ground_f1"] = _f1(result.labels == 1, ids == 0, reach)
+            base = depth_to_points(depth, intr, extrinsic=cfg.extrinsic)[:, :2]
+            row.update(_cover(result.circles, base, ids, reach, cfg))
         rows.append(row)
         points = _depth_cloud(depth, intr, cfg)
         labels = open3d_route(points, voxel_m=0.05, threshold_m=0.04)
@@ -157,6 +161,8 @@ def bench_frames(repeats: int) -> list[dict]:
     row["stages_ms"] = {k: round(v, 3) for k, v in result.timing_ms.items()}
     row["circles"] = len(result.circles)
     row["ground_f1"] = _f1(result.labels == 1, ids == 0, _in_reach(scan))
+    base = transform_points(scan[:, :3], cfg.extrinsic)[:, :2]
+    row.update(_cover(result.circles, base, ids, _in_reach(scan), cfg))
     rows.append(row)
     labels = open3d_route(scan, voxel_m=0.1, threshold_m=0.1)
     rows.append(
@@ -178,6 +184,50 @@ def bench_frames(repeats: int) -> list[dict]:
             "ground_f1": _f1(patchwork.ground(scan), ids == 0, _in_reach(scan)),
         }
     )
+    return rows
+
+
+def _cover(circles: np.ndarray, xy: np.ndarray, ids: np.ndarray, reach: np.ndarray, cfg) -> dict:
+    # Shares of the true ground and obstacle points (raycast ids: 0 ground, > 0 obstacles) inside
+    # circles; ground beyond the preset's bulge allowance of any obstacle point counted apart.
+    ground, objects = reach & (ids == 0), reach & (ids > 0)
+    cover = point_cover(circles, xy[ground], xy[objects], bulge_m=cfg.circles.max_bulge_m)
+    return {k: None if v is None else round(v, 5) for k, v in cover.as_dict().items()}
+
+
+def bench_walls(repeats: int) -> list[dict]:
+    """Walls raycast by octonav's simulator: a corridor, an L, a U niche, the doorway hall."""
+    from octonav.sim.scenario import load_scenario
+    from tests.octonav.wall_scenes import sim_frame, walls
+
+    scenes = {
+        "corridor 1.4 m": walls(((0.5, 0.75), (6.0, 0.75)), ((0.5, -0.75), (6.0, -0.75))),
+        "L + U niche": walls(((3.0, -1.5), (3.0, -0.65)), ((3.2, -0.65), (3.2, 0.65)),
+                             ((2.2, 0.65), (3.2, 0.65)), ((2.2, -0.65), (3.2, -0.65))),
+        "doorway hall": list(load_scenario("doorway").obstacles),
+    }  # fmt: skip
+    poses = {"doorway hall": (0.0, 2.0, np.pi / 2)}
+    rows = []
+    for name, obstacles in scenes.items():
+        for mode in ("kinect", "vlp16"):
+            frame = sim_frame(obstacles, mode, pose=poses.get(name, (0.0, 0.0, 0.0)))
+            cfg = load_sensor("kinect-v1" if mode == "kinect" else "vlp16")
+            intr = frame.intrinsics
+            result = detect(frame.data, cfg, intrinsics=intr)
+            row = {"input": f"{'Kinect' if mode == 'kinect' else 'VLP-16'} {name} (sim walls)",
+                   "method": "octonav detect", "points": int(np.isfinite(frame.xyz[:, 0]).sum()),
+                   "ms": median_ms(partial(detect, frame.data, cfg, intrinsics=intr), repeats),
+                   "stages_ms": {k: round(v, 3) for k, v in result.timing_ms.items()},
+                   "circles": len(result.circles)}  # fmt: skip
+            cover = point_cover(
+                result.circles,
+                frame.truth_xy("ground"),
+                frame.truth_xy("obstacle"),
+                bulge_m=cfg.circles.max_bulge_m,
+            )
+            row.update({k: None if v is None else round(v, 5)
+                        for k, v in cover.as_dict().items()})  # fmt: skip
+            rows.append(row)
     return rows
 
 
@@ -222,6 +272,19 @@ def bench_semantickitti(repeats: int) -> list[dict]:
                 "ground_f1_patchwork_protocol": float(np.mean([s.f1 for s in classic])),
             }
         )
+    # Point cover of octonav's circles, per scan and mean: ground (SemanticKITTI's ground
+    # classes) and the pole/trunk instances' points, as `octonav eval detections` reports it.
+    from octonav.evaluation.cover import mean_cover
+    from octonav.evaluation.truth import semantickitti_pole_truth
+
+    covers = []
+    for (scan, _), frame in zip(scans, ("000000", "000001"), strict=True):
+        raw = np.fromfile(folder / f"labels/{frame}.label", dtype="<u4")
+        truth = semantickitti_pole_truth(scan, raw, name=frame, max_range_m=20.0)
+        covers.append(point_cover(detect(scan, cfg).circles, truth.ground_xy, truth.object_xy,
+                                  obstacle_xy=truth.obstacle_xy))  # fmt: skip
+    rows[0].update({k: None if v is None else round(v, 5) for k, v in mean_cover(covers).items()})
+    rows[0]["point_cover_per_frame"] = [c.as_dict() for c in covers]
     return rows
 
 
@@ -258,6 +321,12 @@ def _depth_cloud(depth: np.ndarray, intr: Intrinsics, cfg) -> np.ndarray:
     return points[np.isfinite(points).all(axis=1)]
 
 
+def _pct(value: float | None, beyond: float | None = None) -> str:
+    if value is None:
+        return "—"
+    return f"{100 * value:.2f} %" + ("" if beyond is None else f" ({100 * beyond:.2f} %)")
+
+
 def main() -> None:
     """Run, print the table, write the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -265,7 +334,7 @@ def main() -> None:
     args = parser.parse_args()
     repeats = 5 if args.quick else 30
     load_before = os.getloadavg()
-    rows = bench_frames(repeats) + bench_semantickitti(repeats)
+    rows = bench_frames(repeats) + bench_walls(repeats) + bench_semantickitti(repeats)
     report = {
         "benchmark": "perception",
         "repeats": repeats,
@@ -285,7 +354,8 @@ def main() -> None:
     tmp.write_text(json.dumps(report, indent=2) + "\n")
     tmp.replace(RESULTS)
     table = Table(title=f"perception benchmark (median of {repeats}, one thread)")
-    for column in ("input", "method", "points", "ms", "ground F1", "F1 (Patchwork protocol)"):
+    for column in ("input", "method", "points", "ms", "ground F1", "F1 (Patchwork protocol)",
+                   "ground covered (beyond bulge)", "objects covered"):  # fmt: skip
         table.add_column(column, justify="left" if column in ("input", "method") else "right")
     for row in rows:
         f1 = row.get("ground_f1")
@@ -297,6 +367,8 @@ def main() -> None:
             f"{row['ms']:.2f}",
             "—" if f1 is None else f"{f1:.4f}",
             "—" if classic is None else f"{classic:.4f}",
+            _pct(row.get("ground_covered"), row.get("ground_covered_beyond_bulge")),
+            _pct(row.get("object_covered")),
         )
     Console(width=160).print(table)
     print(f"wrote {RESULTS.relative_to(REPO)}; load average {load_before} → {os.getloadavg()}")

@@ -151,11 +151,7 @@ def envelope(
         is_compact = (
             np.isfinite(single).all(axis=1)
             & (single[:, 2] <= config.max_radius_m)
-            & (
-                (bulge <= config.max_bulge_m)
-                | (bow >= COMPACT_BOW)
-                | (thick >= COMPACT_THICKNESS)
-            )
+            & ((bulge <= config.max_bulge_m) | (bow >= COMPACT_BOW) | (thick >= COMPACT_THICKNESS))
         )
     parts = [np.zeros((0, 3))]
     if is_compact.any():

@@ -54,12 +54,16 @@ def detections(
         None, "--max-range", help="Score only truth and detections within this range (m)."
     ),
     classes: str | None = typer.Option(None, "--classes", help="KITTI types, e.g. Pedestrian,Car."),
+    bulge: float = typer.Option(
+        0.1, "--bulge", min=0.0, help="Ground this near an obstacle point may be covered (m)."
+    ),
     json_out: Path | None = JSON,
     plots: Path | None = PLOTS,
 ) -> None:
     """Match detected circles to true obstacles per frame (Hungarian, gated centre distance).
 
-    Precision, recall, F1, centre and radius errors (mean, median, p95), by range.
+    Precision, recall, F1, centre and radius errors (mean, median, p95), by range; with
+    labelled points (SemanticKITTI), the shares of ground and object points inside circles.
     """
     from octonav.evaluation.detections import evaluate_detections, read_predictions
     from octonav.evaluation.truth import TruthError, load_truth
@@ -67,7 +71,9 @@ def detections(
     try:
         kinds = tuple(c.strip() for c in classes.split(",")) if classes else None
         frames = load_truth(truth, max_range_m=max_range, classes=kinds)
-        figures, rows = evaluate_detections(read_predictions(pred), frames, gate_m=gate)
+        figures, rows = evaluate_detections(
+            read_predictions(pred), frames, gate_m=gate, bulge_m=bulge
+        )
     except (TruthError, OSError) as exc:
         raise _fail(str(exc)) from None
     report: dict[str, Any] = {"truth": str(truth), "predictions": str(pred), **figures}
@@ -89,6 +95,17 @@ def detections(
     row("[bold]all[/bold]", report)
     console.print(table)
     console.print("errors: mean / median / p95")
+    cover = report["point_cover"]
+    if cover["object_covered"] is not None or cover["ground_covered"] is not None:
+
+        def pct(v: float | None) -> str:
+            return "–" if v is None else f"{100 * v:.2f} %"
+
+        console.print(
+            f"points inside circles (mean of {report['frames']} frames): ground "
+            f"{pct(cover['ground_covered'])} ({pct(cover['ground_covered_beyond_bulge'])} beyond "
+            f"{bulge:g} m of an obstacle point), objects {pct(cover['object_covered'])}"
+        )
     missed = [f"{f['name']}: {', '.join(f['missed'])}" for f in report["per_frame"] if f["missed"]]
     if missed:
         console.print("missed: " + "; ".join(missed))

@@ -11,8 +11,10 @@ from scipy.spatial import cKDTree
 CHUNK = 65536  # points tested per query batch
 
 
-def inside_any(circles: NDArray[np.float64], xy: NDArray[np.floating]) -> NDArray[np.bool_]:
-    """Which `(N, 2+)` points lie inside (or on) at least one `(M, 3+)` circle x, y, r."""
+def inside_any(
+    circles: NDArray[np.float64], xy: NDArray[np.floating], *, tolerance: float = 1e-6
+) -> NDArray[np.bool_]:
+    """Which `(N, 2+)` points lie inside (or within `tolerance` m of) a `(M, 3+)` circle."""
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, np.shape(xy)[-1] if np.size(xy) else 2)
     circles = np.asarray(circles, dtype=np.float64).reshape(-1, np.shape(circles)[-1] or 3)
     out = np.zeros(len(xy), dtype=bool)
@@ -22,20 +24,26 @@ def inside_any(circles: NDArray[np.float64], xy: NDArray[np.floating]) -> NDArra
     reach = float(circles[:, 2].max())
     for start in range(0, len(xy), CHUNK):
         part = xy[start : start + CHUNK, :2]
-        for k, near in enumerate(tree.query_ball_point(part, reach + 1e-9)):
-            if near:
-                c = circles[near]
-                out[start + k] = bool(
-                    (np.hypot(c[:, 0] - part[k, 0], c[:, 1] - part[k, 1]) <= c[:, 2] + 1e-6).any()
-                )
+        near = tree.query_ball_point(part, reach + tolerance)
+        size = np.fromiter((len(n) for n in near), dtype=np.int64, count=len(near))
+        if not size.any():
+            continue
+        point = np.repeat(np.arange(len(part)), size)
+        circle = np.fromiter((c for n in near for c in n), dtype=np.int64, count=int(size.sum()))
+        gap = np.hypot(*(part[point] - circles[circle, :2]).T) - circles[circle, 2]
+        hit = np.zeros(len(part), dtype=bool)
+        hit[point[gap <= tolerance]] = True
+        out[start : start + len(part)] = hit
     return out
 
 
-def covered_share(circles: NDArray[np.float64], xy: NDArray[np.floating]) -> float | None:
+def covered_share(
+    circles: NDArray[np.float64], xy: NDArray[np.floating], *, tolerance: float = 1e-6
+) -> float | None:
     """The share of points inside some circle; None without points."""
     if len(xy) == 0:
         return None
-    return float(inside_any(circles, xy).mean())
+    return float(inside_any(circles, xy, tolerance=tolerance).mean())
 
 
 def beyond_bulge(
@@ -79,23 +87,21 @@ def point_cover(
     *,
     bulge_m: float = 0.1,
     obstacle_xy: NDArray[np.floating] | None = None,
+    tolerance: float = 1e-6,
 ) -> PointCover:
     """Ground points covered (free floor swallowed: want ≈ 0) and object points covered (≈ 1).
 
-    `obstacle_xy` (default: the object points) are what the bulge is measured from.
+    `obstacle_xy` (default: the object points) are what the bulge is measured from;
+    `tolerance` (m) absorbs rounded circles (obstacles.jsonl keeps 0.1 mm).
     """
+    objects = None if object_xy is None else covered_share(circles, object_xy, tolerance=tolerance)
     if ground_xy is None or len(ground_xy) == 0:
-        return PointCover(None, None, None if object_xy is None else
-                          covered_share(circles, object_xy))  # fmt: skip
+        return PointCover(None, None, objects)
     ground_xy = np.asarray(ground_xy, dtype=np.float64)[:, :2]
     inside = ground_xy[inside_any(circles, ground_xy)]
     reference = obstacle_xy if obstacle_xy is not None else object_xy
     far = inside if reference is None else beyond_bulge(inside, reference, bulge_m)
-    return PointCover(
-        len(inside) / len(ground_xy),
-        len(far) / len(ground_xy),
-        None if object_xy is None else covered_share(circles, object_xy),
-    )
+    return PointCover(len(inside) / len(ground_xy), len(far) / len(ground_xy), objects)
 
 
 def mean_cover(frames: list[PointCover]) -> dict[str, float | None]:

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from octonav.evaluation.cover import mean_cover, point_cover
 from octonav.evaluation.matching import (
     DEFAULT_GATE_M,
     DEFAULT_RANGE_BINS_M,
@@ -18,6 +19,9 @@ from octonav.evaluation.matching import (
     match_frame,
 )
 from octonav.evaluation.truth import FrameTruth, TruthError
+
+DEFAULT_BULGE_M = 0.1  # circles.max_bulge_m's default: ground this near an obstacle may be covered
+ROUNDING_M = 2e-4  # obstacles.jsonl rounds x, y, r to 0.1 mm: a covered point may seem just out
 
 
 @dataclass(frozen=True)
@@ -81,23 +85,33 @@ def evaluate_detections(
     *,
     gate_m: float = DEFAULT_GATE_M,
     range_bins_m: Sequence[float] = DEFAULT_RANGE_BINS_M,
+    bulge_m: float = DEFAULT_BULGE_M,
 ) -> tuple[dict[str, object], list[tuple[PredictedFrame, FrameTruth, FrameMatch]]]:
     """The report (see `detection_report`) plus per-frame figures, and each frame's match.
 
     Detections outside the region the truth labels (KITTI: the camera's view; a range limit)
-    are left out before matching: there, nothing is known to be true or false.
+    are left out before matching: there, nothing is known to be true or false. Where the truth
+    has labelled points (SemanticKITTI), each frame also gets the share of ground points inside
+    circles (all, and beyond `bulge_m` of every non-ground point) and of the true objects'
+    points inside circles; `point_cover` holds their means (None without labelled points).
     """
     rows = []
     frames = []
+    covers = []
     for pred, tru in pair_frames(predicted, truth):
         seen = pred.circles[tru.covers(pred.circles[:, :2])]
         m = match_frame(seen, tru.circles, gate_m=gate_m)
         rows.append((PredictedFrame(pred.name, pred.stamp, seen), tru, m))
+        cover = point_cover(pred.circles, tru.ground_xy, tru.object_xy, bulge_m=bulge_m,
+                            obstacle_xy=tru.obstacle_xy, tolerance=ROUNDING_M)  # fmt: skip
+        covers.append(cover)
         frames.append(
             {"name": tru.name, "truth": len(tru.circles), "detections": len(seen),
              "tp": len(m.pairs), "fp": len(m.false_positives), "fn": len(m.missed),
-             "missed": [tru.kinds[i] if tru.kinds else "obstacle" for i in m.missed]}
+             "missed": [tru.kinds[i] if tru.kinds else "obstacle" for i in m.missed],
+             **cover.as_dict()}
         )  # fmt: skip
     report = detection_report([r[2] for r in rows], gate_m=gate_m, range_bins_m=range_bins_m)
+    report["point_cover"] = {**mean_cover(covers), "bulge_m": bulge_m}
     report["per_frame"] = frames
     return report, rows

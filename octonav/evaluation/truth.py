@@ -15,6 +15,15 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 POLE_CLASSES = (80, 71)  # SemanticKITTI pole, trunk
+SEMANTIC_GROUND = (
+    40,
+    44,
+    48,
+    49,
+    60,
+    72,
+)  # road, parking, sidewalk, other-ground, marking, terrain
+SEMANTIC_UNLABELLED = (0, 1)  # unlabelled, outlier
 KITTI_IGNORED = ("DontCare",)
 
 
@@ -33,6 +42,11 @@ class FrameTruth:
         None  # labelled azimuths (deg, x forward, CCW), if not 360°
     )
     max_range_m: float | None = None  # labelled out to this range (m), if limited
+    # Labelled points (x, y, where the truth has them): ground, the true objects' own points,
+    # and every non-ground point (what a circle's bulge is measured from).
+    ground_xy: NDArray[np.float32] | None = None
+    object_xy: NDArray[np.float32] | None = None
+    obstacle_xy: NDArray[np.float32] | None = None
 
     def covers(self, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Which `(N, 2+)` positions lie where the truth is labelled (detections elsewhere are
@@ -251,15 +265,26 @@ def semantickitti_pole_truth(
     classes: tuple[int, ...] = POLE_CLASSES,
     max_range_m: float | None = None,
 ) -> FrameTruth:
-    """Circles fitted to each pole/trunk instance's points (sensor frame x, y)."""
-    circles = [
-        fit_circle(points[i, :2].astype(np.float64))
-        for i in pole_instances(points, labels, classes=classes)
-    ]
+    """Circles fitted to each pole/trunk instance's points (sensor frame x, y), with the
+    labelled points: ground classes, the poles' own points, and every other labelled point."""
+    instances = pole_instances(points, labels, classes=classes)
+    circles = [fit_circle(points[i, :2].astype(np.float64)) for i in instances]
     arr = np.array(circles, dtype=np.float64).reshape(-1, 3)
+    semantic = labels & 0xFFFF
+    reach = np.ones(len(points), dtype=bool)
     if max_range_m is not None:
-        arr = arr[np.hypot(arr[:, 0], arr[:, 1]) <= max_range_m]
-    return FrameTruth(name, arr, ("pole",) * len(arr), max_range_m=max_range_m)
+        keep = np.hypot(arr[:, 0], arr[:, 1]) <= max_range_m
+        arr = arr[keep]
+        instances = [i for i, k in zip(instances, keep, strict=True) if k]
+        reach = np.hypot(points[:, 0], points[:, 1]) <= max_range_m
+    ground = np.isin(semantic, SEMANTIC_GROUND) & reach
+    other = ~ground & ~np.isin(semantic, SEMANTIC_UNLABELLED) & reach
+    objects = np.concatenate([np.zeros(0, np.int64), *instances])
+    xy = points[:, :2].astype(np.float32)
+    return FrameTruth(
+        name, arr, ("pole",) * len(arr), max_range_m=max_range_m,
+        ground_xy=xy[ground], object_xy=xy[objects], obstacle_xy=xy[other],
+    )  # fmt: skip
 
 
 def read_semantickitti_poles(

@@ -66,6 +66,15 @@ def test_semantickitti_poles_within_20_m_are_found(shared_data: Path, tmp_path: 
     assert data["recall"] >= 0.8
     assert data["covered_rate"] >= data["recall"]
     assert data["centre_error_m"]["median"] < 0.2
+    # The circles hold the poles' points and leave the road free (per frame and mean). Measured:
+    # objects 95 % and 72 % (frame 000001 misses two poles outright), ground 3.2 % of which
+    # 1.0 % lies beyond 0.1 m of any non-ground point (before walls hugged: 7.1 % and 4.4 %).
+    cover = data["point_cover"]
+    assert cover["object_covered"] >= 0.8 and cover["ground_covered_beyond_bulge"] <= 0.02
+    assert cover["ground_covered"] <= 0.05
+    for frame in data["per_frame"]:
+        assert frame["object_covered"] >= 0.7 and frame["ground_covered_beyond_bulge"] <= 0.02
+    assert "ground" in result.output and "objects" in result.output
 
 
 def test_semantickitti_ground_scores(shared_data: Path, tmp_path: Path) -> None:

@@ -1,4 +1,4 @@
-"""Walls, L and U shapes raycast by the simulator for the Kinect and the VLP-16: circles hug them."""
+"""Walls, L and U shapes raycast by the simulator for the Kinect and the VLP-16: circles hug."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ MODES = ("kinect", "vlp16")
 # it); a U-shaped niche 1.3 m wide and 1 m deep, its opening at x = 2.2 facing the sensor.
 CORRIDOR = walls(((0.5, 0.75), (6.0, 0.75)), ((0.5, -0.75), (6.0, -0.75)))
 L_SHAPE = walls(((3.0, -1.5), (3.0, 1.0)), ((3.0, 1.0), (1.5, 1.0)))
-U_NICHE = walls(((3.2, -0.65), (3.2, 0.65)), ((2.2, 0.65), (3.2, 0.65)), ((2.2, -0.65), (3.2, -0.65)))
+U_NICHE = walls(
+    ((3.2, -0.65), (3.2, 0.65)), ((2.2, 0.65), (3.2, 0.65)), ((2.2, -0.65), (3.2, -0.65))
+)
 SCENES = {"corridor": CORRIDOR, "L": L_SHAPE, "U": U_NICHE}
 
 
