@@ -247,35 +247,45 @@ def chain_circles_points(
     Points are binned into sub-cells whose diagonal is ≤ `max_bulge`; each occupied sub-cell
     has its points' mean and their farthest distance from it. Coarser blocks of 2ʲ × 2ʲ
     sub-cells of one cluster (up to 2·max_bulge wide) are tried first: a block becomes one
-    circle centred on the mean of its points when that covers all of them (triangle
-    inequality over the sub-cells) within `max_bulge`. The circles thus sit on the points
-    (on a wall's mean line, where the noise averages out) and follow any outline (walls, L and
-    U shapes): no circle reaches more than `max_bulge` beyond its centre. All clusters at once.
+    circle centred on its sub-cell mean nearest the block's mean when it covers all the
+    block's points (triangle inequality over the sub-cells) within `max_bulge` less half that
+    offset. The circles thus sit on the points and follow any outline (walls, L and U shapes):
+    none reaches more than `max_bulge` beyond its centre. All clusters at once.
     """
     if len(x) == 0:
         return np.zeros((0, 3))
     k = finest_cells(resolution, max_bulge)
     side = resolution / k
-    x64 = np.asarray(x, dtype=np.float64)
-    y64 = np.asarray(y, dtype=np.float64)
-    # Position inside the point's own grid cell, in sub-cells (clipped: float32 cell edges).
-    fx = (x64 - origin[0]) / resolution - cell_ix[rank]
-    fy = (y64 - origin[1]) / resolution - cell_iy[rank]
-    sx = np.clip((fx * k).astype(np.int64), 0, k - 1)
-    sy = np.clip((fy * k).astype(np.int64), 0, k - 1)
-    key = (rank * k + sx) * k + sy
+    x32 = np.asarray(x, dtype=np.float32)
+    y32 = np.asarray(y, dtype=np.float32)
+    if k == 1:  # the grid cells are the sub-cells: no per-point binning needed
+        key = np.asarray(rank, dtype=np.intp)
+    else:  # position inside the point's own grid cell, in sub-cells (clipped: float32 edges)
+        scale = np.float32(k / resolution)
+        fx = (x32 - np.float32(origin[0])) * scale - (cell_ix * k).astype(np.float32)[rank]
+        fy = (y32 - np.float32(origin[1])) * scale - (cell_iy * k).astype(np.float32)[rank]
+        sx = np.clip(fx.astype(np.intp), 0, k - 1)
+        sy = np.clip(fy.astype(np.intp), 0, k - 1)
+        key = (rank * k + sx) * k + sy
     size = len(cell_ix) * k * k
     count = np.bincount(key, minlength=size)
     filled = np.flatnonzero(count)
-    slot = np.zeros(size, dtype=np.int64)
-    slot[filled] = np.arange(len(filled))
-    sub = slot[key]
+    if len(filled) == size:
+        sub = key
+    else:
+        slot = np.zeros(size, dtype=np.intp)
+        slot[filled] = np.arange(len(filled))
+        sub = slot[key]
     n = count[filled].astype(np.float64)
     mean = np.column_stack(
-        [np.bincount(sub, weights=v, minlength=len(filled)) / n for v in (x64, y64)]
+        [np.bincount(sub, weights=v, minlength=len(filled)) / n for v in (x32, y32)]
     )
-    reach = np.zeros(len(filled))
-    np.maximum.at(reach, sub, np.hypot(x64 - mean[sub, 0], y64 - mean[sub, 1]))
+    mean32 = mean.astype(np.float32)
+    dx = x32 - mean32[sub, 0]
+    dy = y32 - mean32[sub, 1]
+    reach32 = np.zeros(len(filled), dtype=np.float32)  # same dtype as the values: fast ufunc.at
+    np.maximum.at(reach32, sub, np.sqrt(dx * dx + dy * dy))
+    reach = reach32.astype(np.float64)
     cell = filled // (k * k)
     gx = cell_ix[cell] * k + (filled // k) % k  # sub-cell column and row on the whole grid
     gy = cell_iy[cell] * k + filled % k
@@ -295,15 +305,23 @@ def chain_circles_points(
         centre = np.column_stack(
             [np.bincount(block, weights=w * mean[live, c], minlength=nb) / total for c in (0, 1)]
         )
+        # Snap each block's centre to its nearest sub-cell mean: the circle sits on points (and
+        # lands on the same spot frame after frame, which the tracker needs). Half the snap's
+        # offset counts against the allowance: noisy wall points do not push the circle out.
+        gap = np.hypot(*(mean[live] - centre[block]).T)
+        order = np.lexsort((gap, block))
+        first = order[np.r_[0, np.flatnonzero(np.diff(block[order])) + 1]]
+        offset = gap[first]
+        centre = mean[live[first]]
         radius = np.zeros(nb)
         np.maximum.at(radius, block, np.hypot(*(mean[live] - centre[block]).T) + reach[live])
-        accept = radius <= max_bulge
+        accept = radius + 0.5 * offset <= max_bulge
         out.append(np.column_stack([centre[accept], radius[accept]]))
         done[live[accept[block]]] = True
     rest = ~done
     out.append(np.column_stack([mean[rest], reach[rest]]))
     circles = np.concatenate(out, axis=0)
-    circles[:, 2] += 1e-6  # float rounding of the distances above (m)
+    circles[:, 2] += 3e-5  # float32 rounding of the distances above (m, coordinates ≤ 100 m)
     return circles
 
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from perception import GridConfig, Intrinsics, depth_to_points, transform_points
 from perception.circles import bounding_circles, chain_circles, cover_radius, taubin_fit
-from perception.config import CircleConfig, MountConfig
+from perception.config import MountConfig
 from perception.grid import build_grid, cell_index, grid_shape
 
 
@@ -62,14 +62,16 @@ def test_taubin_recovers_a_partial_arc() -> None:
     assert np.hypot(bx - 4.0, by - 1.0) > 0.08  # an enclosing circle misplaces the pole
 
 
-def test_chain_of_a_wall_respects_the_radius_limit() -> None:
+def test_chain_of_a_wall_hugs_it() -> None:
     xs = np.arange(0.0, 5.0, 0.05)
     wall = np.column_stack([np.concatenate([xs, xs]), np.repeat([0.0, 0.15], len(xs))])
-    config = CircleConfig(max_radius_m=0.5)
-    chain = chain_circles(wall, 0.0, config)
-    assert len(chain) >= 6 and (chain[:, 2] <= 0.5 + 1e-9).all()
+    chain = chain_circles(wall, 0.1)
+    assert len(chain) >= 25 and (chain[:, 2] <= 0.1 + 1e-4).all()
     distance = np.hypot(wall[:, None, 0] - chain[None, :, 0], wall[:, None, 1] - chain[None, :, 1])
     assert (distance <= chain[None, :, 2] + 1e-9).any(axis=1).all()  # every point covered
+    # No circle reaches more than 0.1 m beyond the wall's points (its faces at y = 0, 0.15).
+    assert (chain[:, 1] - chain[:, 2]).min() >= -0.1 - 1e-4
+    assert (chain[:, 1] + chain[:, 2]).max() <= 0.25 + 1e-4
 
 
 @settings(max_examples=60, deadline=None)
@@ -77,13 +79,19 @@ def test_chain_of_a_wall_respects_the_radius_limit() -> None:
     st.lists(
         st.tuples(st.floats(-5, 5, width=32), st.floats(-5, 5, width=32)), min_size=1, max_size=40
     ),
-    st.floats(0.1, 2.0),
+    st.floats(0.02, 0.5),
+    st.floats(0.05, 0.5),
 )
-def test_chain_circles_cover_their_points(points: list[tuple[float, float]], max_r: float) -> None:
+def test_chain_circles_cover_their_points_within_the_bulge(
+    points: list[tuple[float, float]], bulge: float, resolution: float
+) -> None:
     xy = np.asarray(points, dtype=np.float64)
-    chain = chain_circles(xy, 0.0, CircleConfig(max_radius_m=max_r))
+    chain = chain_circles(xy, bulge, resolution=resolution)
     distance = np.hypot(xy[:, None, 0] - chain[None, :, 0], xy[:, None, 1] - chain[None, :, 1])
     assert (distance <= chain[None, :, 2] + 1e-9).any(axis=1).all()
+    assert (chain[:, 2] <= bulge + 1e-4).all()
+    # Each circle is centred on points: within the bulge of one of them.
+    assert (distance.min(axis=0) <= bulge + 1e-9).all()
 
 
 @settings(max_examples=60, deadline=None)
