@@ -11,6 +11,18 @@ def _group_mean(values: np.ndarray, group: np.ndarray, count: np.ndarray) -> np.
     return np.bincount(group, weights=values, minlength=len(count)) / np.maximum(count, 1)
 
 
+def _group_extent(values: np.ndarray, group: np.ndarray, n_groups: int) -> tuple[np.ndarray, ...]:
+    # Per-group min and max of each column of `values` (K, C): one 1-D ufunc.at per column
+    # (numpy's fast path; a 2-D ufunc.at is many times slower).
+    lo = np.full((n_groups, values.shape[1]), np.inf)
+    hi = np.full((n_groups, values.shape[1]), -np.inf)
+    for c in range(values.shape[1]):
+        column = np.ascontiguousarray(values[:, c], dtype=np.float64)
+        np.minimum.at(lo[:, c], group, column)
+        np.maximum.at(hi[:, c], group, column)
+    return lo, hi
+
+
 def taubin_fit_groups(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
     """Circles `(G, 3)` cx, cy, r fitted to each group of `(K, 2)` points; NaN rows if degenerate.
 
@@ -59,10 +71,7 @@ def taubin_fit(xy: np.ndarray) -> tuple[float, float, float] | None:
 
 def bounding_circles(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
     """`(G, 3)` circles centred on each group's bounding box, with its half-diagonal as radius."""
-    lo = np.full((n_groups, 2), np.inf)
-    hi = np.full((n_groups, 2), -np.inf)
-    np.minimum.at(lo, group, xy)
-    np.maximum.at(hi, group, xy)
+    lo, hi = _group_extent(xy, group, n_groups)
     with np.errstate(invalid="ignore"):
         centre = 0.5 * (lo + hi)
     return np.column_stack([centre, 0.5 * np.hypot(*(hi - lo).T)])
@@ -127,10 +136,7 @@ def tile_groups(xy: np.ndarray, group: np.ndarray, n_groups: int, reach: float) 
     uv = np.column_stack(
         [off[:, 0] * cos_t + off[:, 1] * sin_t, -off[:, 0] * sin_t + off[:, 1] * cos_t]
     )
-    lo = np.full((n_groups, 2), np.inf)
-    hi = np.full((n_groups, 2), -np.inf)
-    np.minimum.at(lo, group, uv)
-    np.maximum.at(hi, group, uv)
+    lo, hi = _group_extent(uv, group, n_groups)
     extent = np.maximum(hi - lo, 0.0)
     reach = max(reach, 1e-3)
     side = reach * np.sqrt(2.0)  # square tile whose half-diagonal is `reach`
@@ -171,9 +177,11 @@ def near_side_bulge(
     to_sensor = np.arctan2(oy - circles[:, 1], ox - circles[:, 0])
     # within 60° of the sensor's direction: the limbs of a pole's arc are seen at grazing angles
     near = np.cos(angle[None, :] - to_sensor[:, None]) > 0.5
-    best = np.full((n, samples), np.inf)
+    best = np.full(n * samples, np.inf)
     d = np.hypot(xy[:, 0, None] - qx[owner], xy[:, 1, None] - qy[owner])
-    np.minimum.at(best, owner, d)
+    index = owner[:, None] * samples + np.arange(samples)
+    np.minimum.at(best, index.ravel(), d.ravel())  # 1-D: numpy's fast ufunc.at
+    best = best.reshape(n, samples)
     with np.errstate(invalid="ignore"):
         return np.where(near, best, 0.0).max(axis=1, initial=0.0)
 
