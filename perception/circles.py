@@ -177,13 +177,12 @@ def near_side_bulge(
     to_sensor = np.arctan2(oy - circles[:, 1], ox - circles[:, 0])
     # within 60° of the sensor's direction: the limbs of a pole's arc are seen at grazing angles
     near = np.cos(angle[None, :] - to_sensor[:, None]) > 0.5
-    best = np.full(n * samples, np.inf)
+    flat = np.full(n * samples, np.inf)
     d = np.hypot(xy[:, 0, None] - qx[owner], xy[:, 1, None] - qy[owner])
     index = owner[:, None] * samples + np.arange(samples)
-    np.minimum.at(best, index.ravel(), d.ravel())  # 1-D: numpy's fast ufunc.at
-    best = best.reshape(n, samples)
+    np.minimum.at(flat, index.ravel(), d.ravel())  # 1-D: numpy's fast ufunc.at
     with np.errstate(invalid="ignore"):
-        return np.where(near, best, 0.0).max(axis=1, initial=0.0)
+        return np.where(near, flat.reshape(n, samples), 0.0).max(axis=1, initial=0.0)
 
 
 def sagitta_ratio(

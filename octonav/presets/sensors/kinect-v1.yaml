@@ -35,6 +35,5 @@ obstacles:
 circles:
   fit: taubin
   max_radius_m: 0.5
-  max_bulge_m: 0.05  # chains reach at most one 5 cm cell beyond the points into free floor
   margin_m: 0.0
   subcells: 1
