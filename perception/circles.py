@@ -328,7 +328,9 @@ def chain_circles_points(
     rest = ~done
     out.append(np.column_stack([mean[rest], reach[rest]]))
     circles = np.concatenate(out, axis=0)
-    circles[:, 2] += 3e-5  # float32 rounding of the distances above (m, coordinates ≤ 100 m)
+    # float32 rounding of the distances above (m, coordinates ≤ 100 m); a lone point's circle
+    # gets half a sub-cell, not a zero radius (still within max_bulge: side·√2 ≤ max_bulge).
+    circles[:, 2] = np.maximum(circles[:, 2] + 3e-5, side / 2)
     return circles
 
 

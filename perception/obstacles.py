@@ -21,9 +21,10 @@ from perception.results import HeightGrid
 
 # A cluster (or tile) is compact, one circle, when its visible surface bows toward the sensor
 # (a pole's arc, a person's front: bow ≥ 0.25 of the half-width) or is a thick blob (RMS ≥
-# 0.2 of it off a smooth curve); walls and the insides of L and U shapes are thin surfaces.
+# 0.185 of it off a smooth curve); walls and the insides of L and U shapes are thin surfaces
+# (their tiles measured ≤ 0.17 on the raycast scenes; an open laptop seen from above 0.19).
 COMPACT_BOW = 0.25
-COMPACT_THICKNESS = 0.2
+COMPACT_THICKNESS = 0.185
 
 _STRUCTURE = {4: ndimage.generate_binary_structure(2, 1), 8: np.ones((3, 3), dtype=bool)}
 
