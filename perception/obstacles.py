@@ -20,10 +20,11 @@ from perception.config import CircleConfig, ObstacleConfig
 from perception.results import HeightGrid
 
 # A cluster (or tile) is compact, one circle, when its visible surface bows toward the sensor
-# (a pole's arc, a person's front: bow ≥ 0.25 of the half-width) or is a thick blob (RMS ≥
-# 0.185 of it off a smooth curve); walls and the insides of L and U shapes are thin surfaces
-# (their tiles measured ≤ 0.17 on the raycast scenes; an open laptop seen from above 0.19).
-COMPACT_BOW = 0.25
+# (a pole's arc, a person's front, an arc clipped by the view: bow ≥ 0.15 of the half-width)
+# or is a thick blob (RMS ≥ 0.185 of it off a smooth curve: an open laptop from above, 0.19);
+# walls and the insides of L and U shapes are thin surfaces (their tiles: bow ≤ 0.14 and
+# thickness ≤ 0.17 on the raycast scenes).
+COMPACT_BOW = 0.15
 COMPACT_THICKNESS = 0.185
 
 _STRUCTURE = {4: ndimage.generate_binary_structure(2, 1), 8: np.ones((3, 3), dtype=bool)}
