@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import typer
 
+from octonav.cli._checks import finite, target_xy
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
     DEPTH_SCALE,
     END,
     INTRINSICS,
+    META,
     N_FRAMES,
+    RETURNS,
+    SENSOR_MODEL,
     SKIP,
     START,
     TOPIC,
@@ -40,19 +45,28 @@ def batch(
     intrinsics: str | None = INTRINSICS,
     depth_scale: float | None = DEPTH_SCALE,
     calibration: Path | None = CALIBRATION,
+    sensor_model: str | None = SENSOR_MODEL,
+    meta: Path | None = META,
+    returns: str = RETURNS,
 ) -> None:
     """Plan (or, without --target, detect) every recording on Dask; DIR/batch.json reports
     each one's status (ok, failed, skipped), frames, seconds and error."""
-    from octonav.runs.batch import run_batch
+    from octonav.runs.batch import BatchInterrupted, run_batch
 
     try:
+        target = target_xy(target)  # type: ignore[assignment]
+        for value, option in ((start, "--start"), (end, "--end")):
+            finite(value, option)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
-                                 calibration)  # fmt: skip
+                                 calibration, sensor_model, meta, returns)  # fmt: skip
         settings = {"force": force, "plan": {"target": target, "frame": frame, "robot": robot,
                     "config": config, "bag": not no_bag, "options": dict(options)}}  # fmt: skip
         report = run_batch(inputs, out, settings=settings, workers=workers, scheduler=scheduler)
     except (OSError, ValueError) as exc:
         raise fail(exc) from None
+    except BatchInterrupted as exc:  # batch.json is written, the unfinished ones marked
+        fail(RuntimeError(f"{exc}; {out / 'batch.json'} marks the unfinished recordings"))
+        raise typer.Exit(128 + int(getattr(signal, exc.signal_name))) from None
     failed = sum(row["status"] == "failed" for row in report["recordings"])
     if failed:
         raise typer.Exit(1)

@@ -1,4 +1,4 @@
-"""16-bit / float depth images (PNG, TIFF) with pinhole intrinsics."""
+"""16-bit / float depth images (PNG, TIFF, PGM) with pinhole intrinsics."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ class DepthImageSource(FileSeriesSource):
     """
 
     name: ClassVar[str] = "depth"
-    suffixes: ClassVar[tuple[str, ...]] = (".png", ".tif", ".tiff")
+    suffixes: ClassVar[tuple[str, ...]] = (".png", ".tif", ".tiff", ".pgm")
     frame_id: ClassVar[str] = "camera_depth_optical_frame"
 
     def __init__(
@@ -43,7 +43,12 @@ class DepthImageSource(FileSeriesSource):
 
         if self.intrinsics is not None and not isinstance(self.intrinsics, str | Path):
             if isinstance(self.intrinsics, tuple | list):
-                return intrinsics_from_values(*self.intrinsics)
+                values = list(self.intrinsics)
+                if len(values) not in (4, 6):
+                    raise SourceError(f"--intrinsics: expected 'fx fy cx cy [width height]', "
+                                      f"got {len(values)} numbers")  # fmt: skip
+                size = {"width": values[4], "height": values[5]} if len(values) == 6 else {}
+                return intrinsics_from_values(*values[:4], **size)
             return self.intrinsics
         if self.intrinsics is not None:
             return read_intrinsics(self.intrinsics)
