@@ -11,6 +11,18 @@ def _group_mean(values: np.ndarray, group: np.ndarray, count: np.ndarray) -> np.
     return np.bincount(group, weights=values, minlength=len(count)) / np.maximum(count, 1)
 
 
+def _group_extent(values: np.ndarray, group: np.ndarray, n_groups: int) -> tuple[np.ndarray, ...]:
+    # Per-group min and max of each column of `values` (K, C): one 1-D ufunc.at per column
+    # (numpy's fast path; a 2-D ufunc.at is many times slower).
+    lo = np.full((n_groups, values.shape[1]), np.inf)
+    hi = np.full((n_groups, values.shape[1]), -np.inf)
+    for c in range(values.shape[1]):
+        column = np.ascontiguousarray(values[:, c], dtype=np.float64)
+        np.minimum.at(lo[:, c], group, column)
+        np.maximum.at(hi[:, c], group, column)
+    return lo, hi
+
+
 def taubin_fit_groups(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
     """Circles `(G, 3)` cx, cy, r fitted to each group of `(K, 2)` points; NaN rows if degenerate.
 
@@ -59,10 +71,7 @@ def taubin_fit(xy: np.ndarray) -> tuple[float, float, float] | None:
 
 def bounding_circles(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
     """`(G, 3)` circles centred on each group's bounding box, with its half-diagonal as radius."""
-    lo = np.full((n_groups, 2), np.inf)
-    hi = np.full((n_groups, 2), -np.inf)
-    np.minimum.at(lo, group, xy)
-    np.maximum.at(hi, group, xy)
+    lo, hi = _group_extent(xy, group, n_groups)
     with np.errstate(invalid="ignore"):
         centre = 0.5 * (lo + hi)
     return np.column_stack([centre, 0.5 * np.hypot(*(hi - lo).T)])
@@ -108,15 +117,12 @@ def fit_compact_groups(
     return np.where(stable[:, None], fit, box)
 
 
-def chain_circles_groups(
-    xy: np.ndarray, group: np.ndarray, n_groups: int, pad: float, config: CircleConfig
-) -> np.ndarray:
-    """`(M, 3)` circles of radius ≤ max_radius_m (`pad` included) tiling elongated groups.
+def tile_groups(xy: np.ndarray, group: np.ndarray, n_groups: int, reach: float) -> np.ndarray:
+    """Tile id per point: each group cut along its principal axes into tiles whose points lie
+    within `reach` of the tile's bounding-box centre (two people side by side → two tiles).
 
-    Each group of `(K, 2)` points is cut into tiles along its principal axes; each tile's
-    points get the circle centred on their bounding box, whose radius is their farthest
-    distance (+ `pad`). All groups at once: moments by bincount, 2×2 eigenvectors in closed
-    form, tiles keyed by (group, tile row, tile column).
+    All groups at once: moments by bincount, 2×2 eigenvectors in closed form, tiles keyed by
+    (group, tile row, tile column) and numbered 0 … T−1.
     """
     count = np.bincount(group, minlength=n_groups).astype(np.float64)
     mean = np.column_stack([_group_mean(xy[:, k], group, count) for k in (0, 1)])
@@ -130,12 +136,9 @@ def chain_circles_groups(
     uv = np.column_stack(
         [off[:, 0] * cos_t + off[:, 1] * sin_t, -off[:, 0] * sin_t + off[:, 1] * cos_t]
     )
-    lo = np.full((n_groups, 2), np.inf)
-    hi = np.full((n_groups, 2), -np.inf)
-    np.minimum.at(lo, group, uv)
-    np.maximum.at(hi, group, uv)
+    lo, hi = _group_extent(uv, group, n_groups)
     extent = np.maximum(hi - lo, 0.0)
-    reach = max(config.max_radius_m - pad, 1e-3)
+    reach = max(reach, 1e-3)
     side = reach * np.sqrt(2.0)  # square tile whose half-diagonal is `reach`
     tiles = np.maximum(1, np.ceil(extent / side - 1e-9)).astype(np.int64)
     # A thin group: one row of long tiles, each still inside the radius limit.
@@ -148,23 +151,201 @@ def chain_circles_groups(
     first = np.concatenate([[0], np.cumsum(tiles[:, 0] * tiles[:, 1])[:-1]])
     key = first[group] + idx[:, 0] * tiles[group, 1] + idx[:, 1]
     _, tile = np.unique(key, return_inverse=True)
-    n_tiles = int(tile.max()) + 1
-    box = bounding_circles(uv, tile, n_tiles)
-    radius = np.zeros(n_tiles)
-    np.maximum.at(radius, tile, np.hypot(*(uv - box[tile, :2]).T))
-    owner = np.zeros(n_tiles, dtype=np.int64)
-    owner[tile] = group
-    c, s_ = np.cos(theta)[owner], np.sin(theta)[owner]
-    world = mean[owner] + np.column_stack(
-        [box[:, 0] * c - box[:, 1] * s_, box[:, 0] * s_ + box[:, 1] * c]
+    return tile.reshape(-1)
+
+
+def near_side_bulge(
+    circles: np.ndarray,
+    xy: np.ndarray,
+    owner: np.ndarray,
+    origin: tuple[float, float],
+    *,
+    samples: int = 16,
+) -> np.ndarray:
+    """`(G,)` how far (m) each circle's sensor-facing half reaches beyond its group's points.
+
+    The boundary is sampled at `samples` angles; a sample counts when it lies within 60° of
+    the direction to the sensor at `origin` (the far side lies behind the points, unseen;
+    a pole's limbs are seen at grazing angles, sparsely), and its bulge is its distance to
+    the nearest point `xy[k]` of group `owner[k]`.
+    """
+    n = len(circles)
+    angle = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
+    qx = circles[:, 0, None] + circles[:, 2, None] * np.cos(angle)
+    qy = circles[:, 1, None] + circles[:, 2, None] * np.sin(angle)
+    ox, oy = origin
+    to_sensor = np.arctan2(oy - circles[:, 1], ox - circles[:, 0])
+    # within 60° of the sensor's direction: the limbs of a pole's arc are seen at grazing angles
+    near = np.cos(angle[None, :] - to_sensor[:, None]) > 0.5
+    flat = np.full(n * samples, np.inf)
+    d = np.hypot(xy[:, 0, None] - qx[owner], xy[:, 1, None] - qy[owner])
+    index = owner[:, None] * samples + np.arange(samples)
+    np.minimum.at(flat, index.ravel(), d.ravel())  # 1-D: numpy's fast ufunc.at
+    with np.errstate(invalid="ignore"):
+        return np.where(near, flat.reshape(n, samples), 0.0).max(axis=1, initial=0.0)
+
+
+def sagitta_ratio(
+    xy: np.ndarray, group: np.ndarray, n_groups: int, origin: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """`(G,)` how far each group's visible surface bows toward the sensor, and how thick it is,
+    both over its half-width.
+
+    Each group's points get a coordinate t along its principal axis and a depth d across it,
+    pointing away from the sensor at `origin`; d = a + b·t + c·t² is fitted by least squares and
+    the bow is c·h² / h with h the half-width: a pole's or a person's front is convex toward
+    the sensor (≈ 0.2–0.7), a straight wall ≈ 0, the inside of an L or a U negative. The
+    thickness is the fit's RMS residual / h: a surface (wall, L, U) ≈ 0, a blob seen in depth
+    (a walking pedestrian through 64 rings) larger. NaN for fewer than 3 points.
+    """
+    count = np.bincount(group, minlength=n_groups).astype(np.float64)
+    mx, my = _group_mean(xy[:, 0], group, count), _group_mean(xy[:, 1], group, count)
+    ox, oy = xy[:, 0] - mx[group], xy[:, 1] - my[group]
+    suu, svv, suv = (_group_mean(w, group, count) for w in (ox * ox, oy * oy, ox * oy))
+    minor = 0.5 * np.arctan2(2.0 * suv, suu - svv) + 0.5 * np.pi  # minor-axis direction (rad)
+    ux, uy = np.cos(minor), np.sin(minor)
+    away = ux * (mx - origin[0]) + uy * (my - origin[1]) < 0.0
+    ux, uy = np.where(away, -ux, ux), np.where(away, -uy, uy)  # depth: away from the sensor
+    t = -ox * uy[group] + oy * ux[group]
+    d = ox * ux[group] + oy * uy[group]
+    lo = np.full(n_groups, np.inf)
+    hi = np.full(n_groups, -np.inf)
+    np.minimum.at(lo, group, t)
+    np.maximum.at(hi, group, t)
+    half = np.maximum((hi - lo) / 2.0, 1e-9)
+    s = [_group_mean(t**k, group, count) for k in range(5)]
+    r = [_group_mean(d * t**k, group, count) for k in range(3)]
+    m = np.stack(
+        [np.stack([s[0], s[1], s[2]], -1), np.stack([s[1], s[2], s[3]], -1),
+         np.stack([s[2], s[3], s[4]], -1)], axis=-2,
+    )  # fmt: skip
+    rhs = np.stack(r, -1)
+    det = np.linalg.det(m)
+    ok = (count >= 3) & (np.abs(det) > 1e-18)
+    coef = np.zeros((n_groups, 3))
+    if ok.any():
+        coef[ok] = np.linalg.solve(m[ok], rhs[ok][..., None])[..., 0]
+    residual = d - (coef[group, 0] + t * (coef[group, 1] + t * coef[group, 2]))
+    rms = np.sqrt(_group_mean(residual * residual, group, count))
+    sag = np.where(ok, coef[:, 2] * half, np.nan)
+    return sag, np.where(ok, rms / half, np.nan)
+
+
+def finest_cells(resolution: float, max_bulge: float) -> int:
+    """Sub-cells per grid cell side for chains: a sub-cell's diagonal is at most `max_bulge`."""
+    return max(1, int(np.ceil(resolution * np.sqrt(2.0) / max_bulge - 1e-9)))
+
+
+def chain_circles_points(
+    x: np.ndarray,
+    y: np.ndarray,
+    rank: np.ndarray,
+    cell_ix: np.ndarray,
+    cell_iy: np.ndarray,
+    owner: np.ndarray,
+    origin: tuple[float, float],
+    resolution: float,
+    max_bulge: float,
+) -> np.ndarray:
+    """`(M, 3)` circles, each of radius ≤ `max_bulge`, covering every point of chained clusters.
+
+    `x, y` (m) are the points; `rank[k]` indexes point k's grid cell in `cell_ix, cell_iy`
+    (its grid column and row) and `owner` (its cluster); `origin` is the grid's corner (m).
+    Points are binned into sub-cells whose diagonal is ≤ `max_bulge`; each occupied sub-cell
+    has its points' mean and their farthest distance from it. Coarser blocks of 2ʲ × 2ʲ
+    sub-cells of one cluster (up to 2·max_bulge wide) are tried first: a block becomes one
+    circle centred on its sub-cell mean nearest the block's mean when it covers all the
+    block's points (triangle inequality over the sub-cells) within `max_bulge` less half that
+    offset. The circles thus sit on the points and follow any outline (walls, L and U shapes):
+    none reaches more than `max_bulge` beyond its centre. All clusters at once.
+    """
+    if len(x) == 0:
+        return np.zeros((0, 3))
+    k = finest_cells(resolution, max_bulge)
+    side = resolution / k
+    x32 = np.asarray(x, dtype=np.float32)
+    y32 = np.asarray(y, dtype=np.float32)
+    if k == 1:  # the grid cells are the sub-cells: no per-point binning needed
+        key = np.asarray(rank, dtype=np.intp)
+    else:  # position inside the point's own grid cell, in sub-cells (clipped: float32 edges)
+        scale = np.float32(k / resolution)
+        fx = (x32 - np.float32(origin[0])) * scale - (cell_ix * k).astype(np.float32)[rank]
+        fy = (y32 - np.float32(origin[1])) * scale - (cell_iy * k).astype(np.float32)[rank]
+        sx = np.clip(fx.astype(np.intp), 0, k - 1)
+        sy = np.clip(fy.astype(np.intp), 0, k - 1)
+        key = (rank * k + sx) * k + sy
+    size = len(cell_ix) * k * k
+    count = np.bincount(key, minlength=size)
+    filled = np.flatnonzero(count)
+    if len(filled) == size:
+        sub = key
+    else:
+        slot = np.zeros(size, dtype=np.intp)
+        slot[filled] = np.arange(len(filled))
+        sub = slot[key]
+    n = count[filled].astype(np.float64)
+    mean = np.column_stack(
+        [np.bincount(sub, weights=v, minlength=len(filled)) / n for v in (x32, y32)]
     )
-    return np.column_stack([world, radius + pad])
+    mean32 = mean.astype(np.float32)
+    dx = x32 - mean32[sub, 0]
+    dy = y32 - mean32[sub, 1]
+    reach32 = np.zeros(len(filled), dtype=np.float32)  # same dtype as the values: fast ufunc.at
+    np.maximum.at(reach32, sub, np.sqrt(dx * dx + dy * dy))
+    reach = reach32.astype(np.float64)
+    cell = filled // (k * k)
+    gx = cell_ix[cell] * k + (filled // k) % k  # sub-cell column and row on the whole grid
+    gy = cell_iy[cell] * k + filled % k
+    group = owner[cell].astype(np.int64)
+    out = []
+    done = np.zeros(len(filled), dtype=bool)
+    level = int(np.floor(np.log2(max(2.0 * max_bulge / side, 1.0)) + 1e-9))
+    for j in range(level, 0, -1):
+        live = np.flatnonzero(~done)
+        if len(live) == 0:
+            break
+        block_key = (group[live] << 42) | ((gx[live] >> j) << 21) | (gy[live] >> j)
+        _, block = np.unique(block_key, return_inverse=True)
+        nb = int(block.max()) + 1
+        w = n[live]
+        total = np.bincount(block, weights=w, minlength=nb)
+        centre = np.column_stack(
+            [np.bincount(block, weights=w * mean[live, c], minlength=nb) / total for c in (0, 1)]
+        )
+        # Snap each block's centre to its nearest sub-cell mean: the circle sits on points (and
+        # lands on the same spot frame after frame, which the tracker needs). Half the snap's
+        # offset counts against the allowance: noisy wall points do not push the circle out.
+        gap = np.hypot(*(mean[live] - centre[block]).T)
+        order = np.lexsort((gap, block))
+        first = order[np.r_[0, np.flatnonzero(np.diff(block[order])) + 1]]
+        offset = gap[first]
+        centre = mean[live[first]]
+        radius = np.zeros(nb)
+        np.maximum.at(radius, block, np.hypot(*(mean[live] - centre[block]).T) + reach[live])
+        accept = radius + 0.5 * offset <= max_bulge
+        out.append(np.column_stack([centre[accept], radius[accept]]))
+        done[live[accept[block]]] = True
+    rest = ~done
+    out.append(np.column_stack([mean[rest], reach[rest]]))
+    circles = np.concatenate(out, axis=0)
+    # float32 rounding of the distances above (m, coordinates ≤ 100 m); a lone point's circle
+    # gets half a sub-cell, not a zero radius (still within max_bulge: side·√2 ≤ max_bulge).
+    circles[:, 2] = np.maximum(circles[:, 2] + 3e-5, side / 2)
+    return circles
 
 
-def chain_circles(xy: np.ndarray, pad: float, config: CircleConfig) -> np.ndarray:
-    """`chain_circles_groups` for one cluster's `(K, 2)` points."""
-    xy = np.asarray(xy, dtype=np.float64)
-    return chain_circles_groups(xy, np.zeros(len(xy), dtype=np.int64), 1, pad, config)
+def chain_circles(xy: np.ndarray, max_bulge: float, *, resolution: float = 0.1) -> np.ndarray:
+    """`chain_circles_points` for one cluster's `(K, 2)` points, on a grid through (0, 0)."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    ix = np.floor(xy[:, 0] / resolution).astype(np.int64)
+    iy = np.floor(xy[:, 1] / resolution).astype(np.int64)
+    lo_x, lo_y = (int(ix.min()), int(iy.min())) if len(xy) else (0, 0)
+    cells, rank = np.unique(np.column_stack([ix - lo_x, iy - lo_y]), axis=0, return_inverse=True)
+    origin = (lo_x * resolution, lo_y * resolution)
+    return chain_circles_points(
+        xy[:, 0], xy[:, 1], rank.reshape(-1), cells[:, 0], cells[:, 1],
+        np.zeros(len(cells), dtype=np.int64), origin, resolution, max_bulge,
+    )  # fmt: skip
 
 
 def cover_radius(circles: np.ndarray, owner: np.ndarray, xy: np.ndarray) -> np.ndarray:
