@@ -54,3 +54,26 @@ INTRINSICS = typer.Option(None, "--intrinsics", help="Depth images: file or 'fx 
 DEPTH_SCALE = typer.Option(None, "--depth-scale", help="Depth PNG/TIFF units per metre.")
 CALIBRATION = typer.Option(None, "--calibration", help="Velodyne calibration YAML.")
 INPUT_HELP = "Bag, ROS2 bag folder, .mcap, .bin, .pcd, .ply, depth image, .pcap, or a folder."
+ODOMETRY = typer.Option(
+    "auto",
+    "--odometry",
+    help="Robot pose: recording (/tf odom→base_link or nav_msgs/Odometry), lidar (KISS-ICP on "
+    "each scan), none, or auto (recording when present, else lidar for LiDAR sources, else "
+    "none). Depth-only sources: recording or none.",
+)
+MEMORY = typer.Option(
+    None,
+    "--memory/--no-memory",
+    help="Plan on a map-frame memory of tracked obstacles (ids, velocities; kept when they "
+    "leave the view) instead of each frame's circles alone. Default: on whenever there is a pose.",
+    show_default=False,
+)
+
+
+def check_odometry(mode: str) -> str:
+    """The mode, or a ValueError naming the option (before any recording is opened)."""
+    from octonav.runs.odometry import MODES
+
+    if mode not in MODES:
+        raise ValueError(f"--odometry: unknown mode {mode!r} ({', '.join(MODES)})")
+    return mode

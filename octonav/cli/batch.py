@@ -12,10 +12,13 @@ from octonav.cli._options import (
     DEPTH_SCALE,
     END,
     INTRINSICS,
+    MEMORY,
     N_FRAMES,
+    ODOMETRY,
     SKIP,
     START,
     TOPIC,
+    check_odometry,
     fail,
     source_options,
 )
@@ -40,16 +43,20 @@ def batch(
     intrinsics: str | None = INTRINSICS,
     depth_scale: float | None = DEPTH_SCALE,
     calibration: Path | None = CALIBRATION,
+    odometry: str = ODOMETRY,
+    memory: bool | None = MEMORY,
 ) -> None:
     """Plan (or, without --target, detect) every recording on Dask; DIR/batch.json reports
     each one's status (ok, failed, skipped), frames, seconds and error."""
     from octonav.runs.batch import run_batch
 
     try:
+        check_odometry(odometry)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration)  # fmt: skip
         settings = {"force": force, "plan": {"target": target, "frame": frame, "robot": robot,
-                    "config": config, "bag": not no_bag, "options": dict(options)}}  # fmt: skip
+                    "config": config, "bag": not no_bag, "options": dict(options),
+                    "odometry": odometry, "memory": memory}}  # fmt: skip
         report = run_batch(inputs, out, settings=settings, workers=workers, scheduler=scheduler)
     except (OSError, ValueError) as exc:
         raise fail(exc) from None

@@ -15,10 +15,13 @@ from octonav.cli._options import (
     EXPECTED,
     INPUT_HELP,
     INTRINSICS,
+    MEMORY,
     N_FRAMES,
+    ODOMETRY,
     SKIP,
     START,
     TOPIC,
+    check_odometry,
     fail,
     source_options,
 )
@@ -40,13 +43,8 @@ def plan(
     depth_scale: float | None = DEPTH_SCALE,
     calibration: Path | None = CALIBRATION,
     no_bag: bool = typer.Option(False, "--no-bag", help="Skip the annotated bag."),
-    memory: bool = typer.Option(
-        False,
-        "--memory/--no-memory",
-        help="Plan on a map-frame memory of tracked obstacles (ids, velocities; kept when they "
-        "leave the view) instead of each frame's circles alone. For narrow sensors such as a "
-        "Kinect; in clutter it costs a few ms per frame.",
-    ),
+    memory: bool | None = MEMORY,
+    odometry: str = ODOMETRY,
 ) -> None:
     """Plan over a recording: obstacles.jsonl, plan.jsonl, joints.csv, figures, timing,
     the config used and an annotated bag, in OUT/<timestamp>/ (OUT/latest links it)."""
@@ -57,10 +55,12 @@ def plan(
     if frame not in ("map", "odom"):
         raise fail(ValueError(f"--frame must be map or odom, not {frame!r}"))
     try:
+        check_odometry(odometry)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
-                          options=options, bag=not no_bag, memory=memory)  # fmt: skip
+                          options=options, bag=not no_bag, memory=memory,
+                          odometry=odometry)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:
         raise fail(exc) from None
     typer.echo(json.dumps({k: v for k, v in report.items() if k != "skipped_frames"}))

@@ -33,12 +33,28 @@ def simulate(
     ),
     seed: int = typer.Option(0, "--seed", help="Sensor-noise seed."),
     robot: str = typer.Option(DEFAULT_ROBOT, "--robot", help="Robot config name or YAML path."),
+    rate_hz: float | None = typer.Option(
+        None,
+        "--rate-hz",
+        help="Frame rate of every recorded sensor (default: VLP-16 10 Hz, Kinect 30 Hz).",
+    ),
+    sensors: str = typer.Option(
+        "kinect,vlp16", "--sensors", help="Sensors to record, comma-separated: kinect, vlp16."
+    ),
+    duration: float | None = typer.Option(
+        None, "--duration", min=0.0, help="Record only the walk's first SECONDS (short samples)."
+    ),
+    no_pose: bool = typer.Option(
+        False, "--no-pose", help="Leave /tf odom → base_link out (for odometry tests)."
+    ),
 ) -> None:
     """Walk SCENARIO in closed loop and record what the robot's drivers would.
 
-    Writes depth Image (16UC1, mm) + CameraInfo, PointCloud2 (x y z intensity ring),
+    Each sensor is recorded at its real rate (VLP-16 10 Hz, Kinect 30 Hz; or --rate-hz) along
+    the walked path: depth Image (16UC1, mm) + CameraInfo, PointCloud2 (x y z intensity ring),
     VelodyneScan raw VLP-16 packets, /tf odom → base_link and /tf_static base_link → sensors,
-    and `<stem>.truth.json` beside the bag: the obstacles in the map frame at every frame time.
+    and `<stem>.truth.json` beside the bag: the robot pose and the obstacles in the map frame
+    at every frame time.
     """
     from octonav.sim.recording import RecordingError, is_storage, record_walk
     from octonav.sim.sensing import is_sensor_mode
@@ -53,7 +69,10 @@ def simulate(
             raise ConfigError(f"--storage: unknown storage '{storage}' (sqlite3, mcap)")
         if max_cycles is not None:
             scen = scen.model_copy(update={"max_cycles": max_cycles})
-        summary = record_walk(scen, robot_cfg, out, mode=mode, storage=storage, seed=seed)
+        chosen = tuple(s.strip() for s in sensors.split(",") if s.strip())
+        summary = record_walk(scen, robot_cfg, out, mode=mode, storage=storage, seed=seed,
+                              rate_hz=rate_hz, sensors=chosen, pose=not no_pose,
+                              duration_s=duration)  # fmt: skip
     except (ConfigError, RecordingError) as exc:
         console.print(f"[red]error:[/red] {exc}")
         raise typer.Exit(2) from None

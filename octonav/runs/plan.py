@@ -35,17 +35,25 @@ def run_plan(
     input: Path, out: Path, *, target: tuple[float, float] | None, frame: str = "odom",
     robot: str = "octopus3", config: str | None = None, options: dict[str, Any] | None = None,
     bag: bool = True, figures: bool = True, show: bool = True, name: str | None = None,
-    memory: bool = False,
+    memory: bool | None = None, odometry: str = "auto",
 ) -> dict[str, Any]:  # fmt: skip
-    """Process one recording into a results folder under `out`; returns its summary."""
+    """Process one recording into a results folder under `out`; returns its summary.
+
+    `odometry`: auto | recording | lidar | none (`octonav.runs.odometry`); `memory` (the
+    map-frame obstacle memory) defaults to on whenever there is a pose.
+    """
     from octonav.config import load_robot
-    from octonav.runs.processing import Pipeline, detection_record
+    from octonav.runs.odometry import NONE, Odometry, resolve_mode
+    from octonav.runs.processing import Pipeline, detection_record, pose_fields
 
     began, cpu = time.perf_counter(), time.process_time()
     with open_source(input, **(options or {})) as source:
         cfg = load_perception(config, source)
         robot_cfg = load_robot(robot)
-        pipeline = Pipeline(robot_cfg, cfg, target, frame, memory=memory)
+        mode = resolve_mode(odometry, source, where=str(input))
+        memory = mode != NONE if memory is None else memory
+        odo = Odometry(mode)
+        pipeline = Pipeline(robot_cfg, cfg, target, frame, memory=memory, odometry=odo)
         detections: list[dict[str, Any]] = []
         plans: list[dict[str, Any]] = []
         light: list[Any] = []
@@ -60,7 +68,10 @@ def run_plan(
             for item in source:
                 result = pipeline.process(item)
                 first_stamp = item.stamp if last is None else first_stamp
-                detections.append(detection_record(item, result.detection))
+                record = detection_record(item, result.detection)
+                x, y, yaw = result.pose
+                record["pose"] = {"x": x, "y": y, "yaw": yaw}
+                detections.append({**record, **pose_fields(result)})
                 for stage, ms in result.detection.timing_ms.items():
                     samples.setdefault(f"perception.{stage}", []).append(ms)
                 for stage, ms in result.timing_ms.items():
@@ -76,7 +87,7 @@ def run_plan(
                                              frame_id=item.frame_id, points=None),
                                              obstacles_map=result.obstacles_map,
                                              pose=result.pose, plan=result.plan,
-                                             moved=item.pose is not None,
+                                             moved=result.frame.pose is not None,
                                              extrinsic=item.extrinsic))  # fmt: skip
                 if result.plan is not None and len(grids) < MAX_SNAPSHOTS:
                     grids.append((item.stamp - first_stamp, result.detection.grid))
@@ -105,6 +116,8 @@ def run_plan(
             summary = timing_summary(samples)
             (run.file("timing.json")).write_text(json.dumps(summary, indent=1))
             save_config(run.file("config.yaml"), input=str(input), target=target, frame=frame,
+                        odometry=mode,
+                        memory=memory,
                         source=source.describe(), options=_plain(options or {}),
                         perception=cfg, robot=robot_cfg)  # fmt: skip
             seconds = time.perf_counter() - began
@@ -118,6 +131,7 @@ def run_plan(
                 "outputs_s": time.perf_counter() - frames_done,
                 "skipped_frames": source.errors, "plan_cycles": len(plans),
                 "final_status": plans[-1]["status"] if plans else None,
+                "final_pose": detections[-1]["pose"], "odometry": odo.report(),
                 "results": str(run.final), "annotated_bag": bag_file and bag_file.name,
             }  # fmt: skip
             run.file(DONE).write_text(json.dumps(report, indent=1))

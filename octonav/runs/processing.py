@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from octonav.runs.odometry import Odometry, PoseEstimate, pose_record, stopped_plan
 from octonav.sources import Frame
 from perception.errors import PerceptionError
 from perception.memory import observe, view_of
@@ -35,6 +36,7 @@ class FrameResult:
     timing_ms: dict[str, float] = field(default_factory=dict)
     decided_at: float = 0.0  # time.monotonic() when obstacles and plan were known (before the gait)
     memory: np.ndarray | None = None  # (K, 5) x, y, r, vx, vy: tracked obstacles the planner saw
+    odometry: PoseEstimate | None = None  # where the pose came from (None: the frame's own)
 
 
 def yaw_of(matrix: np.ndarray) -> float:
@@ -112,6 +114,7 @@ class Pipeline:
         target: tuple[float, float] | None,
         frame: str = "odom", *, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
         max_cycles: int = 100, walk: bool = True, memory: bool = False,
+        odometry: Odometry | None = None,
     ) -> None:  # fmt: skip
         if frame not in ("map", "odom"):
             raise ValueError(f"plan frame must be 'map' or 'odom', not {frame!r}")
@@ -125,6 +128,9 @@ class Pipeline:
         self.next_plan: float | None = None
         # Tracks give ids and velocities across frames; the memory keeps what left the view.
         self.tracker = Tracker() if memory else None
+        self.odometry = odometry  # None: the frame's pose as the source gave it
+        self.last_pose = start
+        self.stopped = False  # a stopped plan cycle was issued for the current odometry loss
         if target is not None:
             from planning import Navigator
 
@@ -164,20 +170,39 @@ class Pipeline:
         """Perceive, and on plan-cycle frames plan and walk."""
         clock = time.perf_counter
         t0 = clock()
+        estimate, lost = None, ""
+        if self.odometry is not None:
+            mount = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
+            estimate = self.odometry.estimate(frame, mount)
+            lost = estimate.failure
+            frame = replace(frame, pose=estimate.pose)
+        t_odo = clock()
         detection = detect_frame(frame, self.config)
         t1 = clock()
-        pose = self.pose_of(frame)
+        # Without a pose this frame, its circles are placed at the last known pose but not
+        # remembered: a guessed pose would smear the map.
+        pose = self.last_pose if lost else self.pose_of(frame)
+        self.last_pose = pose
         obstacles = circles_to_frame(detection.circles, pose)
-        remembered = self.remember(frame, obstacles, pose)
-        timing = {"perception": (t1 - t0) * 1e3, "transform": (clock() - t1) * 1e3}
+        remembered = (np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
+                      if lost else self.remember(frame, obstacles, pose))  # fmt: skip
+        timing = {"perception": (t1 - t_odo) * 1e3, "transform": (clock() - t1) * 1e3}
+        if estimate is not None:
+            timing["odometry"] = (t_odo - t0) * 1e3
         plan = motion = None
         error = ""
         decided_at = time.monotonic()
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
+        if lost:  # stop at once (one stopped cycle per loss); the next placed frame plans again
+            due, self.stopped = not self.stopped, True
+        else:
+            self.stopped = False
         if self.navigator is not None and due:
             t2 = clock()
-            plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered)
-            self.next_plan = frame.stamp + self.robot.planner.cycle_s
+            if lost:  # the robot stops rather than walking on a guessed pose
+                plan = stopped_plan(self.navigator, self.robot.planner, lost)
+            else:
+                plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered)
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3
             decided_at = time.monotonic()
@@ -192,9 +217,24 @@ class Pipeline:
                 except LocomotionError as exc:
                     error = str(exc)
                 timing["locomotion"] = (clock() - t3) * 1e3
+            # One replanning rule (plan, batch, live, closed loop): the next cycle starts when the
+            # gait has walked this one; a cycle that walks nothing lasts `planner.cycle_s`.
+            self.next_plan = (
+                None if lost else frame.stamp + cycle_duration(plan, motion, self.robot.planner)
+            )
         timing["total"] = (clock() - t0) * 1e3
         return FrameResult(
-            frame, detection, obstacles, pose, plan, motion, error, timing, decided_at, remembered
+            frame,
+            detection,
+            obstacles,
+            pose,
+            plan,
+            motion,
+            error,
+            timing,
+            decided_at,
+            remembered,
+            estimate,
         )
 
     @staticmethod
@@ -212,6 +252,7 @@ class Pipeline:
             "mode": plan.mode,
             "reason": plan.reason,
             "pose": {"x": result.pose[0], "y": result.pose[1], "yaw": result.pose[2]},
+            **pose_fields(result),
             "direction_rad": heading,
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],
             "distance_m": plan.distance_m,
@@ -221,3 +262,19 @@ class Pipeline:
             "gait_steps": None if result.motion is None else result.motion.gait_steps,
             "locomotion_error": result.locomotion_error or None,
         }
+
+
+def pose_fields(result: FrameResult) -> dict[str, Any]:
+    """`pose_source` (recording, lidar, none; frame = the source's own) and odometry failure."""
+    estimate = result.odometry
+    record = pose_record(estimate) or {"source": "frame"}
+    return {"pose_source": record["source"], "odometry_failure": record.get("failure")}
+
+
+def cycle_duration(plan: Any, motion: Any, planner: Any) -> float:
+    """How long a plan cycle lasts: its gait's walk, else its time-steps, else `cycle_s`."""
+    if motion is not None and len(motion.times):
+        return float(motion.times[-1])
+    if plan is not None and len(plan.steps):
+        return float(len(plan.steps) * plan.step_s)
+    return float(planner.cycle_s)

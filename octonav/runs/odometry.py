@@ -1,0 +1,215 @@
+"""Where the robot is: the recording's /tf or Odometry, KISS-ICP LiDAR odometry, or nothing."""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+MODES = ("auto", "recording", "lidar", "none")
+RECORDING, LIDAR, NONE = "recording", "lidar", "none"
+
+
+class OdometryError(ValueError):
+    """A mode that cannot work on this source (unknown, lidar on depth, no /tf pose)."""
+
+
+@dataclass(frozen=True)
+class OdometryConfig:
+    """KISS-ICP settings and the checks that turn a bad registration into a failure."""
+
+    voxel_size_m: float = 0.5
+    min_range_m: float = 0.5
+    max_range_m: float = 100.0
+    # Points below this height in base_link (base_link sits on the ground) are left out: the
+    # rings a LiDAR draws on a flat floor move with the sensor and pull ICP toward standing still.
+    min_height_m: float = 0.25
+    min_points: int = 300  # fewer points above the floor: nothing to register against
+    max_step_m: float = 1.0  # a larger jump between two scans is a diverged registration
+    max_turn_deg: float = 30.0  # ... as is a larger turn
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """`odom ← base_link` (4×4) of one frame, where it came from, or why there is none."""
+
+    pose: np.ndarray | None
+    source: str  # recording | lidar | none
+    failure: str = ""  # why lidar odometry could not place this frame
+
+
+def pose_record(estimate: PoseEstimate | None) -> dict[str, Any] | None:
+    """The `odometry` field of plan.jsonl / obstacles.jsonl lines."""
+    if estimate is None:
+        return None
+    pose = estimate.pose
+    out: dict[str, Any] = {"source": estimate.source}
+    if pose is not None:
+        out.update(x=round(float(pose[0, 3]), 5), y=round(float(pose[1, 3]), 5),
+                   yaw=round(math.atan2(pose[1, 0], pose[0, 0]), 6))  # fmt: skip
+    if estimate.failure:
+        out["failure"] = estimate.failure
+    return out
+
+
+class LidarOdometry:
+    """KISS-ICP on each scan (sensor frame); poses as `odom ← base_link`, odom = the first scan."""
+
+    def __init__(self, config: OdometryConfig | None = None, *, seed: int = 0) -> None:
+        from kiss_icp.config import KISSConfig
+        from kiss_icp.kiss_icp import KissICP
+
+        self.config = config or OdometryConfig()
+        kiss = KISSConfig()
+        kiss.data.deskew = False  # most sources give no per-point times
+        kiss.data.min_range = self.config.min_range_m
+        kiss.data.max_range = self.config.max_range_m
+        kiss.mapping.voxel_size = self.config.voxel_size_m
+        self.icp = KissICP(kiss)
+        self.mount: np.ndarray | None = None  # base_link ← sensor of the first scan
+        self.scans = 0  # registered
+        self.failures = 0
+        self.last_failure = ""
+        # KISS-ICP keeps the first point of each voxel; shuffled, that is not always the same
+        # sensor-relative spot (which biases a slow robot's registrations toward zero motion).
+        self.rng = np.random.default_rng(seed)
+
+    def update(self, points: np.ndarray, mount: np.ndarray) -> PoseEstimate:
+        """Register one scan `(N, 3+)` in the sensor frame with `mount` = base_link ← sensor."""
+        if self.mount is None:
+            self.mount = np.asarray(mount, dtype=np.float64)
+        xyz = np.asarray(points[:, :3], dtype=np.float64)
+        xyz = xyz[np.isfinite(xyz).all(axis=1)]
+        height = xyz @ self.mount[2, :3] + self.mount[2, 3]
+        xyz = np.ascontiguousarray(xyz[height >= self.config.min_height_m])
+        if len(xyz) < self.config.min_points:
+            return self._fail(
+                f"odometry failed: {len(xyz)} LiDAR points above the floor (< "
+                f"{self.config.min_points}): a featureless scene gives no pose"
+            )
+        before = self.icp.last_pose.copy()
+        xyz = xyz[self.rng.permutation(len(xyz))]
+        self.icp.register_frame(xyz, np.zeros(len(xyz)))
+        step = np.linalg.inv(before) @ self.icp.last_pose
+        moved = float(np.linalg.norm(step[:3, 3]))
+        turned = math.degrees(math.acos(np.clip((np.trace(step[:3, :3]) - 1) / 2, -1.0, 1.0)))
+        if self.scans and (moved > self.config.max_step_m or turned > self.config.max_turn_deg):
+            self.icp.last_pose, self.icp.last_delta = before, np.eye(4)
+            return self._fail(
+                f"odometry failed: registration jumped {moved:.2f} m, {turned:.1f}° in one scan"
+            )
+        self.scans += 1
+        return PoseEstimate(self.mount @ self.icp.last_pose @ np.linalg.inv(self.mount), LIDAR)
+
+    def _fail(self, why: str) -> PoseEstimate:
+        self.failures += 1
+        self.last_failure = why
+        self.icp.last_delta = np.eye(4)  # the robot stops: predict no motion for the next scan
+        return PoseEstimate(None, LIDAR, why)
+
+    def report(self) -> dict[str, Any]:
+        """live.json's `odometry` block."""
+        return {"source": LIDAR, "scans_registered": self.scans, "failures": self.failures,
+                "last_failure": self.last_failure or None}  # fmt: skip
+
+
+def is_depth_source(source: Any) -> bool:
+    """True when the source gives depth images, not LiDAR points."""
+    from octonav.sources.depthfile import DepthImageSource
+    from octonav.sources.rosbag import IMAGE, RosbagSource
+
+    if isinstance(source, DepthImageSource):
+        return True
+    return isinstance(source, RosbagSource) and source.connection.msgtype == IMAGE
+
+
+def recording_pose_frames(source: Any) -> list[str]:
+    """The `parent ← base_link` transforms (map, odom) the recording carries."""
+    tf = getattr(source, "tf", None)
+    dynamic = getattr(tf, "_dynamic", {})
+    return [parent for parent in ("map", "odom") if dynamic.get((parent, "base_link"))]
+
+
+def resolve_mode(mode: str, source: Any, *, where: str = "") -> str:
+    """The mode to run (`recording`, `lidar`, `none`) for `source`, or an OdometryError."""
+    where = where or str(getattr(source, "path", "source"))
+    if mode not in MODES:
+        raise OdometryError(f"--odometry: unknown mode {mode!r} ({', '.join(MODES)})")
+    depth = is_depth_source(source)
+    has_pose = bool(recording_pose_frames(source))
+    if mode == LIDAR and depth:
+        raise OdometryError(
+            f"{where}: --odometry lidar needs LiDAR points, this is a depth source "
+            "(use --odometry recording or none)"
+        )
+    if mode == RECORDING and not has_pose:
+        raise OdometryError(
+            f"{where}: --odometry recording: /tf has no odom → base_link (nor map → base_link) "
+            "and no nav_msgs/Odometry"
+        )
+    if mode != "auto":
+        return mode
+    if has_pose:
+        return RECORDING
+    if not depth:
+        return LIDAR
+    log.warning("%s: no /tf or Odometry pose and a depth source: planning without a pose", where)
+    return NONE
+
+
+class Odometry:
+    """One per run: `estimate(frame, mount)` gives each frame's pose from the chosen source."""
+
+    def __init__(self, mode: str, config: OdometryConfig | None = None) -> None:
+        if mode not in (RECORDING, LIDAR, NONE):
+            raise OdometryError(f"odometry: resolve the mode first, not {mode!r}")
+        self.mode = mode
+        self.lidar = LidarOdometry(config) if mode == LIDAR else None
+
+    def estimate(self, frame: Any, mount: np.ndarray) -> PoseEstimate:
+        """This frame's pose (`odom ← base_link`) or, for lidar, a failure saying why not."""
+        if self.lidar is not None:
+            if frame.points is None:
+                return self.lidar._fail(f"{frame.source}: odometry failed: frame has no points")
+            return self.lidar.update(frame.points, mount)
+        if self.mode == RECORDING:
+            return PoseEstimate(frame.pose, RECORDING, "" if frame.pose is not None else
+                                "odometry failed: no /tf pose at this frame's time")  # fmt: skip
+        return PoseEstimate(None, NONE)
+
+    def report(self) -> dict[str, Any]:
+        """Source, scans registered, failures."""
+        if self.lidar is not None:
+            return self.lidar.report()
+        return {"source": self.mode, "scans_registered": 0, "failures": 0, "last_failure": None}
+
+
+__all__ = [
+    "MODES",
+    "LidarOdometry",
+    "Odometry",
+    "OdometryConfig",
+    "OdometryError",
+    "PoseEstimate",
+    "is_depth_source",
+    "pose_record",
+    "recording_pose_frames",
+    "resolve_mode",
+    "stopped_plan",
+]
+
+
+def stopped_plan(navigator: Any, planner: Any, reason: str) -> Any:
+    """A plan cycle that walks nothing (status `stopped`), saying why."""
+    from planning import CyclePlan
+
+    return CyclePlan(
+        cycle=navigator.cycle, status="stopped", mode=navigator.mode, decision=None,
+        goal=np.asarray(navigator.target, dtype=np.float64), steps=np.zeros((0, 2)),
+        step_s=planner.cycle_s / planner.n_t, reason=reason, full_steps=planner.n_t,
+    )  # fmt: skip
