@@ -153,11 +153,15 @@ def test_recording_mode_without_odom_to_base_link(flat_floor: Path, tmp_path: Pa
 def test_lidar_odometry_composes_the_mount() -> None:
     """A scan seen from a sensor mounted 1 m up and turned 90°: base_link poses, odom at scan 1."""
     rng = np.random.default_rng(0)
-    world = np.vstack([np.c_[rng.uniform(-8, 8, 4000), np.full(4000, 6.0), rng.uniform(0.3, 2, 4000)],
-                       np.c_[np.full(4000, 7.0), rng.uniform(-6, 6, 4000), rng.uniform(0.3, 2, 4000)],
-                       np.c_[rng.uniform(-8, 8, 4000), np.full(4000, -5.0), rng.uniform(0.3, 2, 4000)],
-                       np.c_[np.full(4000, -6.0), rng.uniform(-6, 6, 4000), rng.uniform(0.3, 2, 4000)],
-                       np.c_[rng.normal(2, 0.2, 800), rng.normal(1, 0.2, 800), rng.uniform(0.3, 2, 800)]])  # fmt: skip
+    n = 4000
+    h = rng.uniform(0.3, 2.0, n)  # heights above the floor (the floor itself is left out)
+    world = np.vstack([
+        np.c_[rng.uniform(-8, 8, n), np.full(n, 6.0), h],  # four walls ...
+        np.c_[np.full(n, 7.0), rng.uniform(-6, 6, n), h],
+        np.c_[rng.uniform(-8, 8, n), np.full(n, -5.0), h],
+        np.c_[np.full(n, -6.0), rng.uniform(-6, 6, n), h],
+        np.c_[rng.normal(2, 0.2, n // 5), rng.normal(1, 0.2, n // 5), h[: n // 5]],  # a pillar
+    ])  # fmt: skip
     mount = np.eye(4)
     mount[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # sensor x = base_link y
     mount[:3, 3] = [0.2, 0.0, 1.0]
