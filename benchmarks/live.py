@@ -55,7 +55,7 @@ def simulated_stream(folder: Path) -> Path:
 
     walk = folder / "experiment1"
     record_walk(load_scenario("experiment1").model_copy(update={"max_cycles": 1}), load_robot(),
-                walk, mode="vlp16")  # fmt: skip
+                walk, mode="vlp16", sensors=("vlp16",), duration_s=0.05)  # fmt: skip
     revolution = list(recording_packets(walk))[:75]
     out = folder / "revolution"
     with BagWriter(out, fmt="sqlite3") as bag:

@@ -1,4 +1,8 @@
-"""Obstacle tracks across frames: ids, constant-velocity Kalman velocities, a map-frame memory."""
+"""Obstacle tracks across frames: ids, constant-velocity Kalman velocities, a map-frame memory.
+
+Tracks live in arrays (one row per track), so an update costs a few NumPy calls whatever the
+number of tracks: well under 1 ms with 200 (benchmarks/tracker.py).
+"""
 
 from __future__ import annotations
 
@@ -38,44 +42,25 @@ class TrackerConfig:
             raise PerceptionError("tracker: max_misses, min_speed_mps ≥ 0 and max_coast_s > 0")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Track:
-    """One obstacle: id, state [x, y, vx, vy] (map frame) with covariance, radius and history."""
+    """One obstacle (a read-only copy of a tracker row): id, state [x, y, vx, vy], covariance."""
 
     id: int
     state: NDArray[np.float64]
     covariance: NDArray[np.float64]
     radius: float
     t: float  # s, time of the state
-    hits: int = 1
-    misses: int = 0
-    last_seen: float = 0.0
-    radius_weight: float = 0.0  # Σ 1/σ² of the whole views averaged into `radius`
-    whole: bool = False  # has had a measurement of the whole obstacle (not clipped by the view)
-    clipped_sigma: float = np.inf  # σ (m) of the clipped view that places a never-whole track
-
-    def speed(self) -> float:
-        """Filtered speed (m/s)."""
-        return float(np.hypot(self.state[2], self.state[3]))
-
-    def moving(self, config: TrackerConfig) -> bool:
-        """Faster than `min_speed_mps` and than `speed_sigmas` × the velocity's σ."""
-        sigma = float(np.sqrt(max(0.0, (self.covariance[2, 2] + self.covariance[3, 3]) / 2.0)))
-        return self.speed() >= max(config.min_speed_mps, config.speed_sigmas * sigma)
+    hits: int
+    misses: int
+    last_seen: float
+    radius_weight: float  # Σ 1/σ² of the whole views averaged into `radius`
+    whole: bool  # has had a measurement of the whole obstacle (not clipped by the view)
+    clipped_sigma: float  # σ (m) of the clipped view that places a never-whole track
 
 
-def _transition(dt: float, accel_sigma: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    f = np.eye(4)
-    f[0, 2] = f[1, 3] = dt
-    g = np.array([[dt * dt / 2.0, 0.0], [0.0, dt * dt / 2.0], [dt, 0.0], [0.0, dt]])
-    return f, accel_sigma**2 * (g @ g.T)
-
-
-def _associate(
-    predicted: NDArray[np.float64], detected: NDArray[np.float64], gate: float
-) -> list[tuple[int, int]]:
-    # Each track and detection used once; none beyond the gate (the shared matcher).
-    return [(int(i), int(j)) for i, j in match_centres(predicted, detected, gate).pairs]
+_FIELDS = ("id", "state", "covariance", "radius", "t", "hits", "misses", "last_seen",
+           "radius_weight", "whole", "clipped_sigma")  # fmt: skip
 
 
 class Tracker:
@@ -83,9 +68,40 @@ class Tracker:
 
     def __init__(self, config: TrackerConfig | None = None) -> None:
         self.config = config or TrackerConfig()
-        self.tracks: list[Track] = []
         self._next_id = 0
         self._t: float | None = None
+        self.id = np.zeros(0, dtype=np.int64)
+        self.state = np.zeros((0, 4))
+        self.covariance = np.zeros((0, 4, 4))
+        self.radius = np.zeros(0)
+        self.t = np.zeros(0)
+        self.hits = np.zeros(0, dtype=np.int64)
+        self.misses = np.zeros(0, dtype=np.int64)
+        self.last_seen = np.zeros(0)
+        self.radius_weight = np.zeros(0)
+        self.whole = np.zeros(0, dtype=bool)
+        self.clipped_sigma = np.zeros(0)
+
+    def __len__(self) -> int:
+        return len(self.id)
+
+    @property
+    def tracks(self) -> list[Track]:
+        """The tracks as read-only rows (for inspection; the tracker keeps arrays)."""
+        return [
+            Track(int(self.id[k]), self.state[k].copy(), self.covariance[k].copy(),
+                  float(self.radius[k]), float(self.t[k]), int(self.hits[k]),
+                  int(self.misses[k]), float(self.last_seen[k]), float(self.radius_weight[k]),
+                  bool(self.whole[k]), float(self.clipped_sigma[k]))
+            for k in range(len(self))
+        ]  # fmt: skip
+
+    def moving(self) -> NDArray[np.bool_]:
+        """Per track: faster than `min_speed_mps` and than `speed_sigmas` × the velocity's σ."""
+        cfg = self.config
+        speed = np.hypot(self.state[:, 2], self.state[:, 3])
+        var = np.maximum(0.0, (self.covariance[:, 2, 2] + self.covariance[:, 3, 3]) / 2.0)
+        return speed >= np.maximum(cfg.min_speed_mps, cfg.speed_sigmas * np.sqrt(var))
 
     def update(
         self,
@@ -115,129 +131,132 @@ class Tracker:
             raise PerceptionError(f"tracker: time went back from {self._t} s to {t} s")
         self._t = t
         cfg = self.config
-        for track in self.tracks:
-            self._predict(track, t)
-        predicted = np.array([tr.state[:2] for tr in self.tracks]).reshape(-1, 2)
-        pairs = _associate(predicted, circles[:, :2], cfg.gate_m)
-        matched_tracks = {i for i, _ in pairs}
-        matched_detections = {j for _, j in pairs}
-        clipped = np.zeros(len(circles), dtype=bool) if partial is None else np.asarray(partial)
-        if clipped.shape != (len(circles),):
-            raise PerceptionError(
-                f"tracker: partial mask {clipped.shape} for {len(circles)} circles"
-            )
-        sig = np.full(len(circles), cfg.measurement_sigma_m) if sigma is None else np.asarray(sigma)
-        if sig.shape != (len(circles),) or not (sig > 0.0).all():
+        m = len(circles)
+        clipped = np.zeros(m, dtype=bool) if partial is None else np.asarray(partial, dtype=bool)
+        if clipped.shape != (m,):
+            raise PerceptionError(f"tracker: partial mask {clipped.shape} for {m} circles")
+        sig = np.full(m, cfg.measurement_sigma_m) if sigma is None else np.asarray(sigma, float)
+        if sig.shape != (m,) or not (sig > 0.0).all():
             raise PerceptionError(f"tracker: sigma must be (M,) > 0, got {sig.shape}")
-        for i, j in pairs:
-            self._correct(self.tracks[i], circles[j, :3], t, partial=bool(clipped[j]), sigma=sig[j])
-        unmatched = [i for i in range(len(self.tracks)) if i not in matched_tracks]
-        in_view = np.zeros(len(self.tracks), dtype=bool)
-        if unmatched and visible is not None:
-            in_view[unmatched] = visible(self._circles([self.tracks[i] for i in unmatched]))
-        keep: list[Track] = []
-        for i, track in enumerate(self.tracks):
-            if i in matched_tracks:
-                keep.append(track)
-                continue
-            if in_view[i]:
-                track.misses += 1
-            moving = track.moving(cfg)
-            if track.misses <= cfg.max_misses and not (
-                moving and t - track.last_seen > cfg.max_coast_s
-            ):
-                keep.append(track)
-        for j in range(len(circles)):
-            if j not in matched_detections:
-                keep.append(self._new_track(circles[j, :3], t, bool(clipped[j]), sig[j]))
-        self.tracks = keep
+        self._predict(t)
+        pairs = match_centres(self.state[:, :2], circles[:, :2], cfg.gate_m).pairs
+        rows, cols = pairs[:, 0], pairs[:, 1]
+        self._correct(rows, circles[cols, :3], t, clipped[cols], sig[cols])
+        matched = np.zeros(len(self), dtype=bool)
+        matched[rows] = True
+        unmatched = np.flatnonzero(~matched)
+        if unmatched.size and visible is not None:
+            seen = np.asarray(visible(self._circles(unmatched)), dtype=bool)
+            self.misses[unmatched[seen]] += 1
+        coasting = self.moving() & (t - self.last_seen > cfg.max_coast_s)
+        keep = matched | ((self.misses <= cfg.max_misses) & ~coasting)
+        self._take(keep)
+        new = np.ones(m, dtype=bool)
+        new[cols] = False
+        self._add(circles[new, :3], t, clipped[new], sig[new])
         return self.tracked()
 
-    def _predict(self, track: Track, t: float) -> None:
-        dt = t - track.t
-        if dt <= 0.0:
+    def _predict(self, t: float) -> None:
+        dt = t - self.t
+        go = dt > 0.0
+        if not go.any():
             return
-        f, q = _transition(dt, self.config.accel_sigma_mps2)
-        moving = track.moving(self.config)
-        position = track.state[:2].copy()
-        track.state = f @ track.state
-        if not moving:
-            track.state[:2] = position  # a static obstacle does not creep with the velocity noise
-        track.covariance = f @ track.covariance @ f.T + q
-        track.t = t
+        dt = np.where(go, dt, 0.0)
+        moving = self.moving()
+        k = len(self)
+        f = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
+        f[:, 0, 2] = f[:, 1, 3] = dt
+        g = np.zeros((k, 4, 2))
+        g[:, 0, 0] = g[:, 1, 1] = dt * dt / 2.0
+        g[:, 2, 0] = g[:, 3, 1] = dt
+        q = self.config.accel_sigma_mps2**2 * (g @ g.transpose(0, 2, 1))
+        # A static obstacle does not creep with the velocity noise: its position stays.
+        step = np.where(moving[:, None], self.state[:, 2:] * dt[:, None], 0.0)
+        self.state[:, :2] += step
+        self.covariance = f @ self.covariance @ f.transpose(0, 2, 1) + q
+        self.t = np.where(go, t, self.t)
 
     def _correct(
-        self, track: Track, circle: NDArray[np.float64], t: float, *, partial: bool, sigma: float
-    ) -> None:
-        track.misses = 0
-        if partial:  # a clipped arc fits off-centre and its bias drifts as the view changes:
-            # It places a track never seen whole (the least clipped view, ageing at the coast
-            # speed), but gives no velocity.
-            aged = track.clipped_sigma + self.config.clipped_ageing_mps * (t - track.last_seen)
-            if not track.whole and sigma <= aged:
-                track.state[:2] = circle[:2]
-                track.radius = float(circle[2])
-                track.clipped_sigma = sigma
-            track.last_seen = t
+        self, rows: NDArray[np.int64], circle: NDArray[np.float64], t: float,
+        clipped: NDArray[np.bool_], sigma: NDArray[np.float64],
+    ) -> None:  # fmt: skip
+        cfg = self.config
+        self.misses[rows] = 0
+        # A clipped arc fits off-centre and its bias drifts as the view changes: it places a
+        # track never seen whole (the least clipped view, ageing at the coast speed), but gives
+        # no velocity.
+        aged = self.clipped_sigma[rows] + cfg.clipped_ageing_mps * (t - self.last_seen[rows])
+        place = clipped & ~self.whole[rows] & (sigma <= aged)
+        r = rows[place]
+        self.state[r, :2] = circle[place, :2]
+        self.radius[r] = circle[place, 2]
+        self.clipped_sigma[r] = sigma[place]
+        self.last_seen[rows] = t
+        # First whole view: restart position and radius, keep the velocity.
+        first = ~clipped & ~self.whole[rows]
+        r, s2 = rows[first], sigma[first] ** 2
+        self.whole[r] = True
+        self.hits[r] += 1
+        self.state[r, :2] = circle[first, :2]
+        self.covariance[r, :2, :] = 0.0
+        self.covariance[r, :, :2] = 0.0
+        self.covariance[r, 0, 0] = self.covariance[r, 1, 1] = s2
+        self.radius[r], self.radius_weight[r] = circle[first, 2], 1.0 / s2
+        # Later whole views: a Kalman update of the position (H picks x, y).
+        kalman = ~clipped & ~first
+        r, z, s2 = rows[kalman], circle[kalman], sigma[kalman] ** 2
+        if r.size == 0:
             return
-        if not track.whole:  # first whole view: restart position and radius, keep the velocity
-            track.whole = True
-            track.hits += 1
-            track.state[:2] = circle[:2]
-            track.covariance[:2, :] = 0.0
-            track.covariance[:, :2] = 0.0
-            track.covariance[:2, :2] = np.eye(2) * sigma**2
-            track.radius, track.radius_weight = float(circle[2]), sigma**-2
+        self.hits[r] += 1
+        p = self.covariance[r]
+        s = p[:, :2, :2] + s2[:, None, None] * np.eye(2)
+        gain = p[:, :, :2] @ np.linalg.inv(s)  # (n, 4, 2)
+        innovation = z[:, :2] - self.state[r, :2]
+        self.state[r] += np.einsum("nij,nj->ni", gain, innovation)
+        self.covariance[r] = p - gain @ p[:, :2, :]
+        weight = 1.0 / s2
+        total = self.radius_weight[r] + weight
+        self.radius[r] = (self.radius[r] * self.radius_weight[r] + z[:, 2] * weight) / total
+        self.radius_weight[r] = total
+
+    def _take(self, keep: NDArray[np.bool_]) -> None:
+        for name in _FIELDS:
+            setattr(self, name, getattr(self, name)[keep])
+
+    def _add(
+        self, circles: NDArray[np.float64], t: float, clipped: NDArray[np.bool_],
+        sigma: NDArray[np.float64],
+    ) -> None:  # fmt: skip
+        n = len(circles)
+        if n == 0:
             return
-        track.hits += 1
-        h = np.zeros((2, 4))
-        h[0, 0] = h[1, 1] = 1.0
-        s = h @ track.covariance @ h.T + np.eye(2) * sigma**2
-        gain = track.covariance @ h.T @ np.linalg.inv(s)
-        track.state = track.state + gain @ (circle[:2] - h @ track.state)
-        track.covariance = (np.eye(4) - gain @ h) @ track.covariance
-        weight = sigma**-2
-        track.radius = (track.radius * track.radius_weight + circle[2] * weight) / (
-            track.radius_weight + weight
-        )
-        track.radius_weight += weight
+        cov = np.zeros((n, 4, 4))
+        cov[:, 0, 0] = cov[:, 1, 1] = sigma**2
+        cov[:, 2, 2] = cov[:, 3, 3] = self.config.initial_speed_sigma_mps**2
+        rows = {
+            "id": np.arange(self._next_id, self._next_id + n, dtype=np.int64),
+            "state": np.column_stack([circles[:, :2], np.zeros((n, 2))]),
+            "covariance": cov, "radius": circles[:, 2].copy(), "t": np.full(n, t),
+            "hits": np.ones(n, dtype=np.int64), "misses": np.zeros(n, dtype=np.int64),
+            "last_seen": np.full(n, t), "radius_weight": np.where(clipped, 0.0, sigma**-2.0),
+            "whole": ~clipped, "clipped_sigma": np.full(n, np.inf),
+        }  # fmt: skip
+        self._next_id += n
+        for name in _FIELDS:
+            setattr(self, name, np.concatenate([getattr(self, name), rows[name]]))
 
-    def _initial_covariance(self, sigma: float) -> NDArray[np.float64]:
-        return np.diag([sigma**2] * 2 + [self.config.initial_speed_sigma_mps**2] * 2)
-
-    def _new_track(
-        self, circle: NDArray[np.float64], t: float, partial: bool, sigma: float
-    ) -> Track:
-        state = np.array([circle[0], circle[1], 0.0, 0.0])
-        weight = 0.0 if partial else sigma**-2
-        track = Track(
-            self._next_id,
-            state,
-            self._initial_covariance(sigma),
-            float(circle[2]),
-            t,
-            last_seen=t,
-            radius_weight=weight,
-            whole=not partial,
-        )
-        self._next_id += 1
-        return track
-
-    def _circles(self, tracks: list[Track]) -> NDArray[np.float64]:
-        return np.array([[*tr.state[:2], tr.radius] for tr in tracks]).reshape(-1, 3)
+    def _circles(self, index: NDArray[np.int64]) -> NDArray[np.float64]:
+        return np.column_stack([self.state[index, :2], self.radius[index]])
 
     def tracked(self) -> NDArray[np.float64]:
         """Every remembered obstacle `(K, 5)`: x, y, r, vx, vy (map frame); slow ones at v = 0."""
-        if not self.tracks:
-            return np.zeros((0, 5))
-        out = np.array([[*tr.state[:2], tr.radius, *tr.state[2:]] for tr in self.tracks])
-        static = np.array([not tr.moving(self.config) for tr in self.tracks])
-        out[static, 3:] = 0.0
+        out = np.column_stack([self.state[:, :2], self.radius, self.state[:, 2:]])
+        out[~self.moving(), 3:] = 0.0
         return out
 
     def ids(self) -> NDArray[np.int64]:
         """Track ids, in the order of `tracked()`."""
-        return np.array([tr.id for tr in self.tracks], dtype=np.int64)
+        return self.id.copy()
 
 
 __all__ = ["Track", "Tracker", "TrackerConfig", "Visibility"]

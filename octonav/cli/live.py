@@ -58,6 +58,8 @@ def live(
     calibration: Path | None = typer.Option(None, "--calibration", help="Velodyne "
                                             "calibration YAML (default: the VLP-16's own)."),
     quiet: bool = typer.Option(False, "--quiet", help="No status line."),
+    odometry: str = typer.Option("lidar", "--odometry", help="Robot pose: lidar (KISS-ICP "
+                                 "on each scan, the default) or none (stays at the start)."),
 ) -> None:  # fmt: skip
     """Run the shared pipeline on each VLP-16 scan as it arrives (see HELP)."""
     from rich.logging import RichHandler
@@ -75,7 +77,7 @@ def live(
         options = LiveOptions(
             endpoint=parse_endpoint(velodyne), target=target, out=out, duration_s=duration,
             watchdog_s=watchdog, robot=robot, perception=config or "vlp16", frame=frame,
-            calibration=calibration, status=not quiet,
+            calibration=calibration, status=not quiet, odometry=odometry,
         )  # fmt: skip
         run = LiveRun(options, console=err)
         summary = run.run()

@@ -166,7 +166,7 @@ def record_walk(
         raise RecordingError(f"{out}: already exists; choose another --out or remove it")
     unknown = sorted(set(sensors) - set(SENSORS))
     if unknown or not sensors:
-        raise RecordingError(f"sensors: unknown {unknown or 'none'} (kinect, vlp16)")
+        raise RecordingError(f"--sensors: unknown {unknown or 'none'} (kinect, vlp16)")
     if rate_hz is not None and not (0.0 < rate_hz <= 1000.0):
         raise RecordingError(f"--rate-hz must lie in (0, 1000], got {rate_hz}")
     world = build_world(scenario)

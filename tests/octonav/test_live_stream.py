@@ -39,7 +39,8 @@ def simulated(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
     scenario = load_scenario("experiment1").model_copy(update={"max_cycles": 2})
     out = tmp_path_factory.mktemp("sim") / "experiment1"
-    record_walk(scenario, load_robot(), out, mode="vlp16")
+    # One scan per plan cycle (the gaps between them stop the robot)
+    record_walk(scenario, load_robot(), out, mode="vlp16", sensors=("vlp16",), rate_hz=1 / 3.75)
     return out
 
 

@@ -19,7 +19,9 @@ from octonav.sources.velodyne_packets import decode_packets
 
 
 def _simulate(out: Path, *extra: str) -> None:
-    args = ["simulate", "experiment3", "--out", str(out), "--max-cycles", "1", *extra]
+    # Both sensors at 10 Hz for 0.1 s: two frames each, at the same instants.
+    args = ["simulate", "experiment3", "--out", str(out), "--max-cycles", "1", "--rate-hz", "10",
+            "--duration", "0.1", *extra]  # fmt: skip
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
 
@@ -100,5 +102,36 @@ def test_unknown_choices_are_clear_errors(
     """`--perception` / `--storage` outside their choices: exit 2 naming the option, no output."""
     out = tmp_path / "walk"
     result = CliRunner().invoke(app, ["simulate", "experiment1", "--out", str(out), *extra])
+    assert result.exit_code == 2 and message in " ".join(result.output.split())
+    assert not out.exists()
+
+
+def test_sensors_at_their_real_rates_without_the_pose(tmp_path: Path) -> None:
+    """Default rates: Kinect 30 Hz, VLP-16 10 Hz; truth at every frame; --no-pose drops /tf."""
+    out = tmp_path / "walk"
+    result = CliRunner().invoke(app, ["simulate", "experiment4", "--out", str(out), "--max-cycles",
+                                      "1", "--duration", "0.2", "--no-pose"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    truth = json.loads(out.with_name("walk.truth.json").read_text())
+    assert truth["rates_hz"] == {"kinect": 30.0, "vlp16": 10.0} and not truth["pose_recorded"]
+    with AnyReader([out], default_typestore=typestore_for(ros1=False)) as reader:
+        stamps: dict[str, list[float]] = {}
+        for connection, time_ns, _ in reader.messages():
+            stamps.setdefault(connection.topic, []).append(time_ns * 1e-9 - truth["epoch_s"])
+    assert np.diff(stamps["/camera/depth/image_raw"]) == pytest.approx(1 / 30, abs=1e-6)
+    assert np.diff(stamps["/velodyne_points"]) == pytest.approx(0.1, abs=1e-6)
+    assert len(stamps["/camera/depth/image_raw"]) == 7 and len(stamps["/velodyne_points"]) == 3
+    assert "/tf" not in stamps and len(stamps["/tf_static"]) == 1
+    rows = truth["frames"]
+    assert [r["t"] for r in rows] == pytest.approx(sorted(set(stamps["/camera/depth/image_raw"])),
+                                                   abs=1e-6)  # fmt: skip
+    assert [r["sensors"] for r in rows][::3] == [["kinect", "vlp16"]] * 3
+
+
+@pytest.mark.parametrize(("extra", "message"), [(("--sensors", "sonar"), "unknown ['sonar']"),
+                                                (("--rate-hz", "0"), "--rate-hz must lie in")])
+def test_bad_rates_and_sensors(tmp_path: Path, extra: tuple[str, str], message: str) -> None:
+    out = tmp_path / "walk"
+    result = CliRunner().invoke(app, ["simulate", "flat-floor", "--out", str(out), *extra])
     assert result.exit_code == 2 and message in " ".join(result.output.split())
     assert not out.exists()

@@ -107,7 +107,8 @@ def test_commands_run_from_outside_the_checkout(
     assert unknown.returncode == 2
     assert "kinect-v1" in unknown.stderr and "vlp16" in unknown.stderr  # the real choices
 
-    sim = _run(installed, "simulate", "experiment4", "--max-cycles", "1", "--out", "exp4",
+    sim = _run(installed, "simulate", "experiment4", "--max-cycles", "1", "--duration", "0.1",
+               "--out", "exp4",
                cwd=work)  # fmt: skip
     assert sim.returncode == 0, sim.stderr
     assert (work / "exp4" / "metadata.yaml").is_file()

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from perception import PerceptionError
 from perception.tracking import Tracker
@@ -49,3 +51,29 @@ def test_bad_input_raises() -> None:
     tracker.update(np.zeros((0, 3)), 1.0)
     with pytest.raises(PerceptionError, match="time went back"):
         tracker.update(np.zeros((0, 3)), 0.5)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 12), frames=st.integers(1, 12))
+def test_vectorised_tracker_matches_the_per_track_loop(seed: int, n: int, frames: int) -> None:
+    """Same tracks, states and ids as the loop it replaced, on random clutter with movers,
+    misses, clipped views and an out-of-view region (walks shorter than `max_coast_s`)."""
+    from tests.perception.reference_tracker import Tracker as Loop
+
+    rng = np.random.default_rng(seed)
+    truth = np.c_[rng.uniform(-5, 5, (n, 2)), rng.uniform(0.1, 0.5, n)]
+    speed = np.where(rng.random((n, 1)) < 0.3, rng.normal(0, 0.3, (n, 2)), 0.0)
+    fast, slow = Tracker(), Loop()
+    for k in range(frames):
+        t = 0.5 * k
+        seen = rng.random(n) > 0.2
+        circles = truth[seen] + np.c_[speed[seen] * t + rng.normal(0, 0.02, (seen.sum(), 2)),
+                                      np.zeros(seen.sum())]  # fmt: skip
+        partial = rng.random(len(circles)) < 0.2
+        sigma = rng.uniform(0.02, 0.1, len(circles))
+        view = lambda c: c[:, 0] > -2.0  # noqa: E731
+        a = fast.update(circles, t, visible=view, partial=partial, sigma=sigma)
+        b = slow.update(circles, t, visible=view, partial=partial, sigma=sigma)
+        np.testing.assert_allclose(a, b, atol=1e-9)
+        assert fast.ids().tolist() == slow.ids().tolist()
+        assert [tr.misses for tr in fast.tracks] == [tr.misses for tr in slow.tracks]

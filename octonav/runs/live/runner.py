@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
 from rich.console import Console
 
 from octonav.runs.live.endpoint import Endpoint, bound_port, bound_socket
@@ -51,6 +52,7 @@ class LiveOptions:
     frame: str = "odom"
     calibration: Path | None = None
     status: bool = True
+    odometry: str = "lidar"  # lidar (KISS-ICP) | none: a live stream carries no /tf
 
 
 @dataclass
@@ -70,6 +72,10 @@ class LiveSummary:
     commands: int = 0
     seconds: float = 0.0
     stopped_by: str = ""
+    pose: dict[str, float] | None = None  # odom ← base_link of the last scan
+    distance_to_target_m: float | None = None
+    status: str = "waiting"  # walking | reached | stopped | blocked (waiting before a plan)
+    odometry: dict[str, Any] = field(default_factory=dict)  # source, scans registered, failures
 
     def live_json(self) -> dict[str, Any]:
         """The `live.json` fields."""
@@ -77,19 +83,29 @@ class LiveSummary:
             "scans_processed": self.scans_processed, "scans_skipped": self.scans_skipped,
             "malformed_datagrams": self.malformed_datagrams,
             "watchdog_stops": self.watchdog_stops, "latency_ms": percentiles(self.latencies_ms),
-            "plans": self.plans,
+            "plans": self.plans, "pose": self.pose,
+            "distance_to_target_m": self.distance_to_target_m, "status": self.status,
+            "odometry": self.odometry,
         }  # fmt: skip
 
 
 def build_pipeline(options: LiveOptions) -> Any:
     """The same `Pipeline` that `octonav plan` uses, for the robot and sensor of `options`."""
     from octonav.config import load_robot, load_sensor
+    from octonav.runs.odometry import LIDAR, NONE, Odometry, OdometryError
     from octonav.runs.processing import Pipeline
 
     robot = load_robot(options.robot)
+    mode = LIDAR if options.odometry == "auto" else options.odometry
+    if mode not in (LIDAR, NONE):
+        raise OdometryError(
+            f"live: --odometry {options.odometry!r}: a live stream carries no /tf (lidar, none)"
+        )
     # A live run has no end of recording: it plans until stopped, not for max_cycles cycles.
+    # The obstacle map is on whenever there is a pose.
     return Pipeline(robot, load_sensor(options.perception), options.target, options.frame,
-                    max_cycles=10**9)  # fmt: skip
+                    max_cycles=10**9, memory=mode != NONE,
+                    odometry=Odometry(mode))  # fmt: skip
 
 
 class LiveRun:
@@ -203,6 +219,7 @@ class LiveRun:
             log.warning("scan %d not processed: %s", scan.index, exc)
             slot.count_skipped()
             return
+        self._track_pose(result)
         outputs.obstacles.write(detection_record(frame, result.detection))
         self._obstacles = len(result.obstacles_map)
         if result.plan is not None:
@@ -219,6 +236,23 @@ class LiveRun:
         self.summary.joint_latencies_ms.append((done - scan.last_packet) * 1e3)
         self.summary.scans_processed += 1
         self._rate.tick(done)
+
+    def _track_pose(self, result: Any) -> None:
+        """live.json's pose, distance to the target, walking status and odometry counters."""
+        from octonav.runs.processing import pose_fields
+
+        x, y, yaw = result.pose
+        self.summary.pose = {"x": round(x, 4), "y": round(y, 4), "yaw": round(yaw, 5),
+                             "source": pose_fields(result)["pose_source"]}  # fmt: skip
+        tx, ty = self.options.target
+        self.summary.distance_to_target_m = round(float(np.hypot(tx - x, ty - y)), 4)
+        odometry = getattr(self.pipeline, "odometry", None)
+        if odometry is not None:
+            self.summary.odometry = odometry.report()
+        if result.plan is not None:
+            status = result.plan.status
+            self.summary.status = (status if status in ("walking", "reached", "stopped")
+                                   else "blocked")  # fmt: skip
 
     def _issue(self, outputs: LiveOutputs, record: dict[str, Any]) -> None:
         outputs.commands.write(record)
