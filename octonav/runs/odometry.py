@@ -162,17 +162,95 @@ def resolve_mode(mode: str, source: Any, *, where: str = "") -> str:
     return NONE
 
 
-class Odometry:
-    """One per run: `estimate(frame, mount)` gives each frame's pose from the chosen source."""
+def _serve(conn: Any, config: OdometryConfig | None) -> None:
+    """The worker process: register each scan received, send back its estimate and counters."""
+    odometry = LidarOdometry(config)
+    while True:
+        try:
+            job = conn.recv()
+        except EOFError:
+            return
+        if job is None:
+            return
+        estimate = odometry.update(*job)
+        conn.send((estimate, odometry.report()))
 
-    def __init__(self, mode: str, config: OdometryConfig | None = None) -> None:
+
+class OdometryWorker:
+    """LidarOdometry in a child process (KISS-ICP holds the GIL for tens of ms per scan, which
+    would stall a receiving thread): `submit` never waits; a scan arriving while the previous
+    one registers is left out (newest wins), and `latest` is the newest registered pose."""
+
+    def __init__(self, config: OdometryConfig | None = None) -> None:
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")  # no fork of a threaded process
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_serve, args=(child, config), daemon=True,
+                                       name="octonav-odometry")  # fmt: skip
+        self.process.start()
+        child.close()
+        self.busy = False
+        self.latest = PoseEstimate(None, LIDAR)  # odom = the first scan: the start, until then
+        self.counters: dict[str, Any] = {"source": LIDAR, "scans_registered": 0, "failures": 0,
+                                         "last_failure": None}  # fmt: skip
+        self.skipped = 0
+
+    def poll(self) -> None:
+        """Take every finished estimate (non-blocking)."""
+        while self.busy and self.conn.poll():
+            self.latest, self.counters = self.conn.recv()
+            self.busy = False
+
+    def submit(self, points: np.ndarray, mount: np.ndarray) -> PoseEstimate:
+        """Hand a scan to the worker if it is free; return the newest estimate."""
+        self.poll()
+        if self.busy:
+            self.skipped += 1
+        elif self.process.is_alive():
+            self.conn.send((np.ascontiguousarray(points[:, :3], dtype=np.float32), mount))
+            self.busy = True
+        else:
+            self.latest = PoseEstimate(None, LIDAR, "odometry failed: the odometry worker died")
+        return self.latest
+
+    def close(self) -> None:
+        """Stop the worker."""
+        try:
+            self.conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        self.process.join(timeout=2.0)
+        if self.process.is_alive():
+            self.process.kill()
+        self.conn.close()
+
+
+class Odometry:
+    """One per run: `estimate(frame, mount)` gives each frame's pose from the chosen source.
+
+    `background` (live) registers LiDAR scans in a worker process: each frame gets the newest
+    registered pose (one scan behind, a few cm at walking speed) and the plan never waits.
+    """
+
+    def __init__(
+        self, mode: str, config: OdometryConfig | None = None, *, background: bool = False
+    ) -> None:
         if mode not in (RECORDING, LIDAR, NONE):
             raise OdometryError(f"odometry: resolve the mode first, not {mode!r}")
         self.mode = mode
-        self.lidar = LidarOdometry(config) if mode == LIDAR else None
+        self.worker = OdometryWorker(config) if mode == LIDAR and background else None
+        self.lidar = LidarOdometry(config) if mode == LIDAR and not background else None
+
+    def close(self) -> None:
+        """Stop a background worker."""
+        if self.worker is not None:
+            self.worker.close()
 
     def estimate(self, frame: Any, mount: np.ndarray) -> PoseEstimate:
         """This frame's pose (`odom ← base_link`) or, for lidar, a failure saying why not."""
+        if self.worker is not None and frame.points is not None:
+            return self.worker.submit(frame.points, mount)
         if self.lidar is not None:
             if frame.points is None:
                 return self.lidar._fail(f"{frame.source}: odometry failed: frame has no points")
@@ -184,6 +262,9 @@ class Odometry:
 
     def report(self) -> dict[str, Any]:
         """Source, scans registered, failures."""
+        if self.worker is not None:
+            self.worker.poll()
+            return {**self.worker.counters, "scans_left_out": self.worker.skipped}
         if self.lidar is not None:
             return self.lidar.report()
         return {"source": self.mode, "scans_registered": 0, "failures": 0, "last_failure": None}
@@ -195,6 +276,7 @@ __all__ = [
     "Odometry",
     "OdometryConfig",
     "OdometryError",
+    "OdometryWorker",
     "PoseEstimate",
     "is_depth_source",
     "pose_record",

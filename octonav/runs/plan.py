@@ -43,7 +43,7 @@ def run_plan(
     map-frame obstacle memory) defaults to on whenever there is a pose.
     """
     from octonav.config import load_robot
-    from octonav.runs.odometry import NONE, Odometry, resolve_mode
+    from octonav.runs.odometry import LIDAR, NONE, Odometry, resolve_mode
     from octonav.runs.processing import Pipeline, detection_record, pose_fields
 
     began, cpu = time.perf_counter(), time.process_time()
@@ -88,6 +88,7 @@ def run_plan(
                                              obstacles_map=result.obstacles_map,
                                              pose=result.pose, plan=result.plan,
                                              moved=result.frame.pose is not None,
+                                             estimated=mode == LIDAR,
                                              extrinsic=item.extrinsic))  # fmt: skip
                 if result.plan is not None and len(grids) < MAX_SNAPSHOTS:
                     grids.append((item.stamp - first_stamp, result.detection.grid))

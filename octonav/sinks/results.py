@@ -157,6 +157,10 @@ def write_annotated_bag(
                 msg = pointcloud2_msg(bag.store, item.stamp, item.points[:, :4],
                                       frame_id=item.frame_id)  # fmt: skip
                 bag.write("/points", item.stamp, msg)
+            if getattr(result, "estimated", False):  # a pose the input lacks (LiDAR odometry)
+                from octonav.sinks.bagio import pose_matrix
+
+                bag.tf(item.stamp, [(frame, "base_link", pose_matrix(*result.pose))])
             bag.markers(OBSTACLES_TOPIC, item.stamp, result.obstacles_map[:, :3], frame_id=frame)
             if result.plan is not None and len(result.plan.steps):
                 path_xy = np.vstack([result.pose[:2], result.plan.steps])

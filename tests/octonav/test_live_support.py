@@ -17,7 +17,8 @@ from octonav.runs.replay import ReplayStats, recording_packets, replay
 LOCALHOST = "127.0.0.1"
 REAL_BAG = "velodyne_vlp16_rosbag2/1673400471837873222"
 LIVE_KEYS = {"scans_processed", "scans_skipped", "malformed_datagrams", "watchdog_stops",
-             "latency_ms", "plans"}  # fmt: skip
+             "latency_ms", "plans", "pose", "distance_to_target_m", "status",
+             "odometry"}  # fmt: skip
 Packets = list[tuple[float, bytes]]
 
 

@@ -60,10 +60,13 @@ def test_real_vlp16_bag(shared_data: Path, tmp_path: Path) -> None:
         "walking", "blocked"}  # fmt: skip
     msgs = read_bag(run / "annotated", ros1=False)  # sqlite3, like the input
     assert len(msgs["/velodyne_packets"]) == 4 and len(msgs["/octonav/obstacles"]) == 4
-    # the input has no tf: the viewer gets odom ← base_link and base_link ← velodyne (preset)
+    # the input has no tf: the viewer gets base_link ← velodyne (preset) and, per frame,
+    # odom ← base_link from the LiDAR odometry (--odometry auto on a LiDAR bag without /tf)
     (tf,) = msgs["/tf_static"]
     pairs = [(t.header.frame_id, t.child_frame_id) for t in tf.transforms]  # type: ignore[attr-defined]
-    assert pairs == [("odom", "base_link"), ("base_link", "velodyne")]
+    assert pairs == [("base_link", "velodyne")]
+    poses = [(t.header.frame_id, t.child_frame_id) for m in msgs["/tf"] for t in m.transforms]  # type: ignore[attr-defined]
+    assert poses == [("odom", "base_link")] * 4
     assert "config.yaml" in {p.name for p in run.iterdir()}
     assert "vlp16" in (run / "config.yaml").read_text()
 
@@ -131,14 +134,21 @@ def test_sample_recording_obstacles_in_the_map_frame(tmp_path: Path) -> None:
     bag = samples / "experiment1-kinect.bag"
     report = plan([str(bag), "--topic", "/camera/depth/image_raw", "--target", "0", "6",
                    "--frame", "map", "--out", str(tmp_path), "--no-bag"])  # fmt: skip
-    cycles = [json.loads(x) for x in (Path(str(report["results"])) / "plan.jsonl").open()]
+    run = Path(str(report["results"]))
+    frames = [json.loads(x) for x in (run / "obstacles.jsonl").open()]
+    cycles = [json.loads(x) for x in (run / "plan.jsonl").open()]
     truth = json.loads((samples / "experiment1-kinect.truth.json").read_text())["frames"]
-    assert len(cycles) == len(truth) == 2
-    for cycle, want in zip(cycles, truth, strict=True):
-        assert cycle["pose"]["x"] == pytest.approx(want["pose"]["x"], abs=1e-6)
-        assert cycle["pose"]["yaw"] == pytest.approx(want["pose"]["yaw"], abs=1e-6)
+    kinect = [row for row in truth if "kinect" in row["sensors"]]  # 30 Hz: every depth frame
+    assert len(frames) == len(kinect) == 2 and len(cycles) == 1  # one cycle is 3.75 s
+    for frame, want in zip(frames, kinect, strict=True):
+        assert frame["pose_source"] == "recording"
+        assert frame["pose"]["x"] == pytest.approx(want["pose"]["x"], abs=1e-6)
+        assert frame["pose"]["yaw"] == pytest.approx(want["pose"]["yaw"], abs=1e-6)
         true_xy = np.array([[c["x"], c["y"]] for c in want["circles"]])
-        seen = np.array(cycle["obstacles"])[:, :2]
+        seen = np.array([[o["x"], o["y"]] for o in frame["obstacles"]])  # base_link
+        x, y, yaw = (frame["pose"][k] for k in ("x", "y", "yaw"))
+        c, s = np.cos(yaw), np.sin(yaw)
+        seen = np.c_[x + c * seen[:, 0] - s * seen[:, 1], y + s * seen[:, 0] + c * seen[:, 1]]
         gaps = np.linalg.norm(seen[:, None] - true_xy[None], axis=2).min(axis=1)
         assert (gaps < 0.3).all(), gaps  # no phantom: each circle sits on a true obstacle
     first = np.array(cycles[0]["obstacles"])

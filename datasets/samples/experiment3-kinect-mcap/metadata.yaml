@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 3750000128
+    nanoseconds: 33333248
   files:
   - duration:
-      nanoseconds: 3750000128
-    message_count: 11
+      nanoseconds: 33333248
+    message_count: 7
     path: experiment3-kinect-mcap.mcap
     starting_time:
       nanoseconds_since_epoch: 1700000000000000000
-  message_count: 11
+  message_count: 7
   relative_file_paths:
   - experiment3-kinect-mcap.mcap
   ros_distro: rosbags
@@ -51,20 +51,4 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/CameraInfo
       type_description_hash: 
         RIHS01_b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275
-  - message_count: 2
-    topic_metadata:
-      name: /velodyne_points
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 2
-    topic_metadata:
-      name: /velodyne_packets
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: velodyne_msgs/msg/VelodyneScan
-      type_description_hash: 
-        RIHS01_4e4edd7152e8bd604311d8b2e68e4c1b0771c8ce72700de79f6d1418aa242b3c
   version: 9

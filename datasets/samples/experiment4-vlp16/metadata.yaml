@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 3750000128
+    nanoseconds: 200000000
   files:
   - duration:
-      nanoseconds: 3750000128
-    message_count: 11
+      nanoseconds: 200000000
+    message_count: 10
     path: experiment4-vlp16.db3
     starting_time:
       nanoseconds_since_epoch: 1700000000000000000
-  message_count: 11
+  message_count: 10
   relative_file_paths:
   - experiment4-vlp16.db3
   ros_distro: rosbags
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: tf2_msgs/msg/TFMessage
       type_description_hash: 
         RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087
-  - message_count: 2
+  - message_count: 3
     topic_metadata:
       name: /tf
       offered_qos_profiles: []
@@ -35,23 +35,7 @@ rosbag2_bagfile_information:
       type: tf2_msgs/msg/TFMessage
       type_description_hash: 
         RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087
-  - message_count: 2
-    topic_metadata:
-      name: /camera/depth/image_raw
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: sensor_msgs/msg/Image
-      type_description_hash: 
-        RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47
-  - message_count: 2
-    topic_metadata:
-      name: /camera/depth/camera_info
-      offered_qos_profiles: []
-      serialization_format: cdr
-      type: sensor_msgs/msg/CameraInfo
-      type_description_hash: 
-        RIHS01_b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275
-  - message_count: 2
+  - message_count: 3
     topic_metadata:
       name: /velodyne_points
       offered_qos_profiles: []
@@ -59,7 +43,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/PointCloud2
       type_description_hash: 
         RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 2
+  - message_count: 3
     topic_metadata:
       name: /velodyne_packets
       offered_qos_profiles: []

@@ -105,7 +105,7 @@ def build_pipeline(options: LiveOptions) -> Any:
     # The obstacle map is on whenever there is a pose.
     return Pipeline(robot, load_sensor(options.perception), options.target, options.frame,
                     max_cycles=10**9, memory=mode != NONE,
-                    odometry=Odometry(mode))  # fmt: skip
+                    odometry=Odometry(mode, background=True))  # fmt: skip
 
 
 class LiveRun:
@@ -160,6 +160,10 @@ class LiveRun:
                 ended = f"run ended ({self._stop_reason})"
                 self._issue(outputs, command_record("stop", source="shutdown", reason=ended))
                 self._finish(slot, assembler, receiver, began)
+                odometry = getattr(self.pipeline, "odometry", None)
+                if odometry is not None:  # its worker process ends with the run
+                    self.summary.odometry = odometry.report()
+                    odometry.close()
                 self._refresh_final(status)
             outputs.write_summary(self.summary.live_json())
         return self.summary
