@@ -35,20 +35,23 @@ def tracker_ms(n: int, frames: int, seed: int = 0) -> dict[str, float]:
     rng = np.random.default_rng(seed)
     side = max(3.0, np.sqrt(n) * 1.2)  # ≥ 1.2 m apart on average: distinct tracks
     truth = np.c_[rng.uniform(-side, side, (n, 2)), rng.uniform(0.1, 0.4, n)]
-    speed = np.where(rng.random((n, 1)) < 0.2, rng.normal(0, 0.3, (n, 2)), 0.0)
+    speed = np.where(rng.random((n, 1)) < 0.2, rng.normal(0, 0.1, (n, 2)), 0.0)
     tracker = Tracker()
-    times = []
+    times, cpu = [], []
     for k in range(frames):
         t = 0.1 * k
         seen = rng.random(n) > 0.1
         circles = truth[seen].copy()
         circles[:, :2] += speed[seen] * t + rng.normal(0, 0.02, (int(seen.sum()), 2))
-        tic = time.perf_counter()
+        tic, tic_cpu = time.perf_counter(), time.thread_time()
         observe(tracker, VLP16_VIEW, circles, np.zeros(2), 0.0, t)
         times.append(time.perf_counter() - tic)
+        cpu.append(time.thread_time() - tic_cpu)
     settled = np.array(times[frames // 5 :]) * 1e3
+    on_cpu = np.array(cpu[frames // 5 :]) * 1e3  # this thread's CPU time: less load-sensitive
     return {"tracks": len(tracker), "median_ms": round(float(np.median(settled)), 4),
-            "p95_ms": round(float(np.percentile(settled, 95)), 4)}  # fmt: skip
+            "p95_ms": round(float(np.percentile(settled, 95)), 4),
+            "cpu_median_ms": round(float(np.median(on_cpu)), 4)}  # fmt: skip
 
 
 def kiss_icp_ms(scans: int) -> dict[str, float]:
@@ -81,14 +84,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="Fewer frames (a smoke run).")
     args = parser.parse_args()
-    frames = 60 if args.quick else 400
+    frames = 60 if args.quick else 200
     rows = [{"obstacles": n, **tracker_ms(n, frames)} for n in (10, 50, 200)]
     icp = kiss_icp_ms(10 if args.quick else 40)
     table = Table(title="Tracker.update via memory.observe (ms)")
-    for col in ("obstacles", "tracks", "median_ms", "p95_ms"):
+    columns = ("obstacles", "tracks", "median_ms", "p95_ms", "cpu_median_ms")
+    for col in columns:
         table.add_column(col, justify="right")
     for row in rows:
-        table.add_row(*(str(row[c]) for c in ("obstacles", "tracks", "median_ms", "p95_ms")))
+        table.add_row(*(str(row[c]) for c in columns))
     console = Console()
     console.print(table)
     console.print(f"KISS-ICP per VLP-16 scan: {icp}")

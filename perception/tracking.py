@@ -42,6 +42,34 @@ class TrackerConfig:
             raise PerceptionError("tracker: max_misses, min_speed_mps ≥ 0 and max_coast_s > 0")
 
 
+def associate(
+    predicted: NDArray[np.float64], detected: NDArray[np.float64], gate: float
+) -> NDArray[np.int64]:
+    """Pairs `(P, 2)` (track row, detection row), each used once, none beyond the gate, with
+    the least summed distance (the shared Hungarian matcher).
+
+    A track and a detection that are each other's only candidate inside the gate pair at
+    once (every optimum holds that pair); only the ambiguous rest goes to the matcher, so
+    clutter that is spread out costs no assignment problem at all.
+    """
+    if len(predicted) == 0 or len(detected) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    d2 = np.square(predicted[:, None, 0] - detected[None, :, 0])
+    d2 += np.square(predicted[:, None, 1] - detected[None, :, 1])
+    near = d2 <= gate * gate
+    per_row, per_col = near.sum(axis=1), near.sum(axis=0)
+    rows, cols = np.nonzero(near)
+    alone = (per_row[rows] == 1) & (per_col[cols] == 1)
+    pairs = [np.column_stack([rows[alone], cols[alone]])]
+    rest_rows = np.flatnonzero(per_row > 1)
+    rest_rows = np.union1d(rest_rows, rows[~alone])
+    rest_cols = np.union1d(np.flatnonzero(per_col > 1), cols[~alone])
+    if rest_rows.size and rest_cols.size:
+        sub = match_centres(predicted[rest_rows], detected[rest_cols], gate).pairs
+        pairs.append(np.column_stack([rest_rows[sub[:, 0]], rest_cols[sub[:, 1]]]))
+    return np.vstack(pairs).astype(np.int64)
+
+
 @dataclass(frozen=True)
 class Track:
     """One obstacle (a read-only copy of a tracker row): id, state [x, y, vx, vy], covariance."""
@@ -139,7 +167,7 @@ class Tracker:
         if sig.shape != (m,) or not (sig > 0.0).all():
             raise PerceptionError(f"tracker: sigma must be (M,) > 0, got {sig.shape}")
         self._predict(t)
-        pairs = match_centres(self.state[:, :2], circles[:, :2], cfg.gate_m).pairs
+        pairs = associate(self.state[:, :2], circles[:, :2], cfg.gate_m)
         rows, cols = pairs[:, 0], pairs[:, 1]
         self._correct(rows, circles[cols, :3], t, clipped[cols], sig[cols])
         matched = np.zeros(len(self), dtype=bool)
@@ -259,4 +287,4 @@ class Tracker:
         return self.id.copy()
 
 
-__all__ = ["Track", "Tracker", "TrackerConfig", "Visibility"]
+__all__ = ["Track", "Tracker", "TrackerConfig", "Visibility", "associate"]

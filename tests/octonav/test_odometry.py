@@ -150,33 +150,69 @@ def test_recording_mode_without_odom_to_base_link(flat_floor: Path, tmp_path: Pa
     assert len(result.output.strip().splitlines()) == 1
 
 
-def test_lidar_odometry_composes_the_mount() -> None:
-    """A scan seen from a sensor mounted 1 m up and turned 90°: base_link poses, odom at scan 1."""
-    rng = np.random.default_rng(0)
+def room(rng: np.random.Generator) -> np.ndarray:
+    """Four walls and a pillar, points above the floor (the floor itself is left out)."""
     n = 4000
-    h = rng.uniform(0.3, 2.0, n)  # heights above the floor (the floor itself is left out)
-    world = np.vstack([
-        np.c_[rng.uniform(-8, 8, n), np.full(n, 6.0), h],  # four walls ...
+    h = rng.uniform(0.3, 2.0, n)
+    return np.vstack([
+        np.c_[rng.uniform(-8, 8, n), np.full(n, 6.0), h],
         np.c_[np.full(n, 7.0), rng.uniform(-6, 6, n), h],
         np.c_[rng.uniform(-8, 8, n), np.full(n, -5.0), h],
         np.c_[np.full(n, -6.0), rng.uniform(-6, 6, n), h],
-        np.c_[rng.normal(2, 0.2, n // 5), rng.normal(1, 0.2, n // 5), h[: n // 5]],  # a pillar
+        np.c_[rng.normal(2, 0.2, n // 5), rng.normal(1, 0.2, n // 5), h[: n // 5]],
     ])  # fmt: skip
-    mount = np.eye(4)
-    mount[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # sensor x = base_link y
-    mount[:3, 3] = [0.2, 0.0, 1.0]
+
+
+def seen_from(world: np.ndarray, mount: np.ndarray, x: float) -> np.ndarray:
+    """The world in the sensor frame of a robot at (x, 0), heading along x."""
+    base = np.eye(4)
+    base[0, 3] = x
+    sensor = base @ mount
+    return (world - sensor[:3, 3]) @ sensor[:3, :3]
+
+
+MOUNT = np.array(
+    [[0.0, -1.0, 0.0, 0.2], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 1.0], [0.0, 0.0, 0.0, 1.0]]
+)  # 1 m up, turned 90°: sensor x = base_link y
+
+
+def test_lidar_odometry_composes_the_mount() -> None:
+    """Poses come out as base_link in odom (= base_link at the first scan), not sensor poses."""
+    world = room(np.random.default_rng(0))
     odometry = LidarOdometry()
     for k in range(12):
-        base = np.eye(4)
-        base[0, 3] = 0.05 * k  # base_link walks along its x
-        sensor = base @ mount
-        local = (world - sensor[:3, 3]) @ sensor[:3, :3]  # world points in the sensor frame
-        estimate = odometry.update(local, mount)
+        estimate = odometry.update(seen_from(world, MOUNT, 0.05 * k), MOUNT)
         assert estimate.pose is not None, estimate.failure
-        # x, y and heading: the floor is left out, so height is what the walls leave free
+        # x, y and heading: without the floor, height is what the walls leave free
         assert estimate.pose[:2, 3] == pytest.approx([0.05 * k, 0.0], abs=0.02)
         assert math.atan2(estimate.pose[1, 0], estimate.pose[0, 0]) == pytest.approx(0, abs=0.01)
     assert odometry.scans == 12 and odometry.failures == 0
+
+
+def test_worker_process_registers_without_blocking_the_caller() -> None:
+    """Live's worker: submit returns at once; the newest registered pose comes back later."""
+    import time
+
+    world = room(np.random.default_rng(1))
+    odometry = Odometry("lidar", background=True)
+    try:
+        for k in range(6):
+            frame = type("F", (), {"points": seen_from(world, MOUNT, 0.05 * k)})()
+            tic = time.perf_counter()
+            odometry.estimate(frame, MOUNT)
+            assert time.perf_counter() - tic < 0.05  # a hand-over, never a registration
+            assert odometry.worker is not None
+            deadline = time.monotonic() + 60.0
+            while odometry.worker.busy and time.monotonic() < deadline:
+                time.sleep(0.01)
+                odometry.worker.poll()
+        latest = odometry.worker.latest
+        assert latest.pose is not None and latest.pose[0, 3] == pytest.approx(0.25, abs=0.02)
+        report = odometry.report()
+        assert report["scans_registered"] == 6 and report["failures"] == 0
+    finally:
+        odometry.close()
+    assert odometry.worker is not None and not odometry.worker.process.is_alive()
 
 
 def test_none_and_recording_modes_pass_the_frame_pose_through() -> None:

@@ -77,3 +77,21 @@ def test_vectorised_tracker_matches_the_per_track_loop(seed: int, n: int, frames
         np.testing.assert_allclose(a, b, atol=1e-9)
         assert fast.ids().tolist() == slow.ids().tolist()
         assert [tr.misses for tr in fast.tracks] == [tr.misses for tr in slow.tracks]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 30), m=st.integers(0, 30))
+def test_association_equals_the_full_assignment(seed: int, n: int, m: int) -> None:
+    """Pairing the unambiguous pairs first gives the full Hungarian's summed distance."""
+    from perception.matching import match_centres
+    from perception.tracking import associate
+
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(0, 4, (n, 2)), rng.uniform(0, 4, (m, 2))
+    fast = associate(a, b, 0.6)
+    full = match_centres(a, b, 0.6)
+    assert len(fast) == len(full.pairs)
+    assert len(set(fast[:, 0])) == len(fast) == len(set(fast[:, 1]))
+    cost = np.hypot(*(a[fast[:, 0]] - b[fast[:, 1]]).T).sum()
+    assert cost == pytest.approx(full.distance_m.sum(), abs=1e-9)
+    assert (np.hypot(*(a[fast[:, 0]] - b[fast[:, 1]]).T) <= 0.6).all()
