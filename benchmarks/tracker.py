@@ -49,7 +49,7 @@ def tracker_ms(n: int, frames: int, seed: int = 0) -> dict[str, float]:
         cpu.append(time.thread_time() - tic_cpu)
     settled = np.array(times[frames // 5 :]) * 1e3
     on_cpu = np.array(cpu[frames // 5 :]) * 1e3  # this thread's CPU time: less load-sensitive
-    return {"tracks": len(tracker), "median_ms": round(float(np.median(settled)), 4),
+    return {"tracks": len(tracker.tracked()), "median_ms": round(float(np.median(settled)), 4),
             "p95_ms": round(float(np.percentile(settled, 95)), 4),
             "cpu_median_ms": round(float(np.median(on_cpu)), 4)}  # fmt: skip
 

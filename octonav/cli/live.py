@@ -60,6 +60,8 @@ def live(
     quiet: bool = typer.Option(False, "--quiet", help="No status line."),
     odometry: str = typer.Option("lidar", "--odometry", help="Robot pose: lidar (KISS-ICP "
                                  "on each scan, the default) or none (stays at the start)."),
+    foxglove: str | None = typer.Option(None, "--foxglove", help="Serve the view to the "
+                                        "Foxglove app at [HOST:]PORT (WebSocket)."),
 ) -> None:  # fmt: skip
     """Run the shared pipeline on each VLP-16 scan as it arrives (see HELP)."""
     from rich.logging import RichHandler
@@ -78,6 +80,7 @@ def live(
             endpoint=parse_endpoint(velodyne), target=target, out=out, duration_s=duration,
             watchdog_s=watchdog, robot=robot, perception=config or "vlp16", frame=frame,
             calibration=calibration, status=not quiet, odometry=odometry,
+            foxglove=foxglove,
         )  # fmt: skip
         run = LiveRun(options, console=err)
         summary = run.run()

@@ -45,6 +45,9 @@ def plan(
     no_bag: bool = typer.Option(False, "--no-bag", help="Skip the annotated bag."),
     memory: bool | None = MEMORY,
     odometry: str = ODOMETRY,
+    foxglove: str | None = typer.Option(
+        None, "--foxglove", help="Serve the run to the Foxglove app at [HOST:]PORT (WebSocket)."
+    ),
 ) -> None:
     """Plan over a recording: obstacles.jsonl, plan.jsonl, joints.csv, figures, timing,
     the config used and an annotated bag, in OUT/<timestamp>/ (OUT/latest links it)."""
@@ -60,7 +63,7 @@ def plan(
                                  calibration)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
                           options=options, bag=not no_bag, memory=memory,
-                          odometry=odometry)  # fmt: skip
+                          odometry=odometry, foxglove=foxglove)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:
         raise fail(exc) from None
     typer.echo(json.dumps({k: v for k, v in report.items() if k != "skipped_frames"}))

@@ -35,7 +35,7 @@ def run_plan(
     input: Path, out: Path, *, target: tuple[float, float] | None, frame: str = "odom",
     robot: str = "octopus3", config: str | None = None, options: dict[str, Any] | None = None,
     bag: bool = True, figures: bool = True, show: bool = True, name: str | None = None,
-    memory: bool | None = None, odometry: str = "auto",
+    memory: bool | None = None, odometry: str = "auto", foxglove: str | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     """Process one recording into a results folder under `out`; returns its summary.
 
@@ -54,6 +54,11 @@ def run_plan(
         memory = mode != NONE if memory is None else memory
         odo = Odometry(mode)
         pipeline = Pipeline(robot_cfg, cfg, target, frame, memory=memory, odometry=odo)
+        view = None
+        if foxglove is not None:  # `[HOST:]PORT`: the Foxglove app watches the run
+            from octonav.sinks.foxglove_view import FoxgloveView
+
+            view = FoxgloveView(foxglove, frame=frame)
         detections: list[dict[str, Any]] = []
         plans: list[dict[str, Any]] = []
         light: list[Any] = []
@@ -78,6 +83,8 @@ def run_plan(
                     samples.setdefault(stage, []).append(ms)
                 if result.plan is not None:
                     plans.append(Pipeline.plan_record(result))
+                if view is not None:
+                    view.publish(result, plans[-1] if result.plan is not None else None)
                 if result.motion is not None:
                     joints_t.append(item.stamp - first_stamp + result.motion.times)
                     joints_q.append(result.motion.joints)
@@ -136,6 +143,8 @@ def run_plan(
                 "results": str(run.final), "annotated_bag": bag_file and bag_file.name,
             }  # fmt: skip
             run.file(DONE).write_text(json.dumps(report, indent=1))
+    if view is not None:
+        view.close()
     if show:
         print_table(timing_table(summary, title=f"{input.name}: per-stage timing (ms)"))
     return report

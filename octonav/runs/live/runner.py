@@ -53,6 +53,7 @@ class LiveOptions:
     calibration: Path | None = None
     status: bool = True
     odometry: str = "lidar"  # lidar (KISS-ICP) | none: a live stream carries no /tf
+    foxglove: str | None = None  # [HOST:]PORT: serve the view to the Foxglove app
 
 
 @dataclass
@@ -129,6 +130,11 @@ class LiveRun:
         self._stop_reason = ""
         self._obstacles = 0
         self._rate = ScanRate()
+        self.view: Any = None
+        if options.foxglove is not None:
+            from octonav.sinks.foxglove_view import FoxgloveView
+
+            self.view = FoxgloveView(options.foxglove, frame=options.frame)
 
     def request_stop(self, reason: str = "requested") -> None:
         """End the run at the next poll (safe from signal handlers and other threads)."""
@@ -164,6 +170,8 @@ class LiveRun:
                 if odometry is not None:  # its worker process ends with the run
                     self.summary.odometry = odometry.report()
                     odometry.close()
+                if self.view is not None:
+                    self.view.close()
                 self._refresh_final(status)
             outputs.write_summary(self.summary.live_json())
         return self.summary
@@ -226,8 +234,10 @@ class LiveRun:
         self._track_pose(result)
         outputs.obstacles.write(detection_record(frame, result.detection))
         self._obstacles = len(result.obstacles_map)
-        if result.plan is not None:
-            line = Pipeline.plan_record(result)
+        line = Pipeline.plan_record(result) if result.plan is not None else None
+        if self.view is not None:
+            self.view.publish(result, line)
+        if line is not None:
             outputs.plan.write(line)
             self.summary.plans += 1
             command = plan_command(line)
