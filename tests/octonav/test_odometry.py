@@ -101,6 +101,8 @@ def test_auto_uses_lidar_without_a_pose_and_the_recording_with_one(
             "--no-bag",
             "--out",
             str(tmp_path / "a"),
+            "--foxglove",  # the view is served while the run goes on
+            "127.0.0.1:0",
         ],
     )
     assert result.exit_code == 0, result.output
