@@ -16,6 +16,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rich.console import Console
@@ -30,13 +31,13 @@ from perception.tracking import Tracker  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def tracker_ms(n: int, frames: int, seed: int = 0) -> dict[str, float]:
-    """Median and p95 ms of one update with `n` obstacles in view."""
+def tracker_ms(n: int, frames: int, seed: int = 0, make: Any = Tracker) -> dict[str, float]:
+    """Median and p95 ms of one update with `n` obstacles in view (tracker from `make`)."""
     rng = np.random.default_rng(seed)
     side = max(3.0, np.sqrt(n) * 1.2)  # ≥ 1.2 m apart on average: distinct tracks
     truth = np.c_[rng.uniform(-side, side, (n, 2)), rng.uniform(0.1, 0.4, n)]
     speed = np.where(rng.random((n, 1)) < 0.2, rng.normal(0, 0.1, (n, 2)), 0.0)
-    tracker = Tracker()
+    tracker = make()
     times, cpu = [], []
     for k in range(frames):
         t = 0.1 * k
@@ -85,10 +86,16 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="Fewer frames (a smoke run).")
     args = parser.parse_args()
     frames = 60 if args.quick else 200
-    rows = [{"obstacles": n, **tracker_ms(n, frames)} for n in (10, 50, 200)]
+    # The per-track loop it replaced (kept as the tests' oracle), timed alongside: the ratio
+    # holds on a busy machine where the absolute figures do not.
+    from tests.perception.reference_tracker import Tracker as Loop
+
+    rows = [{"obstacles": n, **tracker_ms(n, frames),
+             "loop_median_ms": tracker_ms(n, frames, make=Loop)["median_ms"]}
+            for n in (10, 50, 200)]  # fmt: skip
     icp = kiss_icp_ms(10 if args.quick else 40)
     table = Table(title="Tracker.update via memory.observe (ms)")
-    columns = ("obstacles", "tracks", "median_ms", "p95_ms", "cpu_median_ms")
+    columns = ("obstacles", "tracks", "median_ms", "p95_ms", "cpu_median_ms", "loop_median_ms")
     for col in columns:
         table.add_column(col, justify="right")
     for row in rows:
