@@ -13,6 +13,7 @@ log = logging.getLogger(__name__)
 
 MODES = ("auto", "recording", "lidar", "none")
 RECORDING, LIDAR, NONE = "recording", "lidar", "none"
+READY_S = 120.0  # longest start of the odometry worker process (imports, on a busy machine)
 
 
 class OdometryError(ValueError):
@@ -165,6 +166,7 @@ def resolve_mode(mode: str, source: Any, *, where: str = "") -> str:
 def _serve(conn: Any, config: OdometryConfig | None) -> None:
     """The worker process: register each scan received, send back its estimate and counters."""
     odometry = LidarOdometry(config)
+    conn.send("ready")
     while True:
         try:
             job = conn.recv()
@@ -190,6 +192,10 @@ class OdometryWorker:
                                        name="octonav-odometry")  # fmt: skip
         self.process.start()
         child.close()
+        # Wait for the worker's imports: odom is the first scan, so none may be left out.
+        if not self.conn.poll(READY_S) or self.conn.recv() != "ready":
+            self.process.kill()
+            raise OdometryError(f"odometry worker did not start within {READY_S:g} s")
         self.busy = False
         self.latest = PoseEstimate(None, LIDAR)  # odom = the first scan: the start, until then
         self.counters: dict[str, Any] = {"source": LIDAR, "scans_registered": 0, "failures": 0,

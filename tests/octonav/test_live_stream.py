@@ -196,3 +196,36 @@ def test_port_in_use_is_a_clear_error(tmp_path: Path) -> None:
                            "already in use"):  # fmt: skip
             LiveRun(options).run()
     assert not (tmp_path / "out").exists()
+
+
+def test_loopback_walk_poses_from_lidar_odometry(tmp_path: Path) -> None:
+    """A simulated hall walk's packets replayed into live: KISS-ICP in the worker places the
+    robot where the simulator walked it; live.json says where it is and how far it has to go."""
+    import json
+
+    from octonav.config import load_robot
+    from octonav.sim.recording import record_walk
+    from octonav.sim.scenario import load_scenario
+
+    scenario = load_scenario("hall").model_copy(update={"max_cycles": 1})
+    bag = tmp_path / "hall"
+    record_walk(scenario, load_robot(), bag, mode="vlp16", sensors=("vlp16",), pose=False)
+    truth = json.loads((tmp_path / "hall.truth.json").read_text())["frames"]
+    packets = packets_of(str(bag))
+    span = (packets[-1][0] - packets[0][0]) / 0.5
+    out = tmp_path / "live"
+    with streaming(out, lambda: packets, rate=0.5, loop=False, duration_s=span + 2.0,
+                   target=(11.0, 0.0), watchdog_s=1.0) as (live, _):  # fmt: skip
+        summary = live.finish(timeout=120.0)
+    live_json = read_outputs(out)[SUMMARY]
+    odometry = live_json["odometry"]
+    assert odometry["source"] == "lidar" and odometry["failures"] == 0
+    assert odometry["scans_registered"] >= 0.5 * summary.scans_processed >= 10
+    walked = truth[-1]["pose"]["x"] - truth[0]["pose"]["x"]
+    assert walked > 0.7
+    # The last pose is one registration behind the last scan at most (0.02 m per scan here).
+    assert abs(live_json["pose"]["x"] - walked) < 0.08 and abs(live_json["pose"]["y"]) < 0.05
+    assert live_json["pose"]["source"] == "lidar"
+    assert live_json["distance_to_target_m"] == pytest.approx(11.0 - live_json["pose"]["x"],
+                                                              abs=0.05)  # fmt: skip
+    assert live_json["status"] in ("walking", "stopped")
