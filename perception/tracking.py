@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from perception.errors import PerceptionError
 from perception.matching import match_centres
@@ -54,16 +55,16 @@ def associate(
     """
     if len(predicted) == 0 or len(detected) == 0:
         return np.zeros((0, 2), dtype=np.int64)
-    d2 = np.square(predicted[:, None, 0] - detected[None, :, 0])
-    d2 += np.square(predicted[:, None, 1] - detected[None, :, 1])
-    near = d2 <= gate * gate
-    per_row, per_col = near.sum(axis=1), near.sum(axis=0)
-    rows, cols = np.nonzero(near)
+    # Candidate pairs inside the gate from two k-d trees: no K × M distance matrix.
+    near = cKDTree(predicted).sparse_distance_matrix(
+        cKDTree(detected), gate, output_type="ndarray"
+    )
+    rows, cols = near["i"].astype(np.int64), near["j"].astype(np.int64)
+    per_row = np.bincount(rows, minlength=len(predicted))
+    per_col = np.bincount(cols, minlength=len(detected))
     alone = (per_row[rows] == 1) & (per_col[cols] == 1)
     pairs = [np.column_stack([rows[alone], cols[alone]])]
-    rest_rows = np.flatnonzero(per_row > 1)
-    rest_rows = np.union1d(rest_rows, rows[~alone])
-    rest_cols = np.union1d(np.flatnonzero(per_col > 1), cols[~alone])
+    rest_rows, rest_cols = np.unique(rows[~alone]), np.unique(cols[~alone])
     if rest_rows.size and rest_cols.size:
         sub = match_centres(predicted[rest_rows], detected[rest_cols], gate).pairs
         pairs.append(np.column_stack([rest_rows[sub[:, 0]], rest_cols[sub[:, 1]]]))
