@@ -56,9 +56,7 @@ def associate(
     if len(predicted) == 0 or len(detected) == 0:
         return np.zeros((0, 2), dtype=np.int64)
     # Candidate pairs inside the gate from two k-d trees: no K × M distance matrix.
-    near = cKDTree(predicted).sparse_distance_matrix(
-        cKDTree(detected), gate, output_type="ndarray"
-    )
+    near = cKDTree(predicted).sparse_distance_matrix(cKDTree(detected), gate, output_type="ndarray")
     rows, cols = near["i"].astype(np.int64), near["j"].astype(np.int64)
     per_row = np.bincount(rows, minlength=len(predicted))
     per_col = np.bincount(cols, minlength=len(detected))

@@ -128,8 +128,10 @@ def test_sensors_at_their_real_rates_without_the_pose(tmp_path: Path) -> None:
     assert [r["sensors"] for r in rows][::3] == [["kinect", "vlp16"]] * 3
 
 
-@pytest.mark.parametrize(("extra", "message"), [(("--sensors", "sonar"), "unknown ['sonar']"),
-                                                (("--rate-hz", "0"), "--rate-hz must lie in")])
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [(("--sensors", "sonar"), "unknown ['sonar']"), (("--rate-hz", "0"), "--rate-hz must lie in")],
+)
 def test_bad_rates_and_sensors(tmp_path: Path, extra: tuple[str, str], message: str) -> None:
     out = tmp_path / "walk"
     result = CliRunner().invoke(app, ["simulate", "flat-floor", "--out", str(out), *extra])
