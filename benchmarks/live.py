@@ -74,13 +74,14 @@ def free_port() -> int:
 
 def measure(
     recording: Path, target: tuple[float, float], *, seconds: float, rate: float = 1.0,
-    sample_s: float | None = None,
+    sample_s: float | None = None, odometry: str = "lidar",
 ) -> dict[str, Any]:  # fmt: skip
     """Run live for `seconds` against a replay process; optional samples every `sample_s`."""
     port = free_port()
     with tempfile.TemporaryDirectory() as out:
         run = LiveRun(LiveOptions(endpoint=Endpoint("127.0.0.1", port), target=target,
-                                  out=Path(out), duration_s=seconds, status=False))  # fmt: skip
+                                  out=Path(out), duration_s=seconds, status=False,
+                                  odometry=odometry))  # fmt: skip
         samples: list[dict[str, float | None]] = []
         done = threading.Event()
 
@@ -134,6 +135,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="5 s per stream")
     parser.add_argument("--seconds", type=float, default=30.0, help="seconds per stream")
     parser.add_argument("--soak", type=float, default=None, help="soak seconds (e.g. 600)")
+    parser.add_argument("--odometry", default="lidar", help="live's odometry: lidar or none")
     parser.add_argument("--make-stream", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.make_stream is not None:
@@ -141,7 +143,9 @@ def main() -> None:
         return
     seconds = 5.0 if args.quick else args.seconds
     figures: dict[str, Any] = {"machine": platform.processor() or platform.machine(),
-                               "cpus": os.cpu_count(), "seconds_per_stream": seconds}  # fmt: skip
+                               "cpus": os.cpu_count(), "seconds_per_stream": seconds,
+                               "odometry": args.odometry,
+                               "load_average": os.getloadavg()}  # fmt: skip
     with tempfile.TemporaryDirectory() as folder:
         # In a child process: Open3D's raycasting threads stay out of the measured process.
         subprocess.run([sys.executable, __file__, "--make-stream", folder], check=True)
@@ -149,10 +153,14 @@ def main() -> None:
         streams = {"real_vlp16_dual": (REAL_BAG, (5.0, 0.0)),
                    "simulated_experiment1": (simulated, (8.0, 0.0))}  # fmt: skip
         for name, (recording, target) in streams.items():
-            figures[name] = measure(recording, target, seconds=seconds)
-        figures["real_vlp16_dual_3x"] = measure(REAL_BAG, (5.0, 0.0), seconds=seconds, rate=3.0)
+            figures[name] = measure(recording, target, seconds=seconds, odometry=args.odometry)
+        figures["real_vlp16_dual_3x"] = measure(
+            REAL_BAG, (5.0, 0.0), seconds=seconds, rate=3.0, odometry=args.odometry
+        )
         if args.soak:
-            soak = measure(simulated, (8.0, 0.0), seconds=args.soak, sample_s=10.0)
+            soak = measure(
+                simulated, (8.0, 0.0), seconds=args.soak, sample_s=10.0, odometry=args.odometry
+            )
             soak["latency_p99_drift_ms"] = drift(soak["samples"], "p99_ms")
             soak["rss_drift_mb"] = drift(soak["samples"], "rss_mb")
             figures["soak_simulated_experiment1"] = soak
