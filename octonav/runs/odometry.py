@@ -33,6 +33,7 @@ class OdometryConfig:
     min_points: int = 300  # fewer points above the floor: nothing to register against
     max_step_m: float = 1.0  # a larger jump between two scans is a diverged registration
     max_turn_deg: float = 30.0  # ... as is a larger turn
+    threads: int = 1  # KISS-ICP's registration threads: one core stays free for the receiver
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,7 @@ class LidarOdometry:
         kiss.data.min_range = self.config.min_range_m
         kiss.data.max_range = self.config.max_range_m
         kiss.mapping.voxel_size = self.config.voxel_size_m
+        kiss.registration.max_num_threads = self.config.threads
         self.icp = KissICP(kiss)
         self.mount: np.ndarray | None = None  # base_link ← sensor of the first scan
         self.scans = 0  # registered
@@ -170,7 +172,7 @@ def _serve(conn: Any, config: OdometryConfig | None) -> None:
     while True:
         try:
             job = conn.recv()
-        except EOFError:
+        except (EOFError, OSError):  # the parent went away
             return
         if job is None:
             return

@@ -145,9 +145,11 @@ class SlowPipeline:
     def __init__(self, delay_s: float) -> None:
         from octonav.runs.live.runner import build_pipeline
 
+        # No odometry worker: this stand-in is about newest-wins skipping, not the pose.
         self.inner = build_pipeline(
-            LiveOptions(endpoint=Endpoint(LOCALHOST, 0), target=(8.0, 0.0), out=Path("."))
-        )
+            LiveOptions(endpoint=Endpoint(LOCALHOST, 0), target=(8.0, 0.0), out=Path("."),
+                        odometry="none")
+        )  # fmt: skip
         self.delay_s = delay_s
 
     @property
