@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 
+from octonav.cli._checks import finite, quiet_source_logs, target_xy
 from octonav.cli._options import (
     CALIBRATION,
     CONFIG,
@@ -16,8 +17,11 @@ from octonav.cli._options import (
     INPUT_HELP,
     INTRINSICS,
     MEMORY,
+    META,
     N_FRAMES,
     ODOMETRY,
+    RETURNS,
+    SENSOR_MODEL,
     SKIP,
     START,
     TOPIC,
@@ -25,6 +29,8 @@ from octonav.cli._options import (
     fail,
     source_options,
 )
+from octonav.runs.progress import err
+from octonav.sinks.strict_json import dumps
 
 
 def plan(
@@ -42,6 +48,9 @@ def plan(
     intrinsics: str | None = INTRINSICS,
     depth_scale: float | None = DEPTH_SCALE,
     calibration: Path | None = CALIBRATION,
+    sensor_model: str | None = SENSOR_MODEL,
+    meta: Path | None = META,
+    returns: str = RETURNS,
     no_bag: bool = typer.Option(False, "--no-bag", help="Skip the annotated bag."),
     memory: bool | None = MEMORY,
     odometry: str = ODOMETRY,
@@ -55,18 +64,25 @@ def plan(
     from octonav.runs.plan import run_plan
     from perception import PerceptionError
 
+    quiet_source_logs()
     if frame not in ("map", "odom"):
         raise fail(ValueError(f"--frame must be map or odom, not {frame!r}"))
     try:
         check_odometry(odometry)
+        target = target_xy(target)  # type: ignore[assignment]
+        for value, option in ((start, "--start"), (end, "--end")):
+            finite(value, option)
+        finite(depth_scale, "--depth-scale", positive=True)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
-                                 calibration)  # fmt: skip
+                                 calibration, sensor_model, meta, returns)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
                           options=options, bag=not no_bag, memory=memory,
                           odometry=odometry, foxglove=foxglove)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:
         raise fail(exc) from None
-    typer.echo(json.dumps({k: v for k, v in report.items() if k != "skipped_frames"}))
+    for message in report.get("skipped_frames", []):  # each once, here (the source logs quiet)
+        err.print(f"[yellow]skipped:[/yellow] {escape(message)}", highlight=False, soft_wrap=True)
+    typer.echo(dumps({k: v for k, v in report.items() if k != "skipped_frames"}))
 
 
 def register(app: typer.Typer) -> None:

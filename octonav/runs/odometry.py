@@ -290,16 +290,4 @@ __all__ = [
     "pose_record",
     "recording_pose_frames",
     "resolve_mode",
-    "stopped_plan",
 ]
-
-
-def stopped_plan(navigator: Any, planner: Any, reason: str) -> Any:
-    """A plan cycle that walks nothing (status `stopped`), saying why."""
-    from planning import CyclePlan
-
-    return CyclePlan(
-        cycle=navigator.cycle, status="stopped", mode=navigator.mode, decision=None,
-        goal=np.asarray(navigator.target, dtype=np.float64), steps=np.zeros((0, 2)),
-        step_s=planner.cycle_s / planner.n_t, reason=reason, full_steps=planner.n_t,
-    )  # fmt: skip

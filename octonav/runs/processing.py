@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from octonav.runs.odometry import Odometry, PoseEstimate, pose_record, stopped_plan
+from octonav.runs.odometry import Odometry, PoseEstimate, pose_record
+from octonav.runs.safety import navigator_stop, perception_failure
 from octonav.sources import Frame
 from perception.errors import PerceptionError
 from perception.memory import observe, view_of
@@ -125,6 +126,7 @@ class Pipeline:
         self.frame = frame
         self.start = start
         self.navigator: Navigator | None = None
+        self.target = target
         self.model: RobotModel | None = None
         self.gait: GaitState | None = None
         self.next_plan: float | None = None
@@ -132,7 +134,8 @@ class Pipeline:
         self.tracker = Tracker() if memory else None
         self.odometry = odometry  # None: the frame's pose as the source gave it
         self.last_pose = start
-        self.stopped = False  # a stopped plan cycle was issued for the current odometry loss
+        self.last_stamp: float | None = None  # of the previous frame: a frame older is stale
+        self.had_pose = False  # a pose was seen: a frame without one has lost odometry
         if target is not None:
             from planning import Navigator
 
@@ -194,17 +197,17 @@ class Pipeline:
         plan = motion = None
         error = ""
         decided_at = time.monotonic()
+        failure = self.failure(frame, detection)
+        failure = lost or failure  # odometry failed: the robot stops rather than walk on a guess
+        if failure is not None and self.next_plan is not None and frame.stamp < self.next_plan:
+            self.next_plan = None  # never keep walking a plan made before perception failed
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
-        if lost:  # stop at once (one stopped cycle per loss); the next placed frame plans again
-            due, self.stopped = not self.stopped, True
-        else:
-            self.stopped = False
         if self.navigator is not None and due:
             t2 = clock()
-            if lost:  # the robot stops rather than walking on a guessed pose
-                plan = stopped_plan(self.navigator, self.robot.planner, lost)
-            else:
+            if failure is None:
                 plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered)
+            else:  # fail-safe: no switch walks blind (nor on a guessed pose)
+                plan = navigator_stop(self.navigator, self.robot.planner, self.target, failure)
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3
             decided_at = time.monotonic()
@@ -220,9 +223,10 @@ class Pipeline:
                     error = str(exc)
                 timing["locomotion"] = (clock() - t3) * 1e3
             # One replanning rule (plan, batch, live, closed loop): the next cycle starts when the
-            # gait has walked this one; a cycle that walks nothing lasts `planner.cycle_s`.
+            # gait has walked this one; a cycle that walks nothing lasts `planner.cycle_s`. A
+            # stopped robot plans again on the next good frame, not a plan cycle later.
             self.next_plan = (
-                None if lost else frame.stamp + cycle_duration(plan, motion, self.robot.planner)
+                None if failure else frame.stamp + cycle_duration(plan, motion, self.robot.planner)
             )
         timing["total"] = (clock() - t0) * 1e3
         return FrameResult(
@@ -239,6 +243,16 @@ class Pipeline:
             estimate,
         )
 
+    def failure(self, frame: Frame, detection: Any) -> str | None:
+        """Why this frame must not be walked on (perception, a stale frame, lost odometry)."""
+        previous, self.last_stamp = self.last_stamp, frame.stamp
+        self.had_pose, lost = self.had_pose or frame.pose is not None, self.had_pose
+        if previous is not None and frame.stamp < previous - 1e-9:
+            return f"stale frame: stamp {frame.stamp:.6f} s is older than the last {previous:.6f} s"
+        if frame.pose is None and lost:
+            return "odometry lost: this frame has no pose, earlier frames had one"
+        return perception_failure(detection)
+
     @staticmethod
     def plan_record(result: FrameResult) -> dict[str, Any]:
         """The `plan.jsonl` line of a plan-cycle frame."""
@@ -253,6 +267,7 @@ class Pipeline:
             "status": plan.status,
             "mode": plan.mode,
             "reason": plan.reason,
+            "perception": getattr(result.detection, "status", None),
             "pose": {"x": result.pose[0], "y": result.pose[1], "yaw": result.pose[2]},
             **pose_fields(result),
             "direction_rad": heading,
