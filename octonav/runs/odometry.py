@@ -167,6 +167,9 @@ def resolve_mode(mode: str, source: Any, *, where: str = "") -> str:
 
 def _serve(conn: Any, config: OdometryConfig | None) -> None:
     """The worker process: register each scan received, send back its estimate and counters."""
+    import os
+
+    os.nice(10)  # the receiver and the plan come first on a small machine; odometry may lag
     odometry = LidarOdometry(config)
     conn.send("ready")
     while True:
