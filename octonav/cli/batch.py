@@ -14,13 +14,16 @@ from octonav.cli._options import (
     DEPTH_SCALE,
     END,
     INTRINSICS,
+    MEMORY,
     META,
     N_FRAMES,
+    ODOMETRY,
     RETURNS,
     SENSOR_MODEL,
     SKIP,
     START,
     TOPIC,
+    check_odometry,
     fail,
     source_options,
 )
@@ -48,19 +51,23 @@ def batch(
     sensor_model: str | None = SENSOR_MODEL,
     meta: Path | None = META,
     returns: str = RETURNS,
+    odometry: str = ODOMETRY,
+    memory: bool | None = MEMORY,
 ) -> None:
     """Plan (or, without --target, detect) every recording on Dask; DIR/batch.json reports
     each one's status (ok, failed, skipped), frames, seconds and error."""
     from octonav.runs.batch import BatchInterrupted, run_batch
 
     try:
+        check_odometry(odometry)
         target = target_xy(target)  # type: ignore[assignment]
         for value, option in ((start, "--start"), (end, "--end")):
             finite(value, option)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration, sensor_model, meta, returns)  # fmt: skip
         settings = {"force": force, "plan": {"target": target, "frame": frame, "robot": robot,
-                    "config": config, "bag": not no_bag, "options": dict(options)}}  # fmt: skip
+                    "config": config, "bag": not no_bag, "options": dict(options),
+                    "odometry": odometry, "memory": memory}}  # fmt: skip
         report = run_batch(inputs, out, settings=settings, workers=workers, scheduler=scheduler)
     except (OSError, ValueError) as exc:
         raise fail(exc) from None

@@ -67,6 +67,10 @@ def live(
     calibration: Path | None = typer.Option(None, "--calibration", help="Velodyne "
                                             "calibration YAML (default: the model's bundled one)."),
     quiet: bool = typer.Option(False, "--quiet", help="No status line."),
+    odometry: str = typer.Option("lidar", "--odometry", help="Robot pose: lidar (KISS-ICP "
+                                 "on each scan, the default) or none (stays at the start)."),
+    foxglove: str | None = typer.Option(None, "--foxglove", help="Serve the view to the "
+                                        "Foxglove app at [HOST:]PORT (WebSocket)."),
 ) -> None:  # fmt: skip
     """Run the shared pipeline on each LiDAR scan as it arrives (see HELP)."""
     from rich.logging import RichHandler
@@ -92,6 +96,7 @@ def live(
             perception=config or preset, frame=frame, calibration=calibration,
             status=not quiet, sensor_model=sensor_model, ouster_meta=meta if ouster else None,
             returns=returns,
+            odometry=odometry, foxglove=foxglove,
         )  # fmt: skip
         run = LiveRun(options, console=err)
         summary = run.run()

@@ -16,13 +16,16 @@ from octonav.cli._options import (
     EXPECTED,
     INPUT_HELP,
     INTRINSICS,
+    MEMORY,
     META,
     N_FRAMES,
+    ODOMETRY,
     RETURNS,
     SENSOR_MODEL,
     SKIP,
     START,
     TOPIC,
+    check_odometry,
     fail,
     source_options,
 )
@@ -49,12 +52,10 @@ def plan(
     meta: Path | None = META,
     returns: str = RETURNS,
     no_bag: bool = typer.Option(False, "--no-bag", help="Skip the annotated bag."),
-    memory: bool = typer.Option(
-        False,
-        "--memory/--no-memory",
-        help="Plan on a map-frame memory of tracked obstacles (ids, velocities; kept when they "
-        "leave the view) instead of each frame's circles alone. For narrow sensors such as a "
-        "Kinect; in clutter it costs a few ms per frame.",
+    memory: bool | None = MEMORY,
+    odometry: str = ODOMETRY,
+    foxglove: str | None = typer.Option(
+        None, "--foxglove", help="Serve the run to the Foxglove app at [HOST:]PORT (WebSocket)."
     ),
 ) -> None:
     """Plan over a recording: obstacles.jsonl, plan.jsonl, joints.csv, figures, timing,
@@ -67,13 +68,15 @@ def plan(
     if frame not in ("map", "odom"):
         raise fail(ValueError(f"--frame must be map or odom, not {frame!r}"))
     try:
+        check_odometry(odometry)
         target = target_xy(target)  # type: ignore[assignment]
         for value, option in ((start, "--start"), (end, "--end")):
             finite(value, option)
         options = source_options(topic, n_frames, skip, start, end, intrinsics, depth_scale,
                                  calibration, sensor_model, meta, returns)  # fmt: skip
         report = run_plan(input, out, target=target, frame=frame, robot=robot, config=config,
-                          options=options, bag=not no_bag, memory=memory)  # fmt: skip
+                          options=options, bag=not no_bag, memory=memory,
+                          odometry=odometry, foxglove=foxglove)  # fmt: skip
     except (*EXPECTED, PerceptionError, ConfigError) as exc:
         raise fail(exc) from None
     for message in report.get("skipped_frames", []):  # each once, here (the source logs quiet)

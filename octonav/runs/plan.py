@@ -37,18 +37,32 @@ def run_plan(
     input: Path, out: Path, *, target: tuple[float, float] | None, frame: str = "odom",
     robot: str = "octopus3", config: str | None = None, options: dict[str, Any] | None = None,
     bag: bool = True, figures: bool = True, show: bool = True, name: str | None = None,
-    memory: bool = False,
+    memory: bool | None = None, odometry: str = "auto", foxglove: str | None = None,
 ) -> dict[str, Any]:  # fmt: skip
-    """Process one recording into a results folder under `out`; returns its summary."""
+    """Process one recording into a results folder under `out`; returns its summary.
+
+    `odometry`: auto | recording | lidar | none (`octonav.runs.odometry`); `memory` (the
+    map-frame obstacle memory) defaults to on whenever there is a pose.
+    """
     from octonav.config import load_robot
-    from octonav.runs.processing import Pipeline, detection_record
+    from octonav.runs.odometry import LIDAR, NONE, Odometry, resolve_mode
+    from octonav.runs.processing import Pipeline, detection_record, pose_fields
 
     began, cpu = time.perf_counter(), time.process_time()
     with open_source(input, **(options or {})) as source:
         cfg = load_perception(config, source)
         robot_cfg = load_robot(robot)
-        pipeline = Pipeline(robot_cfg, cfg, target, frame, memory=memory)
+        mode = resolve_mode(odometry, source, where=str(input))
+        memory = mode != NONE if memory is None else memory
+        odo = Odometry(mode)
+        pipeline = Pipeline(robot_cfg, cfg, target, frame, memory=memory, odometry=odo)
+        view = None
+        if foxglove is not None:  # `[HOST:]PORT`: the Foxglove app watches the run
+            from octonav.sinks.foxglove_view import FoxgloveView
+
+            view = FoxgloveView(foxglove, frame=frame)
         stamps: list[float] = []
+        final_pose: dict[str, float] = {}
         plans: list[dict[str, Any]] = []
         stopped = 0
         light: list[Any] = []
@@ -66,7 +80,10 @@ def run_plan(
             for item in source:
                 result = pipeline.process(item)
                 first_stamp = item.stamp if last is None else first_stamp
-                obstacles_out.write(detection_record(item, result.detection))
+                record = detection_record(item, result.detection)
+                x, y, yaw = result.pose
+                final_pose = {"x": x, "y": y, "yaw": yaw}
+                obstacles_out.write({**record, "pose": final_pose, **pose_fields(result)})
                 stamps.append(item.stamp)
                 for stage, ms in result.detection.timing_ms.items():
                     samples.setdefault(f"perception.{stage}", []).append(ms)
@@ -76,6 +93,8 @@ def run_plan(
                     plans.append(Pipeline.plan_record(result))
                     plan_out.write(plans[-1])
                     stopped += plans[-1]["status"] == STOPPED
+                if view is not None:
+                    view.publish(result, plans[-1] if result.plan is not None else None)
                 if result.motion is not None:
                     joints_t.append(item.stamp - first_stamp + result.motion.times)
                     joints_q.append(result.motion.joints)
@@ -85,7 +104,8 @@ def run_plan(
                                              frame_id=item.frame_id, points=None),
                                              obstacles_map=result.obstacles_map,
                                              pose=result.pose, plan=result.plan,
-                                             moved=item.pose is not None,
+                                             moved=result.frame.pose is not None,
+                                             estimated=mode == LIDAR,
                                              extrinsic=item.extrinsic))  # fmt: skip
                 if result.plan is not None and len(grids) < MAX_SNAPSHOTS:
                     grids.append((item.stamp - first_stamp, result.detection.grid))
@@ -114,6 +134,8 @@ def run_plan(
             summary = timing_summary(samples)
             (run.file("timing.json")).write_text(dumps(summary, indent=1))
             save_config(run.file("config.yaml"), input=str(input), target=target, frame=frame,
+                        odometry=mode,
+                        memory=memory,
                         source=source.describe(), options=_plain(options or {}),
                         perception=cfg, robot=robot_cfg)  # fmt: skip
             seconds = time.perf_counter() - began
@@ -127,11 +149,14 @@ def run_plan(
                 "skipped_frames": source.errors, "plan_cycles": len(plans),
                 "final_status": plans[-1]["status"] if plans else None,
                 "perception_stops": stopped,
+                "final_pose": final_pose, "odometry": odo.report(),
                 "results": str(run.final), "annotated_bag": bag_file and bag_file.name,
             }  # fmt: skip
             # Written last, listing every file with its size and hash: whole means all of them.
             done = {**report, "files": file_manifest(run.path)}
             run.file(DONE).write_text(dumps(done, indent=1))
+    if view is not None:
+        view.close()
     if show:
         print_table(timing_table(summary, title=f"{input.name}: per-stage timing (ms)"))
     return report

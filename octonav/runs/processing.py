@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from octonav.runs.odometry import Odometry, PoseEstimate, pose_record
 from octonav.runs.safety import navigator_stop, perception_failure
 from octonav.sources import Frame
 from perception.errors import PerceptionError
@@ -36,6 +37,7 @@ class FrameResult:
     timing_ms: dict[str, float] = field(default_factory=dict)
     decided_at: float = 0.0  # time.monotonic() when obstacles and plan were known (before the gait)
     memory: np.ndarray | None = None  # (K, 5) x, y, r, vx, vy: tracked obstacles the planner saw
+    odometry: PoseEstimate | None = None  # where the pose came from (None: the frame's own)
 
 
 def yaw_of(matrix: np.ndarray) -> float:
@@ -115,6 +117,7 @@ class Pipeline:
         target: tuple[float, float] | None,
         frame: str = "odom", *, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
         max_cycles: int = 100, walk: bool = True, memory: bool = False,
+        odometry: Odometry | None = None,
     ) -> None:  # fmt: skip
         if frame not in ("map", "odom"):
             raise ValueError(f"plan frame must be 'map' or 'odom', not {frame!r}")
@@ -129,6 +132,8 @@ class Pipeline:
         self.next_plan: float | None = None
         # Tracks give ids and velocities across frames; the memory keeps what left the view.
         self.tracker = Tracker() if memory else None
+        self.odometry = odometry  # None: the frame's pose as the source gave it
+        self.last_pose = start
         self.last_stamp: float | None = None  # of the previous frame: a frame older is stale
         self.had_pose = False  # a pose was seen: a frame without one has lost odometry
         if target is not None:
@@ -170,16 +175,30 @@ class Pipeline:
         """Perceive, and on plan-cycle frames plan and walk."""
         clock = time.perf_counter
         t0 = clock()
+        estimate, lost = None, ""
+        if self.odometry is not None:
+            mount = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
+            estimate = self.odometry.estimate(frame, mount)
+            lost = estimate.failure
+            frame = replace(frame, pose=estimate.pose)
+        t_odo = clock()
         detection = detect_frame(frame, self.config)
         t1 = clock()
-        pose = self.pose_of(frame)
+        # Without a pose this frame, its circles are placed at the last known pose but not
+        # remembered: a guessed pose would smear the map.
+        pose = self.last_pose if lost else self.pose_of(frame)
+        self.last_pose = pose
         obstacles = circles_to_frame(detection.circles, pose)
-        remembered = self.remember(frame, obstacles, pose)
-        timing = {"perception": (t1 - t0) * 1e3, "transform": (clock() - t1) * 1e3}
+        remembered = (np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
+                      if lost else self.remember(frame, obstacles, pose))  # fmt: skip
+        timing = {"perception": (t1 - t_odo) * 1e3, "transform": (clock() - t1) * 1e3}
+        if estimate is not None:
+            timing["odometry"] = (t_odo - t0) * 1e3
         plan = motion = None
         error = ""
         decided_at = time.monotonic()
         failure = self.failure(frame, detection)
+        failure = lost or failure  # odometry failed: the robot stops rather than walk on a guess
         if failure is not None and self.next_plan is not None and frame.stamp < self.next_plan:
             self.next_plan = None  # never keep walking a plan made before perception failed
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
@@ -187,10 +206,8 @@ class Pipeline:
             t2 = clock()
             if failure is None:
                 plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered)
-            else:  # fail-safe: no switch walks blind
+            else:  # fail-safe: no switch walks blind (nor on a guessed pose)
                 plan = navigator_stop(self.navigator, self.robot.planner, self.target, failure)
-            # A stopped robot plans again on the next good frame, not a plan cycle later.
-            self.next_plan = None if failure else frame.stamp + self.robot.planner.cycle_s
             t3 = clock()
             timing["planning"] = (t3 - t2) * 1e3
             decided_at = time.monotonic()
@@ -205,9 +222,25 @@ class Pipeline:
                 except LocomotionError as exc:
                     error = str(exc)
                 timing["locomotion"] = (clock() - t3) * 1e3
+            # One replanning rule (plan, batch, live, closed loop): the next cycle starts when the
+            # gait has walked this one; a cycle that walks nothing lasts `planner.cycle_s`. A
+            # stopped robot plans again on the next good frame, not a plan cycle later.
+            self.next_plan = (
+                None if failure else frame.stamp + cycle_duration(plan, motion, self.robot.planner)
+            )
         timing["total"] = (clock() - t0) * 1e3
         return FrameResult(
-            frame, detection, obstacles, pose, plan, motion, error, timing, decided_at, remembered
+            frame,
+            detection,
+            obstacles,
+            pose,
+            plan,
+            motion,
+            error,
+            timing,
+            decided_at,
+            remembered,
+            estimate,
         )
 
     def failure(self, frame: Frame, detection: Any) -> str | None:
@@ -236,6 +269,7 @@ class Pipeline:
             "reason": plan.reason,
             "perception": getattr(result.detection, "status", None),
             "pose": {"x": result.pose[0], "y": result.pose[1], "yaw": result.pose[2]},
+            **pose_fields(result),
             "direction_rad": heading,
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],
             "distance_m": plan.distance_m,
@@ -245,3 +279,19 @@ class Pipeline:
             "gait_steps": None if result.motion is None else result.motion.gait_steps,
             "locomotion_error": result.locomotion_error or None,
         }
+
+
+def pose_fields(result: FrameResult) -> dict[str, Any]:
+    """`pose_source` (recording, lidar, none; frame = the source's own) and odometry failure."""
+    estimate = result.odometry
+    record = pose_record(estimate) or {"source": "frame"}
+    return {"pose_source": record["source"], "odometry_failure": record.get("failure")}
+
+
+def cycle_duration(plan: Any, motion: Any, planner: Any) -> float:
+    """How long a plan cycle lasts: its gait's walk, else its time-steps, else `cycle_s`."""
+    if motion is not None and len(motion.times):
+        return float(motion.times[-1])
+    if plan is not None and len(plan.steps):
+        return float(len(plan.steps) * plan.step_s)
+    return float(planner.cycle_s)

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
 from rich.console import Console
 
 from octonav.runs.live.endpoint import Endpoint, bound_port, bound_socket
@@ -56,6 +57,8 @@ class LiveOptions:
     sensor_model: str | None = None  # Velodyne model; None: from the packets' factory bytes
     ouster_meta: Path | None = None  # set: the stream is an Ouster's, described by this JSON
     returns: str = "first"  # Ouster: first or both returns
+    odometry: str = "lidar"  # lidar (KISS-ICP) | none: a live stream carries no /tf
+    foxglove: str | None = None  # [HOST:]PORT: serve the view to the Foxglove app
 
 
 @dataclass
@@ -78,6 +81,10 @@ class LiveSummary:
     perception_stops: int = 0  # plan cycles stopped because perception was not ok
     error: str | None = None  # why the run failed (live.json says it; the exit code is 2)
     state: str = "running"
+    pose: dict[str, float] | None = None  # odom ← base_link of the last scan
+    distance_to_target_m: float | None = None
+    status: str = "waiting"  # walking | reached | stopped | blocked (waiting before a plan)
+    odometry: dict[str, Any] = field(default_factory=dict)  # source, scans registered, failures
 
     def live_json(self) -> dict[str, Any]:
         """The `live.json` fields."""
@@ -87,7 +94,9 @@ class LiveSummary:
             "watchdog_stops": self.watchdog_stops, "latency_ms": percentiles(self.latencies_ms),
             "plans": self.plans, "perception_stops": self.perception_stops,
             "commands": self.commands, "state": self.state, "stopped_by": self.stopped_by or None,
-            "error": self.error,
+            "error": self.error, "pose": self.pose,
+            "distance_to_target_m": self.distance_to_target_m, "status": self.status,
+            "odometry": self.odometry,
         }  # fmt: skip
 
 
@@ -102,12 +111,20 @@ def _describe(exc: BaseException) -> str:
 def build_pipeline(options: LiveOptions) -> Any:
     """The same `Pipeline` that `octonav plan` uses, for the robot and sensor of `options`."""
     from octonav.config import load_robot, load_sensor
+    from octonav.runs.odometry import LIDAR, NONE, Odometry, OdometryError
     from octonav.runs.processing import Pipeline
 
     robot = load_robot(options.robot)
+    mode = LIDAR if options.odometry == "auto" else options.odometry
+    if mode not in (LIDAR, NONE):
+        raise OdometryError(
+            f"live: --odometry {options.odometry!r}: a live stream carries no /tf (lidar, none)"
+        )
     # A live run has no end of recording: it plans until stopped, not for max_cycles cycles.
+    # The obstacle map is on whenever there is a pose.
     return Pipeline(robot, load_sensor(options.perception), options.target, options.frame,
-                    max_cycles=10**9)  # fmt: skip
+                    max_cycles=10**9, memory=mode != NONE,
+                    odometry=Odometry(mode, background=True))  # fmt: skip
 
 
 class LiveRun:
@@ -137,6 +154,11 @@ class LiveRun:
         self._stop_reason = ""
         self._obstacles = 0
         self._rate = ScanRate()
+        self.view: Any = None
+        if options.foxglove is not None:
+            from octonav.sinks.foxglove_view import FoxgloveView
+
+            self.view = FoxgloveView(options.foxglove, frame=options.frame)
 
     def request_stop(self, reason: str = "requested") -> None:
         """End the run at the next poll (safe from signal handlers and other threads)."""
@@ -173,6 +195,12 @@ class LiveRun:
                     ended = f"run ended ({self._stop_reason})"
                     self._issue(outputs, command_record("stop", source=source, reason=ended))
                     self._finish(slot, assembler, receiver, began)
+                    odometry = getattr(self.pipeline, "odometry", None)
+                    if odometry is not None:  # its worker process ends with the run
+                        self.summary.odometry = odometry.report()
+                        odometry.close()
+                    if self.view is not None:
+                        self.view.close()
                     if failure is not None:
                         self.summary.error, self.summary.state = _describe(failure), "failed"
                     self._refresh_final(status)
@@ -244,10 +272,13 @@ class LiveRun:
                 ))  # fmt: skip
             self.pipeline.next_plan = None  # plan on the next good scan
             return
+        self._track_pose(result)
         outputs.obstacles.write(detection_record(frame, result.detection))
         self._obstacles = len(result.obstacles_map)
-        if result.plan is not None:
-            line = Pipeline.plan_record(result)
+        line = Pipeline.plan_record(result) if result.plan is not None else None
+        if self.view is not None:
+            self.view.publish(result, line)
+        if line is not None:
             outputs.plan.write(line)
             self.summary.plans += 1
             self.summary.perception_stops += line["status"] == STOPPED
@@ -261,6 +292,23 @@ class LiveRun:
         self.summary.joint_latencies_ms.append((done - scan.last_packet) * 1e3)
         self.summary.scans_processed += 1
         self._rate.tick(done)
+
+    def _track_pose(self, result: Any) -> None:
+        """live.json's pose, distance to the target, walking status and odometry counters."""
+        from octonav.runs.processing import pose_fields
+
+        x, y, yaw = result.pose
+        self.summary.pose = {"x": round(x, 4), "y": round(y, 4), "yaw": round(yaw, 5),
+                             "source": pose_fields(result)["pose_source"]}  # fmt: skip
+        tx, ty = self.options.target
+        self.summary.distance_to_target_m = round(float(np.hypot(tx - x, ty - y)), 4)
+        odometry = getattr(self.pipeline, "odometry", None)
+        if odometry is not None:
+            self.summary.odometry = odometry.report()
+        if result.plan is not None:
+            status = result.plan.status
+            self.summary.status = (status if status in ("walking", "reached", "stopped")
+                                   else "blocked")  # fmt: skip
 
     def _issue(self, outputs: LiveOutputs, record: dict[str, Any]) -> None:
         outputs.commands.write(record)
