@@ -52,8 +52,13 @@ def one_revolution(path: Path) -> list[tuple[float, bytes]]:
 
 
 def test_real_recording_looped(real_bag: str, tmp_path: Path) -> None:
-    """The real VLP-16 stream for a few seconds: every scan processed or skipped, whole files."""
-    with streaming(tmp_path, lambda: packets_of(real_bag), duration_s=3.0) as (live, sender):
+    """The real VLP-16 stream for a few seconds: every scan processed or skipped, whole files.
+
+    Without odometry: this is the stream's accounting and latency; the KISS-ICP worker's share of
+    a 2-core machine is measured by `benchmarks/live.py --odometry lidar` (docs/LIVE.md).
+    """
+    stream = streaming(tmp_path, lambda: packets_of(real_bag), duration_s=3.0, odometry="none")
+    with stream as (live, sender):
         summary = live.finish()
         sent = sender.stop()
     outputs = read_outputs(tmp_path)

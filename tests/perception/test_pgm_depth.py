@@ -83,6 +83,4 @@ def test_depth_scale_applies_to_16bit_images_in_bags(shared_data: Path, tmp_path
     assert np.nanmax(tum.depth) == pytest.approx(png.max() / 5000.0)
     result = CliRunner().invoke(app, ["detect", str(tmp_path / "depth.bag"), "--depth-scale",
                                       "-5"])  # fmt: skip
-    assert result.exit_code == 2 and "--depth-scale -5.0: must be > 0" in (
-        result.output
-    )
+    assert result.exit_code == 2 and "--depth-scale -5.0: must be > 0" in (result.output)
