@@ -1,1 +1,8 @@
-"""Sources → stages → sinks: readers, simulation, closed loop, batch, live, evaluation, the CLI."""
+"""octonav: sources → perception → planning → locomotion → sinks; the wiring and the CLI.
+
+Kept light: importing a room (`octonav.sources`, `octonav.cli` …) imports only what it needs.
+"""
+
+DEFAULT_ROBOT = "octopus3"  # the shipped robot preset (octonav/presets/robots/octopus3.yaml)
+
+__all__ = ["DEFAULT_ROBOT"]

@@ -10,6 +10,7 @@ from typing import Any, TypeVar
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from locomotion.config import LocomotionConfig
+from octonav import DEFAULT_ROBOT
 from perception.config import PerceptionConfig, format_validation_error, read_yaml_mapping
 from perception.errors import PerceptionError
 from planning.config import PlannerConfig
@@ -19,7 +20,6 @@ ModelT = TypeVar("ModelT", bound=BaseModel)
 # The presets (robots, sensors, scenarios) are package data: found inside the installed
 # distribution, never through a path into a checkout.
 PRESET_KINDS = ("robots", "sensors", "scenarios")
-DEFAULT_ROBOT = "octopus3"
 
 
 class ConfigError(ValueError):

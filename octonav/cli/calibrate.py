@@ -20,7 +20,6 @@ from octonav.cli._options import (
     fail,
     source_options,
 )
-from octonav.runs.progress import err
 
 
 def calibrate(
@@ -53,6 +52,7 @@ def calibrate(
     Refused (exit 2) when no floor dominates a frame or the frames' floors disagree.
     """
     from octonav.runs.calibrate import run_calibrate
+    from octonav.runs.progress import err
     from perception import PerceptionError
 
     try:

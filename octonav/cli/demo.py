@@ -8,8 +8,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from octonav.config import DEFAULT_ROBOT, ConfigError, load_robot, with_derived_capability
-from octonav.sim.scenario import load_scenario
+from octonav import DEFAULT_ROBOT
 
 console = Console()
 
@@ -41,7 +40,9 @@ def demo(
     Reads a scenario YAML and the robot config; writes summary.json, plan.jsonl (one line per
     plan cycle) and trajectory.png (as the paper's Fig. 18) into --out.
     """
+    from octonav.config import ConfigError, load_robot, with_derived_capability
     from octonav.runs.demo import run_demo
+    from octonav.sim.scenario import load_scenario
 
     try:
         robot_cfg = load_robot(robot)

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import typer
 from rich.markup import escape
 
@@ -28,11 +27,6 @@ from octonav.cli._options import (
     fail,
     source_options,
 )
-from octonav.runs.progress import err, progress
-from octonav.runs.sensor_choice import load_perception
-from octonav.sinks.atomic import atomic_path, check_target
-from octonav.sinks.strict_json import dumps
-from octonav.sources import SourceError, open_source
 
 
 def labels_name(frame: Any, multi: bool) -> str:
@@ -63,7 +57,14 @@ def detect(
     Each line: stamp, source, frame_id (base_link), obstacles [{x, y, r}], ground
     {normal, offset}, timing_ms. Frames that cannot be decoded are reported and skipped.
     """
+    import numpy as np
+
     from octonav.runs.processing import detect_record_and_labels
+    from octonav.runs.progress import err, progress
+    from octonav.runs.sensor_choice import load_perception
+    from octonav.sinks.atomic import atomic_path, check_target
+    from octonav.sinks.strict_json import dumps
+    from octonav.sources import SourceError, open_source
     from perception import PerceptionError
 
     quiet_source_logs()

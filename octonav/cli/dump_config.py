@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import typer
-import yaml
 from rich.console import Console
 
-from octonav.config import DEFAULT_ROBOT, ConfigError, load_robot, load_sensor
-from perception.errors import PerceptionError
+from octonav import DEFAULT_ROBOT
 
 
 def dump_config(
@@ -23,6 +21,11 @@ def dump_config(
     Without options: the robot (octonav/presets/robots/octopus3.yaml). With --sensor NAME|PATH:
     that sensor set-up, as `detect`/`plan --config` would run it. Writes nothing else.
     """
+    import yaml
+
+    from octonav.config import ConfigError, load_robot, load_sensor
+    from perception.errors import PerceptionError
+
     errors = Console(stderr=True)
     if robot is not None and sensor is not None:
         errors.print("[red]error:[/red] give --robot or --sensor, not both")

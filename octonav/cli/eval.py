@@ -5,14 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
-
-from octonav.sinks.atomic import atomic_write_text
-from octonav.sinks.strict_json import dumps as strict_dumps
 
 eval_app = typer.Typer(
     help="Evaluate against ground truth: detections, ground segmentation, planners.",
@@ -34,6 +30,9 @@ def _fmt(value: object, digits: int = 3) -> str:
 
 
 def _write_json(path: Path | None, data: object) -> None:
+    from octonav.sinks.atomic import atomic_write_text
+    from octonav.sinks.strict_json import dumps as strict_dumps
+
     if path is not None:
         atomic_write_text(path, strict_dumps(data, indent=2) + "\n")
         err.print(f"figures → {path}")
@@ -65,6 +64,8 @@ def detections(
     Precision, recall, F1, centre and radius errors (mean, median, p95), by range; with
     labelled points (SemanticKITTI), the shares of ground and object points inside circles.
     """
+    import numpy as np
+
     from octonav.evaluation.detections import evaluate_detections, read_predictions
     from octonav.evaluation.truth import TruthError, load_truth
 
@@ -139,6 +140,8 @@ def ground(
     plots: Path | None = PLOTS,
 ) -> None:
     """Point-wise precision, recall and F1 of the ground labels, per frame and mean."""
+    import numpy as np
+
     from octonav.evaluation.ground import (
         PROTOCOLS,
         ground_scores,

@@ -11,7 +11,6 @@ from rich.markup import escape
 from rich.table import Table
 
 from octonav.cli._checks import finite, target_xy
-from octonav.runs.live.status import percentiles
 from octonav.sinks.strict_json import dumps
 
 err = Console(stderr=True)
@@ -77,6 +76,7 @@ def live(
 
     from octonav.config import ConfigError
     from octonav.runs.live import LiveError, LiveOptions, LiveRun, parse_endpoint
+    from octonav.runs.live.status import percentiles
     from octonav.sources import SourceError
     from perception import PerceptionError
 

@@ -29,8 +29,6 @@ from octonav.cli._options import (
     fail,
     source_options,
 )
-from octonav.runs.progress import err
-from octonav.sinks.strict_json import dumps
 
 
 def plan(
@@ -62,6 +60,8 @@ def plan(
     the config used and an annotated bag, in OUT/<timestamp>/ (OUT/latest links it)."""
     from octonav.config import ConfigError
     from octonav.runs.plan import run_plan
+    from octonav.runs.progress import err
+    from octonav.sinks.strict_json import dumps
     from perception import PerceptionError
 
     quiet_source_logs()

@@ -7,8 +7,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from octonav.config import DEFAULT_ROBOT, ConfigError, load_robot
-from octonav.sim.scenario import load_scenario
+from octonav import DEFAULT_ROBOT
 
 console = Console()
 
@@ -56,7 +55,9 @@ def simulate(
     and `<stem>.truth.json` beside the bag: the robot pose and the obstacles in the map frame
     at every frame time.
     """
+    from octonav.config import ConfigError, load_robot
     from octonav.sim.recording import RecordingError, is_storage, record_walk
+    from octonav.sim.scenario import load_scenario
     from octonav.sim.sensing import is_sensor_mode
 
     try:

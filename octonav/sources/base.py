@@ -12,19 +12,9 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
+from octonav.sources.errors import FrameError, SourceError
+
 log = logging.getLogger(__name__)
-
-
-class SourceError(RuntimeError):
-    """A recording that cannot be read; the message names the file (and topic, time)."""
-
-
-class UnsupportedSourceError(SourceError):
-    """A recording holding nothing octonav can turn into points or depth."""
-
-
-class FrameError(SourceError):
-    """One frame that cannot be decoded; it is reported and skipped."""
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,8 @@ from typing import Any, ClassVar
 import numpy as np
 import velodyne_decoder as vd
 
-from octonav.sources.base import Frame, Loader, Source, SourceError, UnsupportedSourceError
+from octonav.sources.base import Frame, Loader, Source
+from octonav.sources.errors import SourceError, UnsupportedSourceError
 from octonav.sources.velodyne import (
     PACKET_BYTES,
     PacketStats,

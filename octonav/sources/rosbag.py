@@ -10,7 +10,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from octonav.sources.base import Frame, FrameError, Loader, Source, SourceError
-from octonav.sources.base import UnsupportedSourceError as Unsupported
+from octonav.sources.errors import UnsupportedSourceError as Unsupported
 from octonav.sources.msgtypes import stamp_seconds, typestore_for
 from octonav.sources.pointcloud2 import check_layout, decode_pointcloud2
 from octonav.sources.transforms import TransformBuffer
