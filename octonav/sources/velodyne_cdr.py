@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 PACKET_BYTES = 1206
 # One VelodynePacket: builtin_interfaces/Time (int32 sec, uint32 nanosec), uint8[1206] data.
-_PACKET = np.dtype([("sec", "<i4"), ("nsec", "<u4"), ("data", "u1", (PACKET_BYTES,))])
+PACKET_DTYPE = np.dtype([("sec", "<i4"), ("nsec", "<u4"), ("data", "u1", (PACKET_BYTES,))])
 _CDR_LE = (b"\x00\x01", b"\x00\x03")  # CDR / PL_CDR, little-endian
 _U32 = struct.Struct("<I")
 
@@ -36,13 +36,13 @@ def parse_scan(raw: bytes | memoryview, *, ros1: bool) -> RawScan | None:
 
 
 def _packets(raw: bytes | memoryview, at: int, count: int, stride: int) -> RawScan | None:
-    need = at + stride * (count - 1) + _PACKET.itemsize if count else at
+    need = at + stride * (count - 1) + PACKET_DTYPE.itemsize if count else at
     if count < 0 or len(raw) < need:
         return None
     if count == 0:
         empty = np.zeros((0, PACKET_BYTES), np.uint8)
         return RawScan(0.0, "", np.zeros(0), empty)
-    view = np.ndarray((count,), dtype=_PACKET, buffer=raw, offset=at, strides=(stride,))
+    view = np.ndarray((count,), dtype=PACKET_DTYPE, buffer=raw, offset=at, strides=(stride,))
     stamps = view["sec"].astype(np.float64) + view["nsec"].astype(np.float64) * 1e-9
     return RawScan(0.0, "", stamps, view["data"])
 
@@ -68,7 +68,7 @@ def _parse_ros1(raw: bytes | memoryview) -> RawScan | None:
     _seq, sec, nsec, length = struct.unpack_from("<IIII", raw, 0)
     frame_id = bytes(raw[16 : 16 + length]).decode()
     (count,) = _U32.unpack_from(raw, 16 + length)
-    scan = _packets(raw, 20 + length, count, stride=_PACKET.itemsize)
+    scan = _packets(raw, 20 + length, count, stride=PACKET_DTYPE.itemsize)
     if scan is None:
         return None
     return RawScan(sec + nsec * 1e-9, frame_id, scan.stamps, scan.packets)

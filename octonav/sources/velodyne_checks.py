@@ -12,12 +12,12 @@ from numpy.typing import NDArray
 from octonav.sources.velodyne_models import (
     _FLAG_LOWER,
     _FLAG_UPPER,
-    _PACKET,
     DISTANCE_UNIT_M,
     MAX_FAR_SHARE,
     MAX_PACKET_SWEEP,
     MODEL_OF_PRODUCT,
     PACKET_BYTES,
+    PACKET_DTYPE,
     PRODUCT_OF,
     RATED_RANGE_M,
     RETURN_MODES,
@@ -27,8 +27,8 @@ from octonav.sources.velodyne_models import (
 def as_array(packets: list[bytes] | NDArray[np.uint8]) -> NDArray[Any]:
     """Packets of exactly 1206 bytes as a structured `(P,)` array (a view, no copy)."""
     if isinstance(packets, np.ndarray):
-        return packets.reshape(-1, PACKET_BYTES).view(_PACKET).reshape(-1)
-    return np.frombuffer(b"".join(packets), dtype=_PACKET)
+        return packets.reshape(-1, PACKET_BYTES).view(PACKET_DTYPE).reshape(-1)
+    return np.frombuffer(b"".join(packets), dtype=PACKET_DTYPE)
 
 
 def packet_products(packets: NDArray[Any]) -> NDArray[np.uint8]:

@@ -43,11 +43,22 @@ MAX_FAR_SHARE = 0.1  # of a packet's returns beyond the rated range
 MAX_REJECTED_SHARE = 0.2  # of a scan's packets: more and the scan is dropped
 
 _FLAG_UPPER, _FLAG_LOWER = 0xEEFF, 0xDDFF  # bytes FF EE / FF DD read little-endian
-_BLOCK = np.dtype(
+BLOCK_DTYPE = np.dtype(
     [("flag", "<u2"), ("azimuth", "<u2"), ("records", [("d", "<u2"), ("r", "u1")], 32)]
 )
-_PACKET = np.dtype([("blocks", _BLOCK, 12), ("stamp_us", "<u4"), ("ret", "u1"), ("product", "u1")])
-assert _PACKET.itemsize == PACKET_BYTES
+BLOCKS_PER_PACKET = 12
+PACKET_DTYPE = np.dtype(
+    [
+        ("blocks", BLOCK_DTYPE, BLOCKS_PER_PACKET),
+        ("stamp_us", "<u4"),
+        ("ret", "u1"),
+        ("product", "u1"),
+    ]
+)  # one data packet: 12 blocks of 32 records, a stamp, the return mode and the product id
+if PACKET_DTYPE.itemsize != PACKET_BYTES:  # a layout typo would misread every packet
+    raise ImportError(
+        f"Velodyne packet layout is {PACKET_DTYPE.itemsize} bytes, not {PACKET_BYTES}"
+    )
 
 
 def _key(name: str) -> str:

@@ -13,23 +13,19 @@ import yaml
 from numpy.typing import NDArray
 
 from octonav.sim.sensors import VLP16_ELEVATIONS_DEG, LidarScan
+from octonav.sources.velodyne_models import (
+    BLOCK_DTYPE,
+    BLOCKS_PER_PACKET,
+    PACKET_BYTES,
+    PACKET_DTYPE,
+)
 
-PACKET_BYTES = 1206
-BLOCKS_PER_PACKET = 12
 BLOCK_FLAG = 0xEEFF  # bytes FF EE, read little-endian
 DISTANCE_UNIT_M = 0.002
 RETURN_STRONGEST = 0x37
 RETURN_LAST = 0x38
 RETURN_DUAL = 0x39
 PRODUCT_VLP16 = 0x22
-
-_BLOCK = np.dtype(
-    [("flag", "<u2"), ("azimuth", "<u2"), ("records", [("d", "<u2"), ("r", "u1")], 32)]
-)
-_PACKET = np.dtype(
-    [("blocks", _BLOCK, BLOCKS_PER_PACKET), ("stamp_us", "<u4"), ("ret", "u1"), ("product", "u1")]
-)
-assert _PACKET.itemsize == PACKET_BYTES
 
 
 class PacketError(ValueError):
@@ -119,12 +115,12 @@ def encode_blocks(
         intensity = np.repeat(intensity, 2, axis=0)
     else:
         distance = strongest
-    flat = np.zeros(len(azimuth), dtype=_BLOCK)
+    flat = np.zeros(len(azimuth), dtype=BLOCK_DTYPE)
     flat["flag"] = BLOCK_FLAG
     flat["azimuth"] = azimuth
     flat["records"]["d"] = distance
     flat["records"]["r"] = intensity
-    packets = np.zeros(len(flat) // BLOCKS_PER_PACKET, dtype=_PACKET)
+    packets = np.zeros(len(flat) // BLOCKS_PER_PACKET, dtype=PACKET_DTYPE)
     packets["blocks"] = flat.reshape(-1, BLOCKS_PER_PACKET)
     first = stamp + np.arange(len(packets)) * per_packet * spec.block_dt_s
     packets["stamp_us"] = np.round(np.mod(first, 3600.0) * 1e6).astype(np.uint64) % (3600 * 10**6)
@@ -154,7 +150,7 @@ def encode_scan(scan: LidarScan) -> list[tuple[float, bytes]]:
     first_firing = scan.stamp + scan.times[0 :: 2 * BLOCKS_PER_PACKET, 0]
     out = []
     for stamp, (_, data) in zip(first_firing, packets, strict=True):
-        packet = np.frombuffer(data, dtype=_PACKET).copy()
+        packet = np.frombuffer(data, dtype=PACKET_DTYPE).copy()
         packet["stamp_us"] = np.round(np.mod(stamp, 3600.0) * 1e6).astype(np.uint64) % (
             3600 * 10**6
         )
@@ -166,7 +162,7 @@ def check_packet(data: bytes, *, product: int = PRODUCT_VLP16) -> None:
     """Raise PacketError unless `data` is a data packet of `product` (size, block flags, byte)."""
     if len(data) != PACKET_BYTES:
         raise PacketError(f"packet of {len(data)} bytes, expected {PACKET_BYTES}")
-    packet = np.frombuffer(data, dtype=_PACKET)[0]
+    packet = np.frombuffer(data, dtype=PACKET_DTYPE)[0]
     if (packet["blocks"]["flag"] != BLOCK_FLAG).any():
         raise PacketError("packet blocks lack the 0xFFEE flag")
     if packet["product"] != product:
