@@ -18,7 +18,7 @@ import numpy as np
 
 from perception.errors import PerceptionError
 
-GROUND_CLASSES = (40, 44, 48, 49, 60, 72)
+GROUND_CLASSES = (40, 44, 48, 49, 60, 72)  # road, parking, sidewalk, other-ground, marking, terrain
 VEGETATION = 70
 OUTLIER_CLASSES = (0, 1)
 VEGETATION_Z_M = -0.75 * 1.73  # Patchwork: low vegetation counts as ground (LiDAR frame, m)

@@ -9,16 +9,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from perception.evaluation import precision_recall_f1
+from perception.evaluation import GROUND_CLASSES, precision_recall_f1
 
-GROUND_CLASSES = (
-    40,
-    44,
-    48,
-    49,
-    60,
-    72,
-)  # road, parking, sidewalk, other-ground, lane-marking, terrain
 VEGETATION = 70
 OUTLIERS = (0, 1)  # unlabeled, outlier
 KITTI_SENSOR_HEIGHT_M = 1.73

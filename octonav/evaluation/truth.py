@@ -14,15 +14,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from perception.evaluation import GROUND_CLASSES
+
 POLE_CLASSES = (80, 71)  # SemanticKITTI pole, trunk
-SEMANTIC_GROUND = (
-    40,
-    44,
-    48,
-    49,
-    60,
-    72,
-)  # road, parking, sidewalk, other-ground, marking, terrain
 SEMANTIC_UNLABELLED = (0, 1)  # unlabelled, outlier
 KITTI_IGNORED = ("DontCare",)
 
@@ -292,7 +286,7 @@ def semantickitti_pole_truth(
         arr = arr[keep]
         instances = [i for i, k in zip(instances, keep, strict=True) if k]
         reach = np.hypot(points[:, 0], points[:, 1]) <= max_range_m
-    ground = np.isin(semantic, SEMANTIC_GROUND) & reach
+    ground = np.isin(semantic, GROUND_CLASSES) & reach
     other = ~ground & ~np.isin(semantic, SEMANTIC_UNLABELLED) & reach
     objects = np.concatenate([np.zeros(0, np.int64), *instances])
     xy = points[:, :2].astype(np.float32)

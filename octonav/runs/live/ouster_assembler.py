@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from octonav.runs.live.receiver import Scan
+from octonav.runs.live.receiver import RejectCounter, Scan
 from octonav.sources.ouster import describe_info, frame_points, ouster_sdk, read_metadata
 
 log = logging.getLogger(__name__)
@@ -20,7 +20,7 @@ MAX_FAR_SHARE = 0.1
 MAX_REJECTED_SHARE = 0.2  # of a frame's packets: more and the frame is dropped
 
 
-class OusterAssembler:
+class OusterAssembler(RejectCounter):
     """The `ScanAssembler` interface for an Ouster sensor described by its metadata JSON.
 
     A datagram of the IMU packet size is ignored; any other size, column measurement ids that are
@@ -125,13 +125,6 @@ class OusterAssembler:
             first_packet=self._first, last_packet=self._last, completed=time.monotonic(),
             packets=self._count,
         )  # fmt: skip
-
-    def _reject(self, reason: str) -> None:
-        self.malformed += 1
-        self._rejected += 1
-        self.last_reason = reason
-        if self.malformed <= 10 or self.malformed % 1000 == 0:
-            log.warning("malformed datagram #%d: %s", self.malformed, reason)
 
 
 def make_assembler(settings: Any, *, gap_s: float) -> Any:

@@ -52,7 +52,22 @@ def malformation(data: bytes, model: str | None = None) -> str | None:
     return packet_problem(data, model)
 
 
-class ScanAssembler:
+class RejectCounter:
+    """Malformed-datagram accounting shared by the Velodyne and Ouster assemblers."""
+
+    malformed: int
+    _rejected: int  # since the last scan boundary
+    last_reason: str
+
+    def _reject(self, reason: str) -> None:
+        self.malformed += 1
+        self._rejected += 1
+        self.last_reason = reason
+        if self.malformed <= 10 or self.malformed % 1000 == 0:
+            log.warning("malformed datagram #%d: %s", self.malformed, reason)
+
+
+class ScanAssembler(RejectCounter):
     """Feeds checked packets to velodyne_decoder's StreamDecoder; counts what it rejects.
 
     The stream's model is the one given, else the one the first valid packet names; a later
@@ -158,13 +173,6 @@ class ScanAssembler:
             first_packet=self._first, last_packet=self._last, completed=time.monotonic(),
             packets=self._count,
         )  # fmt: skip
-
-    def _reject(self, reason: str) -> None:
-        self.malformed += 1
-        self._rejected += 1
-        self.last_reason = reason
-        if self.malformed <= 10 or self.malformed % 1000 == 0:
-            log.warning("malformed datagram #%d: %s", self.malformed, reason)
 
     def _restart(self) -> None:
         self.decoder = None  # a fresh one on the next valid packet
