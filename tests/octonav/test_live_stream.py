@@ -156,6 +156,7 @@ class SlowPipeline:
                         odometry="none")
         )  # fmt: skip
         self.delay_s = delay_s
+        self.seconds: list[float] = []  # each process() call, delay included
 
     @property
     def next_plan(self) -> float | None:
@@ -166,22 +167,29 @@ class SlowPipeline:
         self.inner.next_plan = value
 
     def process(self, frame: object) -> object:
+        began = time.perf_counter()
         time.sleep(self.delay_s)
-        return self.inner.process(frame)
+        result = self.inner.process(frame)
+        self.seconds.append(time.perf_counter() - began)
+        return result
 
 
 def test_three_times_real_rate_skips_newest_wins(real_bag: str, tmp_path: Path) -> None:
     """At 3× the rate with processing slower than a scan: skipped counted, latency bounded."""
     delay = 0.05  # + perception: more than the 33 ms between scans at 3×
+    slow = SlowPipeline(delay)
     with streaming(tmp_path, lambda: packets_of(real_bag), rate=3.0, duration_s=3.0,
-                   pipeline=SlowPipeline(delay)) as (live, _):  # fmt: skip
+                   pipeline=slow) as (live, _):  # fmt: skip
         summary = live.finish()
     outputs = read_outputs(tmp_path)
     check_accounting(summary, outputs)
     assert summary.scans_skipped >= 0.2 * summary.scans_assembled
     assert summary.scans_assembled >= 60
-    # Newest wins: a scan waits at most one processing time, never a queue of them.
-    assert outputs[SUMMARY]["latency_ms"]["p99"] < 2 * (delay * 1e3 + 40.0)
+    # Newest wins: a scan waits at most for the one being processed, then is processed itself,
+    # so its latency stays under two processing times (measured here, not assumed); a queue of
+    # k scans would take k + 1 of them.
+    longest_ms = max(slow.seconds) * 1e3
+    assert outputs[SUMMARY]["latency_ms"]["p99"] < 2 * longest_ms + 10.0
 
 
 def test_three_times_real_rate_full_pipeline(real_bag: str, tmp_path: Path) -> None:
