@@ -73,15 +73,6 @@ class OusterAssembler(RejectCounter):
             return f"ranges beyond the {self.info.prod_line}'s rated {self.rated_mm / 1000:.0f} m"
         return None
 
-    def feed(self, data: bytes, wall: float, now: float) -> Scan | None:
-        """Take one datagram; a complete frame is returned as a `Scan`."""
-        try:
-            return self._feed(data, wall, now)
-        except Exception as exc:  # content never ends the stream: counted, batcher reset
-            self._reject(f"packet not handled: {type(exc).__name__}: {exc}")
-            self._restart()
-            return None
-
     def _feed(self, data: bytes, wall: float, now: float) -> Scan | None:
         if len(data) == self.imu_size and self.imu_size != self.size:
             return None  # IMU packets share the stream in some set-ups: not lidar data

@@ -53,11 +53,30 @@ def malformation(data: bytes, model: str | None = None) -> str | None:
 
 
 class RejectCounter:
-    """Malformed-datagram accounting shared by the Velodyne and Ouster assemblers."""
+    """What the Velodyne and Ouster assemblers share: a datagram's content never ends the stream.
+
+    Subclasses implement `_feed` (one datagram, may raise on content) and `_restart` (drop the
+    partial scan); `feed` counts any failure as a malformed datagram instead.
+    """
 
     malformed: int
     _rejected: int  # since the last scan boundary
     last_reason: str
+
+    def feed(self, data: bytes, wall: float, now: float) -> Scan | None:
+        """Take one datagram received at `wall` (epoch s) / `now` (monotonic s)."""
+        try:
+            return self._feed(data, wall, now)
+        except Exception as exc:  # content never ends the stream: counted, partial scan dropped
+            self._reject(f"packet not handled: {type(exc).__name__}: {exc}")
+            self._restart()
+            return None
+
+    def _feed(self, data: bytes, wall: float, now: float) -> Scan | None:
+        raise NotImplementedError
+
+    def _restart(self) -> None:
+        raise NotImplementedError
 
     def _reject(self, reason: str) -> None:
         self.malformed += 1
@@ -97,15 +116,6 @@ class ScanAssembler(RejectCounter):
         self._count = 0
         self._azimuth: int | None = None
         self._sweep = 0
-
-    def feed(self, data: bytes, wall: float, now: float) -> Scan | None:
-        """Take one datagram received at `wall` (epoch s) / `now` (monotonic s)."""
-        try:
-            return self._feed(data, wall, now)
-        except Exception as exc:  # content never ends the stream: counted, decoder reset
-            self._reject(f"packet not handled: {type(exc).__name__}: {exc}")
-            self._restart()
-            return None
 
     def _decoder_for(self, data: bytes) -> vd.StreamDecoder:
         if self.decoder is None:
