@@ -90,6 +90,10 @@ def test_commands_run_from_outside_the_checkout(
     dumped = _run(installed, "dump-config", cwd=work)
     assert dumped.returncode == 0, dumped.stderr
     assert "planner:" in dumped.stdout
+    # a preset that extends another (os1 extends vlp16), resolved inside the installed package
+    ouster = _run(installed, "dump-config", "--sensor", "os1", cwd=work)
+    assert ouster.returncode == 0, ouster.stderr
+    assert "max_tilt_deg" in ouster.stdout and "extends" not in ouster.stdout
 
     demo = _run(installed, "demo", "--out", "demo", cwd=work)
     assert demo.returncode == 0, demo.stderr
