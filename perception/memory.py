@@ -4,18 +4,29 @@ The tracker (`perception.tracking`) keeps obstacles; this module says, for one f
 remembered obstacles the sensor should have seen (a miss counts only then), which detections
 are clipped by the edge of the view (they place tracks but give no velocity), and how much
 each detection is worth (σ growing with range and with clipping).
+
+`ObstacleMemory` splits each frame: wall chains (runs of small circles that hug a wall's
+points) go to a static layer in the map frame — replaced where seen again, kept out of view,
+dropped when missed in view — and only the rest (poles, people, crates: what can move) are
+tracked. A real scan holds hundreds of chain circles: as tracks, their association was most of
+the memory's cost, and a Kalman update has nothing to add to a wall.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from perception.config import PerceptionConfig
+from perception.errors import PerceptionError
 from perception.results import Intrinsics
-from perception.tracking import Tracker
+from perception.tracking import Tracker, TrackerConfig
+
+Polar = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 
 
 @dataclass(frozen=True)
@@ -33,11 +44,18 @@ def polar(
     circles: NDArray[np.float64], sensor_xy: NDArray[np.float64], yaw: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Horizontal distance (m), bearing from the heading (deg) and angular half-width (deg)."""
-    offset = circles[:, :2] - sensor_xy
-    distance = np.hypot(offset[:, 0], offset[:, 1])
-    bearing = (np.degrees(np.arctan2(offset[:, 1], offset[:, 0]) - yaw) + 180.0) % 360.0 - 180.0
-    ratio = np.clip(circles[:, 2] / np.maximum(distance, 1e-9), 0.0, 1.0)
-    return distance, bearing, np.degrees(np.arcsin(ratio))
+    distance, bearing, half = _polar(circles, sensor_xy, yaw)
+    return distance, np.degrees(bearing), np.degrees(half)
+
+
+def _polar(circles: NDArray[np.float64], sensor_xy: NDArray[np.float64], yaw: float) -> Polar:
+    # `polar` in radians, bearing in [-π, π): the memory's every frame, in few array passes.
+    dx = circles[:, 0] - sensor_xy[0]
+    dy = circles[:, 1] - sensor_xy[1]
+    distance = np.hypot(dx, dy)
+    bearing = (np.arctan2(dy, dx) - (yaw - np.pi)) % (2.0 * np.pi) - np.pi
+    half = np.arcsin(np.minimum(circles[:, 2] / np.maximum(distance, 1e-9), 1.0))
+    return distance, bearing, half
 
 
 def in_view(
@@ -46,42 +64,171 @@ def in_view(
     sensor_xy: NDArray[np.float64],
     yaw: float,
     seen: NDArray[np.float64],
+    *,
+    seen_polar: Polar | None = None,
 ) -> NDArray[np.bool_]:
-    """Circles whole inside the view and not in the shadow of a nearer detection in `seen`."""
-    distance, bearing, half = polar(circles, sensor_xy, yaw)
-    out = distance - circles[:, 2] >= view.near_edge_m
-    out &= distance + circles[:, 2] <= view.far_edge_m
-    out &= np.abs(bearing) + half <= view.half_fov_deg
-    seen_d, seen_b, seen_half = polar(seen, sensor_xy, yaw)
-    # (K, M): remembered circle k lies behind detection m, within their angular overlap.
-    apart = np.abs((bearing[:, None] - seen_b[None, :] + 180.0) % 360.0 - 180.0)
-    shadowed = (distance[:, None] > seen_d[None, :]) & (apart < seen_half[None, :] + half[:, None])
-    return out & ~shadowed.any(axis=1)
+    """Circles whole inside the view and not in the shadow of a nearer detection in `seen`
+    (`seen_polar`: `seen` in polar form, in radians, when already known)."""
+    distance, bearing, half = _polar(circles, sensor_xy, yaw)
+    radius = circles[:, 2]
+    out = (distance - radius >= view.near_edge_m) & (distance + radius <= view.far_edge_m)
+    out &= np.abs(bearing) + half <= np.radians(view.half_fov_deg)
+    if not out.any():
+        return out
+    seen_d, seen_b, seen_half = _polar(seen, sensor_xy, yaw) if seen_polar is None else seen_polar
+    # (K', M) over the K' circles whole in view only, against the detections nearer than the
+    # farthest of them: remembered circle k lies behind detection m, within their overlap.
+    check = np.flatnonzero(out)
+    d, b, h = distance[check], bearing[check], half[check]
+    nearer = seen_d < d.max()
+    seen_d, seen_b, seen_half = seen_d[nearer], seen_b[nearer], seen_half[nearer]
+    apart = np.abs((b[:, None] - seen_b + np.pi) % (2.0 * np.pi) - np.pi)
+    shadowed = (d[:, None] > seen_d) & (apart < seen_half + h[:, None])
+    out[check[shadowed.any(axis=1)]] = False
+    return out
+
+
+@dataclass(frozen=True)
+class StaticConfig:
+    """Which circles are wall chains, and how the static layer keeps them (m)."""
+
+    link_radius_m: float = 0.1  # chain circles are no larger (circles.max_bulge_m + margin_m)
+    neighbour_m: float = 0.3  # ... and have another such circle this close (centre to centre)
+    replace_m: float = 0.2  # a remembered wall circle this close to a new one is replaced by it
+    max_misses: int = 2  # frames a wall circle may be in view yet not seen again
+    forget_beyond_m: float = 30.0  # wall circles farther from the sensor are dropped
+
+    def __post_init__(self) -> None:
+        for key in ("link_radius_m", "neighbour_m", "replace_m", "forget_beyond_m"):
+            if not getattr(self, key) > 0.0:
+                raise PerceptionError(f"memory: {key} must be > 0, got {getattr(self, key)}")
+        if self.max_misses < 0:
+            raise PerceptionError(f"memory: max_misses must be ≥ 0, got {self.max_misses}")
+
+
+def wall_links(circles: NDArray[np.float64], config: StaticConfig) -> NDArray[np.bool_]:
+    """Circles that are links of a wall chain: small, with another small one next to them."""
+    small = circles[:, 2] <= config.link_radius_m + 1e-6
+    index = np.flatnonzero(small)
+    out = np.zeros(len(circles), dtype=bool)
+    if len(index) < 2:
+        return out
+    xy = circles[index, :2]
+    distance, _ = cKDTree(xy).query(xy, k=2, distance_upper_bound=config.neighbour_m)
+    out[index] = np.isfinite(distance[:, 1])
+    return out
+
+
+class StaticLayer:
+    """Wall circles in the map frame, without ids or velocities: what a wall needs."""
+
+    def __init__(self, config: StaticConfig | None = None) -> None:
+        self.config = config or StaticConfig()
+        self.circles = np.zeros((0, 3))
+        self.misses = np.zeros(0, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.circles)
+
+    def update(
+        self,
+        walls: NDArray[np.float64],
+        visible: Callable[[NDArray[np.float64]], NDArray[np.bool_]],
+        sensor_xy: NDArray[np.float64],
+    ) -> None:
+        """Fold in this frame's wall circles `(W, 3)`; `visible` says which remembered ones the
+        sensor should have seen (those not seen again count a miss)."""
+        cfg = self.config
+        kept, misses = self.circles, self.misses
+        if len(kept) and len(walls):
+            # Seen again: the new circle replaces the remembered one (no average: the wall's
+            # circles land a little differently frame to frame, which would only thicken it).
+            distance, _ = cKDTree(walls[:, :2]).query(
+                kept[:, :2], distance_upper_bound=cfg.replace_m
+            )
+            stay = ~np.isfinite(distance)
+            kept, misses = kept[stay], misses[stay]
+        if len(kept):
+            misses = misses + np.asarray(visible(kept), dtype=bool)
+            offset = kept[:, :2] - sensor_xy
+            near = offset[:, 0] ** 2 + offset[:, 1] ** 2 <= cfg.forget_beyond_m**2
+            stay = (misses <= cfg.max_misses) & near
+            kept, misses = kept[stay], misses[stay]
+        self.circles = np.concatenate([kept, np.asarray(walls, dtype=np.float64)[:, :3]])
+        self.misses = np.concatenate([misses, np.zeros(len(walls), dtype=np.int64)])
+
+
+class ObstacleMemory:
+    """A map-frame memory: tracks (ids, velocities) for what may move, a static wall layer."""
+
+    def __init__(
+        self, tracker: TrackerConfig | None = None, static: StaticConfig | None = None
+    ) -> None:
+        self.tracker = Tracker(tracker)
+        self.static = StaticLayer(static)
+
+    def __len__(self) -> int:
+        return len(self.tracker) + len(self.static)
+
+    def tracked(self) -> NDArray[np.float64]:
+        """Every remembered obstacle `(K + S, 5)`: the tracks, then the walls (at v = 0)."""
+        return np.concatenate([self.tracker.tracked(), self.walls()])
+
+    def walls(self) -> NDArray[np.float64]:
+        """The static layer `(S, 5)`: x, y, r and a zero velocity."""
+        out = np.zeros((len(self.static), 5))
+        out[:, :3] = self.static.circles
+        return out
+
+
+def static_config_for(config: PerceptionConfig) -> StaticConfig:
+    """The static layer's rules for a sensor preset: its chain links' largest radius."""
+    circles = config.circles
+    return StaticConfig(link_radius_m=circles.max_bulge_m + circles.margin_m)
 
 
 def observe(
-    tracker: Tracker,
+    memory: Tracker | ObstacleMemory,
     view: ViewLimits,
     circles: NDArray[np.float64],
     sensor_xy: NDArray[np.float64],
     yaw: float,
     t: float,
 ) -> NDArray[np.float64]:
-    """Fold one frame's map-frame circles `(M, 3)` into the tracker; return its `(K, 5)` memory."""
+    """Fold one frame's map-frame circles `(M, 3)` into the memory; return its `(K, 5)` content.
+
+    A bare `Tracker` tracks every circle; an `ObstacleMemory` tracks the circles that are not
+    wall chains and keeps the chains in its static layer.
+    """
     circles = np.asarray(circles, dtype=np.float64).reshape(-1, 3)
-    distance, bearing, half = polar(circles, sensor_xy, yaw)
-    # How far each circle reaches out of the reliable view (m, and deg at the side).
-    near = np.maximum(0.0, view.near_edge_m - (distance - circles[:, 2]))
-    far = np.maximum(0.0, distance + circles[:, 2] - view.far_edge_m)
-    side = np.maximum(0.0, np.abs(bearing) + half - view.half_fov_deg)
-    partial = (near > 0.0) | (far > 0.0) | (side > 0.0)
-    sigma = view.sigma_m + view.sigma_per_m2 * distance**2
-    sigma = sigma + near + far + np.radians(side) * distance  # clipped views count for less
+    sensor_xy = np.asarray(sensor_xy, dtype=np.float64)
+    seen = _polar(circles, sensor_xy, yaw)
+    distance, bearing, half = seen
 
     def visible(remembered: NDArray[np.float64]) -> NDArray[np.bool_]:
-        return in_view(view, remembered, sensor_xy, yaw, circles)
+        return in_view(view, remembered, sensor_xy, yaw, circles, seen_polar=seen)
 
-    return tracker.update(circles, t, visible=visible, partial=partial, sigma=sigma)
+    tracker = memory.tracker if isinstance(memory, ObstacleMemory) else memory
+    if isinstance(memory, ObstacleMemory):
+        wall = wall_links(circles, memory.static.config)
+        if tracker._t is not None and t < tracker._t:  # neither layer takes a frame from the past
+            raise PerceptionError(f"memory: time went back from {tracker._t} s to {t} s")
+        memory.static.update(circles[wall], visible, sensor_xy)
+        keep = ~wall
+        circles, distance, bearing, half = circles[keep], distance[keep], bearing[keep], half[keep]
+    # How far each circle reaches out of the reliable view (m, and at the side rad → m).
+    radius = circles[:, 2]
+    near = np.maximum(0.0, view.near_edge_m - (distance - radius))
+    far = np.maximum(0.0, distance + radius - view.far_edge_m)
+    side = np.maximum(0.0, np.abs(bearing) + half - np.radians(view.half_fov_deg)) * distance
+    out_by = near + far + side
+    partial = out_by > 0.0
+    # Clipped views count for less: σ grows with range and with how far they are clipped.
+    sigma = (view.sigma_m + view.sigma_per_m2 * distance * distance) + out_by
+    tracked = tracker.update(circles, t, visible=visible, partial=partial, sigma=sigma)
+    if isinstance(memory, ObstacleMemory):
+        return np.concatenate([tracked, memory.walls()])
+    return tracked
 
 
 def view_of(
@@ -120,4 +267,15 @@ def view_of(
     )  # fmt: skip
 
 
-__all__ = ["ViewLimits", "in_view", "observe", "polar", "view_of"]
+__all__ = [
+    "ObstacleMemory",
+    "StaticConfig",
+    "StaticLayer",
+    "ViewLimits",
+    "in_view",
+    "observe",
+    "polar",
+    "static_config_for",
+    "view_of",
+    "wall_links",
+]

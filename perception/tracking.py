@@ -11,11 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
+from scipy.optimize import linear_sum_assignment
 
 from perception.errors import PerceptionError
-from perception.matching import match_centres
 
+_GATED_OUT = 1e6  # cost of a pair beyond the gate (m): never preferred to a real pair
 Visibility = Callable[[NDArray[np.float64]], NDArray[np.bool_]]  # (K, 3) x y r → (K,) in view
 
 
@@ -43,6 +43,31 @@ class TrackerConfig:
             raise PerceptionError("tracker: max_misses, min_speed_mps ≥ 0 and max_coast_s > 0")
 
 
+def gate_pairs(
+    a: NDArray[np.float64], b: NDArray[np.float64], gate: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Every pair (row of `a`, row of `b`, distance) of centres at most `gate` apart.
+
+    A sweep along x: `b` sorted once, each centre of `a` takes the run of `b` within ±gate in x,
+    and only those candidates are measured. A handful of array passes, no K × M matrix and no
+    tree to build (which cost more than the whole update with a few hundred tracks).
+    """
+    ax, ay = np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1])
+    bx, by = np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1])
+    order = np.argsort(bx, kind="stable")
+    xs = bx[order]
+    lo = np.searchsorted(xs, ax - gate, side="left")
+    count = np.searchsorted(xs, ax + gate, side="right") - lo
+    rows = np.repeat(np.arange(len(a)), count)
+    # Candidate k of row i is b's sorted position lo[i] + (k − the first candidate's index).
+    before = np.cumsum(count) - count
+    cols = order[np.arange(len(rows)) - np.repeat(before - lo, count)]
+    dx, dy = ax[rows] - bx[cols], ay[rows] - by[cols]  # 1-D gathers: fast in NumPy
+    squared = dx * dx + dy * dy
+    near = squared <= gate * gate
+    return rows[near], cols[near], np.sqrt(squared[near])
+
+
 def associate(
     predicted: NDArray[np.float64], detected: NDArray[np.float64], gate: float
 ) -> NDArray[np.int64]:
@@ -50,22 +75,27 @@ def associate(
     the least summed distance (the shared Hungarian matcher).
 
     A track and a detection that are each other's only candidate inside the gate pair at
-    once (every optimum holds that pair); only the ambiguous rest goes to the matcher, so
+    once (every optimum holds that pair); only the ambiguous rest goes to the assignment, so
     clutter that is spread out costs no assignment problem at all.
     """
     if len(predicted) == 0 or len(detected) == 0:
         return np.zeros((0, 2), dtype=np.int64)
-    # Candidate pairs inside the gate from two k-d trees: no K × M distance matrix.
-    near = cKDTree(predicted).sparse_distance_matrix(cKDTree(detected), gate, output_type="ndarray")
-    rows, cols = near["i"].astype(np.int64), near["j"].astype(np.int64)
+    rows, cols, distance = gate_pairs(predicted, detected, gate)
     per_row = np.bincount(rows, minlength=len(predicted))
     per_col = np.bincount(cols, minlength=len(detected))
     alone = (per_row[rows] == 1) & (per_col[cols] == 1)
+    if alone.all():
+        return np.column_stack([rows, cols])
     pairs = [np.column_stack([rows[alone], cols[alone]])]
-    rest_rows, rest_cols = np.unique(rows[~alone]), np.unique(cols[~alone])
-    if rest_rows.size and rest_cols.size:
-        sub = match_centres(predicted[rest_rows], detected[rest_cols], gate).pairs
-        pairs.append(np.column_stack([rest_rows[sub[:, 0]], rest_cols[sub[:, 1]]]))
+    # The ambiguous rest: one assignment over its rows and columns, pairs beyond the gate
+    # priced out (as `match_centres` does, from the distances the trees already gave).
+    rest_rows, row_at = np.unique(rows[~alone], return_inverse=True)
+    rest_cols, col_at = np.unique(cols[~alone], return_inverse=True)
+    cost = np.full((len(rest_rows), len(rest_cols)), _GATED_OUT)
+    cost[row_at, col_at] = distance[~alone]
+    sub_rows, sub_cols = linear_sum_assignment(cost)
+    real = cost[sub_rows, sub_cols] < _GATED_OUT
+    pairs.append(np.column_stack([rest_rows[sub_rows[real]], rest_cols[sub_cols[real]]]))
     return np.vstack(pairs).astype(np.int64)
 
 
@@ -86,7 +116,7 @@ class Track:
     clipped_sigma: float  # σ (m) of the clipped view that places a never-whole track
 
 
-_FIELDS = ("id", "state", "covariance", "radius", "t", "hits", "misses", "last_seen",
+_FIELDS = ("id", "state", "axis_cov", "radius", "t", "hits", "misses", "last_seen",
            "radius_weight", "whole", "clipped_sigma")  # fmt: skip
 
 
@@ -99,7 +129,10 @@ class Tracker:
         self._t: float | None = None
         self.id = np.zeros(0, dtype=np.int64)
         self.state = np.zeros((0, 4))
-        self.covariance = np.zeros((0, 4, 4))
+        # The x and y axes are filtered alike (the same start, dt, noise and an isotropic σ per
+        # detection), so the 4 × 4 covariance is the 2 × 2 (position, velocity) one of either
+        # axis on both: three numbers per track, [P_pp, P_pv, P_vv], and plain vector algebra.
+        self.axis_cov = np.zeros((0, 3))
         self.radius = np.zeros(0)
         self.t = np.zeros(0)
         self.hits = np.zeros(0, dtype=np.int64)
@@ -111,6 +144,16 @@ class Tracker:
 
     def __len__(self) -> int:
         return len(self.id)
+
+    @property
+    def covariance(self) -> NDArray[np.float64]:
+        """`(K, 4, 4)` covariance of [x, y, vx, vy] (built from the per-axis one)."""
+        pp, pv, vv = self.axis_cov.T
+        out = np.zeros((len(self), 4, 4))
+        for axis in (0, 1):
+            out[:, axis, axis], out[:, axis + 2, axis + 2] = pp, vv
+            out[:, axis, axis + 2] = out[:, axis + 2, axis] = pv
+        return out
 
     @property
     def tracks(self) -> list[Track]:
@@ -126,9 +169,11 @@ class Tracker:
     def moving(self) -> NDArray[np.bool_]:
         """Per track: faster than `min_speed_mps` and than `speed_sigmas` × the velocity's σ."""
         cfg = self.config
-        speed = np.hypot(self.state[:, 2], self.state[:, 3])
-        var = np.maximum(0.0, (self.covariance[:, 2, 2] + self.covariance[:, 3, 3]) / 2.0)
-        return speed >= np.maximum(cfg.min_speed_mps, cfg.speed_sigmas * np.sqrt(var))
+        v = self.state[:, 2:]
+        # Squared: speed ≥ max(min_speed, k·σ) ⇔ speed² ≥ max(min_speed², k²·var), var ≥ 0.
+        var = self.axis_cov[:, 2]  # of each velocity component (the mean of vx's and vy's)
+        floor = np.maximum(cfg.min_speed_mps**2, cfg.speed_sigmas**2 * var)
+        return np.einsum("ij,ij->i", v, v) >= floor
 
     def update(
         self,
@@ -165,23 +210,31 @@ class Tracker:
         sig = np.full(m, cfg.measurement_sigma_m) if sigma is None else np.asarray(sigma, float)
         if sig.shape != (m,) or not (sig > 0.0).all():
             raise PerceptionError(f"tracker: sigma must be (M,) > 0, got {sig.shape}")
-        self._predict(t)
+        if len(self):
+            self._predict(t)
         pairs = associate(self.state[:, :2], circles[:, :2], cfg.gate_m)
         rows, cols = pairs[:, 0], pairs[:, 1]
-        self._correct(rows, circles[cols, :3], t, clipped[cols], sig[cols])
+        if len(rows):
+            self._correct(rows, circles[cols, :3], t, clipped[cols], sig[cols])
         matched = np.zeros(len(self), dtype=bool)
         matched[rows] = True
         unmatched = np.flatnonzero(~matched)
         if unmatched.size and visible is not None:
             seen = np.asarray(visible(self._circles(unmatched)), dtype=bool)
             self.misses[unmatched[seen]] += 1
-        coasting = self.moving() & (t - self.last_seen > cfg.max_coast_s)
+        moving = self.moving()
+        coasting = moving & (t - self.last_seen > cfg.max_coast_s)
         keep = matched | ((self.misses <= cfg.max_misses) & ~coasting)
-        self._take(keep)
+        if not keep.all():
+            self._take(keep)
+            moving = moving[keep]
         new = np.ones(m, dtype=bool)
         new[cols] = False
-        self._add(circles[new, :3], t, clipped[new], sig[new])
-        return self.tracked()
+        if new.any():
+            self._add(circles[new, :3], t, clipped[new], sig[new])
+            # A new track has no velocity: never moving (its speed is 0, its σ > 0).
+            moving = np.concatenate([moving, np.zeros(int(new.sum()), dtype=bool)])
+        return self._tracked(moving)
 
     def _predict(self, t: float) -> None:
         dt = t - self.t
@@ -190,17 +243,18 @@ class Tracker:
             return
         dt = np.where(go, dt, 0.0)
         moving = self.moving()
-        k = len(self)
-        f = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
-        f[:, 0, 2] = f[:, 1, 3] = dt
-        g = np.zeros((k, 4, 2))
-        g[:, 0, 0] = g[:, 1, 1] = dt * dt / 2.0
-        g[:, 2, 0] = g[:, 3, 1] = dt
-        q = self.config.accel_sigma_mps2**2 * (g @ g.transpose(0, 2, 1))
+        # P ← F P Fᵀ + Q per axis, F = [[1, dt], [0, 1]], Q = σₐ² g gᵀ with g = [dt²/2, dt].
+        pp, pv, vv = self.axis_cov[:, 0], self.axis_cov[:, 1], self.axis_cov[:, 2]
+        q = self.config.accel_sigma_mps2**2 * dt * dt
+        self.axis_cov = np.column_stack(
+            [
+                pp + dt * (2.0 * pv + dt * vv) + q * dt * dt / 4.0,
+                pv + dt * vv + q * dt / 2.0,
+                vv + q,
+            ]
+        )
         # A static obstacle does not creep with the velocity noise: its position stays.
-        step = np.where(moving[:, None], self.state[:, 2:] * dt[:, None], 0.0)
-        self.state[:, :2] += step
-        self.covariance = f @ self.covariance @ f.transpose(0, 2, 1) + q
+        self.state[:, :2] += self.state[:, 2:] * np.where(moving, dt, 0.0)[:, None]
         self.t = np.where(go, t, self.t)
 
     def _correct(
@@ -209,38 +263,46 @@ class Tracker:
     ) -> None:  # fmt: skip
         cfg = self.config
         self.misses[rows] = 0
+        whole = self.whole[rows]
         # A clipped arc fits off-centre and its bias drifts as the view changes: it places a
         # track never seen whole (the least clipped view, ageing at the coast speed), but gives
         # no velocity.
-        aged = self.clipped_sigma[rows] + cfg.clipped_ageing_mps * (t - self.last_seen[rows])
-        place = clipped & ~self.whole[rows] & (sigma <= aged)
-        r = rows[place]
-        self.state[r, :2] = circle[place, :2]
-        self.radius[r] = circle[place, 2]
-        self.clipped_sigma[r] = sigma[place]
+        if clipped.any():
+            aged = self.clipped_sigma[rows] + cfg.clipped_ageing_mps * (t - self.last_seen[rows])
+            place = clipped & ~whole & (sigma <= aged)
+            r = rows[place]
+            self.state[r, :2] = circle[place, :2]
+            self.radius[r] = circle[place, 2]
+            self.clipped_sigma[r] = sigma[place]
         self.last_seen[rows] = t
         # First whole view: restart position and radius, keep the velocity.
-        first = ~clipped & ~self.whole[rows]
-        r, s2 = rows[first], sigma[first] ** 2
-        self.whole[r] = True
-        self.hits[r] += 1
-        self.state[r, :2] = circle[first, :2]
-        self.covariance[r, :2, :] = 0.0
-        self.covariance[r, :, :2] = 0.0
-        self.covariance[r, 0, 0] = self.covariance[r, 1, 1] = s2
-        self.radius[r], self.radius_weight[r] = circle[first, 2], 1.0 / s2
+        first = ~clipped & ~whole
+        if first.any():
+            r, s2 = rows[first], sigma[first] ** 2
+            self.whole[r] = True
+            self.hits[r] += 1
+            self.state[r, :2] = circle[first, :2]
+            cov = self.axis_cov[r]
+            cov[:, 0], cov[:, 1] = s2, 0.0  # the position restarts; the velocity's σ stays
+            self.axis_cov[r] = cov
+            self.radius[r], self.radius_weight[r] = circle[first, 2], 1.0 / s2
         # Later whole views: a Kalman update of the position (H picks x, y).
-        kalman = ~clipped & ~first
+        kalman = ~clipped & whole
         r, z, s2 = rows[kalman], circle[kalman], sigma[kalman] ** 2
         if r.size == 0:
             return
         self.hits[r] += 1
-        p = self.covariance[r]
-        s = p[:, :2, :2] + s2[:, None, None] * np.eye(2)
-        gain = p[:, :, :2] @ np.linalg.inv(s)  # (n, 4, 2)
-        innovation = z[:, :2] - self.state[r, :2]
-        self.state[r] += np.einsum("nij,nj->ni", gain, innovation)
-        self.covariance[r] = p - gain @ p[:, :2, :]
+        # Rows are gathered whole and scattered back whole: NumPy is slow at mixing an index
+        # array with slices (`a[r, :2]`), fast at whole rows (`a[r]`).
+        cov, state = self.axis_cov[r], self.state[r]
+        pp, pv, vv = cov[:, 0], cov[:, 1], cov[:, 2]
+        # Per axis: S = P_pp + σ², gain = [P_pp, P_pv] / S; the same for x and y.
+        gain_p, gain_v = pp / (pp + s2), pv / (pp + s2)
+        innovation = z[:, :2] - state[:, :2]
+        state[:, :2] += gain_p[:, None] * innovation
+        state[:, 2:] += gain_v[:, None] * innovation
+        self.state[r] = state
+        self.axis_cov[r] = np.column_stack([pp - gain_p * pp, pv - gain_p * pv, vv - gain_v * pv])
         weight = 1.0 / s2
         total = self.radius_weight[r] + weight
         self.radius[r] = (self.radius[r] * self.radius_weight[r] + z[:, 2] * weight) / total
@@ -257,13 +319,13 @@ class Tracker:
         n = len(circles)
         if n == 0:
             return
-        cov = np.zeros((n, 4, 4))
-        cov[:, 0, 0] = cov[:, 1, 1] = sigma**2
-        cov[:, 2, 2] = cov[:, 3, 3] = self.config.initial_speed_sigma_mps**2
+        cov = np.column_stack(
+            [sigma**2, np.zeros(n), np.full(n, self.config.initial_speed_sigma_mps**2)]
+        )
         rows = {
             "id": np.arange(self._next_id, self._next_id + n, dtype=np.int64),
             "state": np.column_stack([circles[:, :2], np.zeros((n, 2))]),
-            "covariance": cov, "radius": circles[:, 2].copy(), "t": np.full(n, t),
+            "axis_cov": cov, "radius": circles[:, 2].copy(), "t": np.full(n, t),
             "hits": np.ones(n, dtype=np.int64), "misses": np.zeros(n, dtype=np.int64),
             "last_seen": np.full(n, t), "radius_weight": np.where(clipped, 0.0, sigma**-2.0),
             "whole": ~clipped, "clipped_sigma": np.full(n, np.inf),
@@ -277,8 +339,12 @@ class Tracker:
 
     def tracked(self) -> NDArray[np.float64]:
         """Every remembered obstacle `(K, 5)`: x, y, r, vx, vy (map frame); slow ones at v = 0."""
-        out = np.column_stack([self.state[:, :2], self.radius, self.state[:, 2:]])
-        out[~self.moving(), 3:] = 0.0
+        return self._tracked(self.moving())
+
+    def _tracked(self, moving: NDArray[np.bool_]) -> NDArray[np.float64]:
+        out = np.empty((len(self), 5))
+        out[:, :2], out[:, 2], out[:, 3:] = self.state[:, :2], self.radius, self.state[:, 2:]
+        out[~moving, 3:] = 0.0
         return out
 
     def ids(self) -> NDArray[np.int64]:

@@ -165,28 +165,60 @@ def resolve_mode(mode: str, source: Any, *, where: str = "") -> str:
     return NONE
 
 
-def _serve(conn: Any, config: OdometryConfig | None) -> None:
-    """The worker process: register each scan received, send back its estimate and counters."""
+def _lower_priority() -> str:
+    """Make this process yield to every other on the machine (the receiver and the plan come
+    first on a small machine; odometry may lag a scan): SCHED_IDLE where Linux has it."""
     import os
 
-    os.nice(10)  # the receiver and the plan come first on a small machine; odometry may lag
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))  # type: ignore[attr-defined]
+        return "SCHED_IDLE"
+    except (AttributeError, OSError):
+        os.nice(19)
+        return "nice 19"
+
+
+def _serve(conn: Any, config: OdometryConfig | None) -> None:
+    """The worker process: register each scan handed over, send back its estimate and counters.
+
+    A job is (shared-memory name, points, mount): the scan's x y z (float32) sit in the shared
+    block, so handing a scan over never waits for this low-priority process to read a pipe.
+    """
+    from multiprocessing import shared_memory
+
+    _lower_priority()
     odometry = LidarOdometry(config)
+    blocks: dict[str, Any] = {}
     conn.send("ready")
-    while True:
-        try:
-            job = conn.recv()
-        except (EOFError, OSError):  # the parent went away
-            return
-        if job is None:
-            return
-        estimate = odometry.update(*job)
-        conn.send((estimate, odometry.report()))
+    try:
+        while True:
+            try:
+                job = conn.recv()
+            except (EOFError, OSError):  # the parent went away
+                return
+            if job is None:
+                return
+            name, n, mount = job
+            if name not in blocks:
+                for old in blocks.values():
+                    old.close()
+                blocks = {name: shared_memory.SharedMemory(name=name)}
+            xyz = np.ndarray((n, 3), dtype=np.float32, buffer=blocks[name].buf).copy()
+            estimate = odometry.update(xyz, mount)
+            conn.send((estimate, odometry.report()))
+    finally:
+        for old in blocks.values():
+            old.close()
 
 
 class OdometryWorker:
     """LidarOdometry in a child process (KISS-ICP holds the GIL for tens of ms per scan, which
     would stall a receiving thread): `submit` never waits; a scan arriving while the previous
-    one registers is left out (newest wins), and `latest` is the newest registered pose."""
+    one registers is left out (newest wins), and `latest` is the newest registered pose.
+
+    The worker runs at the lowest priority (SCHED_IDLE): it takes only CPU time nobody else
+    wants, so a busy machine delays the pose, never the plan. Scans go over shared memory.
+    """
 
     def __init__(self, config: OdometryConfig | None = None) -> None:
         import multiprocessing
@@ -197,6 +229,7 @@ class OdometryWorker:
                                        name="octonav-odometry")  # fmt: skip
         self.process.start()
         child.close()
+        self.block: Any = None  # the shared block scans are copied into (grown as needed)
         # Wait for the worker's imports: odom is the first scan, so none may be left out.
         if not self.conn.poll(READY_S) or self.conn.recv() != "ready":
             self.process.kill()
@@ -213,20 +246,35 @@ class OdometryWorker:
             self.latest, self.counters = self.conn.recv()
             self.busy = False
 
+    def _buffer(self, n: int) -> Any:
+        from multiprocessing import shared_memory
+
+        need = max(n, 1) * 3 * 4
+        if self.block is None or self.block.size < need:
+            if self.block is not None:
+                self.block.close()
+                self.block.unlink()
+            # Room for half as many points again: a denser scene does not re-allocate at once.
+            self.block = shared_memory.SharedMemory(create=True, size=need + need // 2)
+        return self.block
+
     def submit(self, points: np.ndarray, mount: np.ndarray) -> PoseEstimate:
         """Hand a scan to the worker if it is free; return the newest estimate."""
         self.poll()
         if self.busy:
             self.skipped += 1
         elif self.process.is_alive():
-            self.conn.send((np.ascontiguousarray(points[:, :3], dtype=np.float32), mount))
+            n = len(points)
+            block = self._buffer(n)  # the worker is idle: it is not reading the block now
+            np.ndarray((n, 3), dtype=np.float32, buffer=block.buf)[:] = points[:, :3]
+            self.conn.send((block.name, n, np.asarray(mount, dtype=np.float64)))
             self.busy = True
         else:
             self.latest = PoseEstimate(None, LIDAR, "odometry failed: the odometry worker died")
         return self.latest
 
     def close(self) -> None:
-        """Stop the worker."""
+        """Stop the worker and free the shared block."""
         try:
             self.conn.send(None)
         except (BrokenPipeError, OSError):
@@ -235,6 +283,10 @@ class OdometryWorker:
         if self.process.is_alive():
             self.process.kill()
         self.conn.close()
+        if self.block is not None:
+            self.block.close()
+            self.block.unlink()
+            self.block = None
 
 
 class Odometry:

@@ -13,8 +13,7 @@ from octonav.runs.odometry import Odometry, PoseEstimate, pose_record
 from octonav.runs.safety import navigator_stop, perception_failure
 from octonav.sources import Frame
 from perception.errors import PerceptionError
-from perception.memory import observe, view_of
-from perception.tracking import Tracker
+from perception.memory import ObstacleMemory, observe, static_config_for, view_of
 
 if TYPE_CHECKING:  # types only: the stages are imported when a pipeline needs them
     from locomotion import CycleMotion, GaitState, RobotModel
@@ -130,8 +129,9 @@ class Pipeline:
         self.model: RobotModel | None = None
         self.gait: GaitState | None = None
         self.next_plan: float | None = None
-        # Tracks give ids and velocities across frames; the memory keeps what left the view.
-        self.tracker = Tracker() if memory else None
+        # Tracks give ids and velocities across frames; the memory keeps what left the view,
+        # wall chains in a static layer (not tracked one circle at a time).
+        self.tracker = self._new_memory() if memory else None
         self.odometry = odometry  # None: the frame's pose as the source gave it
         self.last_pose = start
         self.last_stamp: float | None = None  # of the previous frame: a frame older is stale
@@ -145,6 +145,9 @@ class Pipeline:
 
             self.model = RobotModel.from_config(LocomotionConfig.model_validate(robot.locomotion))
             self.gait = initial_state(self.model)
+
+    def _new_memory(self) -> ObstacleMemory:
+        return ObstacleMemory(static=static_config_for(self.config))
 
     def pose_of(self, frame: Frame) -> tuple[float, float, float]:
         """Robot x, y, yaw in the plan frame."""
@@ -168,7 +171,7 @@ class Pipeline:
         try:
             return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
         except PerceptionError:  # time went back (a looped or re-stamped source): start afresh
-            self.tracker = Tracker(self.tracker.config)
+            self.tracker = self._new_memory()
             return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
 
     def process(self, frame: Frame) -> FrameResult:
