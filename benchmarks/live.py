@@ -1,11 +1,21 @@
 """Live: sensor packet → plan latency at the real rate, and a soak with latency and memory.
 
-    python benchmarks/live.py [--quick] [--seconds S] [--soak 600]
+    python benchmarks/live.py [--quick] [--seconds S] [--odometry lidar,none] [--busy-neighbour]
+                              [--soak 600]
 
 The sender is a separate `octonav replay --loop` process (as a sensor would be), live runs
 here on 127.0.0.1. Two 10 Hz streams: the real dual-return VLP-16 recording (cluttered, the
 planner blocked) and a simulated single-return revolution of experiment 1 (the robot walks:
 planner + tripod gait on plan cycles). Target: p99 ≤ 30 ms, latency and memory flat.
+
+The real stream runs once per odometry mode (`--odometry`, default `lidar,none`: KISS-ICP in
+its worker process, the live default, against none, in the same run) and, with
+`--busy-neighbour`, again while a process this benchmark starts keeps one core busy (a
+spinning loop; its CPU share and the load average are recorded). Latency is from the last
+packet of a scan, as the receiver thread read it, to the plan decided on that scan; the
+receiver's own lag (the kernel's arrival stamp → read) is reported beside it.
+Takes about (2 + modes × (1 + busy)) × seconds plus ~10 s start-up per run: with the defaults,
+`--seconds 15 --busy-neighbour` about 3 minutes.
 """
 
 from __future__ import annotations
@@ -33,9 +43,11 @@ from octonav.runs.live import Endpoint, LiveOptions, LiveRun  # noqa: E402
 from octonav.runs.live.status import percentiles  # noqa: E402
 
 RESULTS = REPO / "benchmarks" / "results"
-REAL_BAG = REPO.parent / "shared" / "data" / "velodyne_vlp16_rosbag2" / "1673400471837873222"
+SHARED = Path(os.environ.get("OCTONAV_SHARED_DATA", REPO.parent / "shared" / "data"))
+REAL_BAG = SHARED / "velodyne_vlp16_rosbag2" / "1673400471837873222"
 OCTONAV = [sys.executable, "-c", "from octonav.cli import main; main()"]
 TARGET_P99_MS = 30.0
+START_S = 60.0  # longest wait for the first scan (the sender's start on a loaded machine)
 
 
 def rss_mb() -> float:
@@ -72,18 +84,74 @@ def free_port() -> int:
         return int(sock.getsockname()[1])
 
 
+class Neighbour:
+    """A process spinning on one core (the busy neighbour), started and stopped by us."""
+
+    def __init__(self) -> None:
+        self.process = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        self.began = time.monotonic()
+        self.cpu_began = self._cpu_s()
+
+    def _cpu_s(self) -> float:
+        with open(f"/proc/{self.process.pid}/stat") as handle:
+            fields = handle.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+    def share(self) -> float:
+        """The neighbour's CPU seconds per second since it started (1.0 = a whole core)."""
+        return round((self._cpu_s() - self.cpu_began) / (time.monotonic() - self.began), 2)
+
+    def stop(self) -> None:
+        self.process.kill()
+        self.process.wait(5)
+
+
 def measure(
     recording: Path, target: tuple[float, float], *, seconds: float, rate: float = 1.0,
-    sample_s: float | None = None, odometry: str = "lidar",
+    sample_s: float | None = None, odometry: str = "lidar", busy: bool = False,
+    receiver: str = "thread",
 ) -> dict[str, Any]:  # fmt: skip
-    """Run live for `seconds` against a replay process; optional samples every `sample_s`."""
+    """Run live for `seconds` against a replay process; optional samples every `sample_s`;
+    `busy`: with a process spinning on one core meanwhile."""
+    neighbour = Neighbour() if busy else None
+    share = None
+    try:
+        record = _measure(recording, target, seconds=seconds, rate=rate, sample_s=sample_s,
+                          odometry=odometry, receiver=receiver)  # fmt: skip
+    finally:
+        if neighbour is not None:
+            share = neighbour.share()
+            neighbour.stop()
+    record["odometry_mode"] = odometry
+    record["receiver"] = receiver
+    record["busy_neighbour_cpu"] = share  # CPU seconds per second it got (1.0: a whole core)
+    return record
+
+
+def _measure(
+    recording: Path, target: tuple[float, float], *, seconds: float, rate: float,
+    sample_s: float | None, odometry: str, receiver: str,
+) -> dict[str, Any]:  # fmt: skip
     port = free_port()
     with tempfile.TemporaryDirectory() as out:
         run = LiveRun(LiveOptions(endpoint=Endpoint("127.0.0.1", port), target=target,
-                                  out=Path(out), duration_s=seconds, status=False,
-                                  odometry=odometry))  # fmt: skip
+                                  out=Path(out), status=False, odometry=odometry,
+                                  receiver=receiver))  # fmt: skip
         samples: list[dict[str, float | None]] = []
         done = threading.Event()
+
+        def timer() -> None:
+            # The window opens at the first scan processed: the sender's start-up (seconds on
+            # a loaded machine) is not part of it.
+            began = time.monotonic()
+            while run.summary.scans_processed == 0 and time.monotonic() - began < START_S:
+                if done.wait(0.05):
+                    return
+            if not done.wait(seconds):
+                run.request_stop(f"duration {seconds:g} s")
+
+        clock = threading.Thread(target=timer, daemon=True)
+        clock.start()
 
         def sampler() -> None:
             seen, began = 0, time.monotonic()
@@ -108,6 +176,7 @@ def measure(
             sender.terminate()
             sender.wait(10)
         watcher.join()
+        clock.join()
         lines = (Path(out) / "obstacles.jsonl").read_text().splitlines()
         processing = [json.loads(line)["timing_ms"]["total"] for line in lines]
     overhead = [lat - proc for lat, proc in zip(summary.latencies_ms, processing, strict=True)]
@@ -115,6 +184,12 @@ def measure(
     record["pipeline_process_ms"] = percentiles(processing)
     record["live_overhead_ms"] = percentiles(overhead)
     record["load_average_1min"] = round(os.getloadavg()[0], 2)
+    lags = summary.receive_lags_ms
+    if lags:
+        record["receiver_lag_ms"] = percentiles(lags)
+    if lags and len(lags) == len(summary.latencies_ms):  # from the kernel's arrival instead
+        total = [lat + lag for lat, lag in zip(summary.latencies_ms, lags, strict=True)]
+        record["latency_from_arrival_ms"] = percentiles(total)
     record.update(scans_assembled=summary.scans_assembled, seconds=round(summary.seconds, 1),
                   rss_mb=round(rss_mb(), 1), samples=samples)  # fmt: skip
     return record
@@ -135,32 +210,63 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="5 s per stream")
     parser.add_argument("--seconds", type=float, default=30.0, help="seconds per stream")
     parser.add_argument("--soak", type=float, default=None, help="soak seconds (e.g. 600)")
-    parser.add_argument("--odometry", default="lidar", help="live's odometry: lidar or none")
+    parser.add_argument(
+        "--odometry",
+        default="lidar,none",
+        help="live's odometry on the real stream, each in turn: lidar, none",
+    )
+    parser.add_argument(
+        "--busy-neighbour",
+        action="store_true",
+        help="also run the real stream beside a process spinning on one core",
+    )
+    parser.add_argument(
+        "--receiver", default="thread,process",
+        help="where live receives on the real stream, each in turn: thread, process",
+    )  # fmt: skip
     parser.add_argument("--make-stream", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.make_stream is not None:
         simulated_stream(args.make_stream)
         return
     seconds = 5.0 if args.quick else args.seconds
+    modes = [mode.strip() for mode in args.odometry.split(",") if mode.strip()]
+    if not modes or set(modes) - {"lidar", "none"}:
+        parser.error(f"--odometry: lidar and/or none, comma-separated, not {args.odometry!r}")
+    receivers = [name.strip() for name in args.receiver.split(",") if name.strip()]
+    if not receivers or set(receivers) - {"thread", "process"}:
+        parser.error(f"--receiver: thread and/or process, not {args.receiver!r}")
     figures: dict[str, Any] = {"machine": platform.processor() or platform.machine(),
                                "cpus": os.cpu_count(), "seconds_per_stream": seconds,
-                               "odometry": args.odometry,
+                               "odometry": modes, "busy_neighbour": args.busy_neighbour,
                                "load_average": os.getloadavg()}  # fmt: skip
     with tempfile.TemporaryDirectory() as folder:
         # In a child process: Open3D's raycasting threads stay out of the measured process.
         subprocess.run([sys.executable, __file__, "--make-stream", folder], check=True)
         simulated = Path(folder) / "revolution"
-        streams = {"real_vlp16_dual": (REAL_BAG, (5.0, 0.0)),
-                   "simulated_experiment1": (simulated, (8.0, 0.0))}  # fmt: skip
-        for name, (recording, target) in streams.items():
-            figures[name] = measure(recording, target, seconds=seconds, odometry=args.odometry)
-        figures["real_vlp16_dual_3x"] = measure(
-            REAL_BAG, (5.0, 0.0), seconds=seconds, rate=3.0, odometry=args.odometry
+        first = modes[0]
+        for busy in (False, True) if args.busy_neighbour else (False,):
+            for mode in modes:
+                for receiver in receivers:
+                    name = (f"real_vlp16_dual_odometry_{mode}_{receiver}"
+                            + ("_busy" if busy else ""))  # fmt: skip
+                    figures[name] = measure(REAL_BAG, (5.0, 0.0), seconds=seconds,
+                                            odometry=mode, busy=busy,
+                                            receiver=receiver)  # fmt: skip
+        figures["simulated_experiment1"] = measure(
+            simulated, (8.0, 0.0), seconds=seconds, odometry=first, receiver=receivers[-1]
         )
-        if args.soak:
-            soak = measure(
-                simulated, (8.0, 0.0), seconds=args.soak, sample_s=10.0, odometry=args.odometry
+        for receiver in receivers:
+            figures[f"real_vlp16_dual_3x_{receiver}"] = measure(
+                REAL_BAG,
+                (5.0, 0.0),
+                seconds=seconds,
+                rate=3.0,
+                odometry=first,
+                receiver=receiver,
             )
+        if args.soak:
+            soak = measure(simulated, (8.0, 0.0), seconds=args.soak, sample_s=10.0, odometry=first)
             soak["latency_p99_drift_ms"] = drift(soak["samples"], "p99_ms")
             soak["rss_drift_mb"] = drift(soak["samples"], "rss_mb")
             figures["soak_simulated_experiment1"] = soak
@@ -173,20 +279,27 @@ def main() -> None:
 def show(figures: dict[str, Any]) -> None:
     """The table."""
     table = Table(title="live: last packet of a scan → its plan, 127.0.0.1, sender in a process")
-    for column in ("stream", "scans", "skipped", "plans", "p50", "p95", "p99", "target"):
+    columns = ("stream", "scans", "skipped", "plans", "p50", "p95", "p99", "process p50",
+               "receiver lag p99", "from arrival p99", "load", "target")  # fmt: skip
+    for column in columns:
         table.add_column(column, justify="left" if column == "stream" else "right")
     for name, row in figures.items():
         if not isinstance(row, dict):
             continue
         lat = row["latency_ms"]
+        lag = row.get("receiver_lag_ms", {}).get("p99")
+        arrival = row.get("latency_from_arrival_ms", {}).get("p99")
         table.add_row(name, str(row["scans_processed"]), str(row["scans_skipped"]),
                       str(row["plans"]), *(f"{lat[k]} ms" for k in ("p50", "p95", "p99")),
+                      f"{row['pipeline_process_ms']['p50']} ms",
+                      "—" if lag is None else f"{lag} ms",
+                      "—" if arrival is None else f"{arrival} ms", str(row["load_average_1min"]),
                       f"p99 ≤ {TARGET_P99_MS:g} ms")  # fmt: skip
         if "rss_drift_mb" in row:
             p99, rss = row["latency_p99_drift_ms"], row["rss_drift_mb"]
             table.add_row("  drift: last − first quarter", "", "", "", "", "", f"{p99} ms",
-                          f"{rss} MiB")  # fmt: skip
-    Console().print(table)
+                          "", "", "", "", f"{rss} MiB")  # fmt: skip
+    Console(width=170).print(table)
 
 
 if __name__ == "__main__":

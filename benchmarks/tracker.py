@@ -34,7 +34,8 @@ from perception.tracking import Tracker  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 REPO = Path(__file__).resolve().parents[1]
-REAL_BAG = REPO.parent / "shared" / "data" / "velodyne_vlp16_rosbag2" / "1673400471837873222"
+SHARED = Path(os.environ.get("OCTONAV_SHARED_DATA", REPO.parent / "shared" / "data"))
+REAL_BAG = SHARED / "velodyne_vlp16_rosbag2" / "1673400471837873222"
 BEFORE = "99a8bfa"  # the commit this round started from: the tracker and memory "before"
 
 

@@ -70,6 +70,9 @@ def live(
                                  "on each scan, the default) or none (stays at the start)."),
     foxglove: str | None = typer.Option(None, "--foxglove", help="Serve the view to the "
                                         "Foxglove app at [HOST:]PORT (WebSocket)."),
+    receiver: str = typer.Option("thread", "--receiver", help="Read and assemble packets in "
+                                 "a thread (default) or a process of their own (off the "
+                                 "pipeline's GIL: a small machine keeps up with the packets)."),
 ) -> None:  # fmt: skip
     """Run the shared pipeline on each LiDAR scan as it arrives (see HELP)."""
     from rich.logging import RichHandler
@@ -86,6 +89,8 @@ def live(
     try:
         if frame not in ("map", "odom"):
             raise ValueError(f"--frame must be map or odom, not {frame!r}")
+        if receiver not in ("thread", "process"):
+            raise ValueError(f"--receiver must be thread or process, not {receiver!r}")
         finite(duration, "--duration")
         finite(watchdog, "--watchdog", positive=True)
         url, preset = sensor_stream(velodyne, ouster, meta, returns, sensor_model, calibration)
@@ -96,7 +101,7 @@ def live(
             perception=config or preset, frame=frame, calibration=calibration,
             status=not quiet, sensor_model=sensor_model, ouster_meta=meta if ouster else None,
             returns=returns,
-            odometry=odometry, foxglove=foxglove,
+            odometry=odometry, foxglove=foxglove, receiver=receiver,
         )  # fmt: skip
         run = LiveRun(options, console=err)
         summary = run.run()

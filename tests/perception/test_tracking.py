@@ -77,6 +77,10 @@ def test_vectorised_tracker_matches_the_per_track_loop(seed: int, n: int, frames
         np.testing.assert_allclose(a, b, atol=1e-9)
         assert fast.ids().tolist() == slow.ids().tolist()
         assert [tr.misses for tr in fast.tracks] == [tr.misses for tr in slow.tracks]
+        # The per-axis covariance is the loop's full 4 × 4 one.
+        np.testing.assert_allclose(fast.covariance.reshape(-1, 16),
+                                   np.array([tr.covariance for tr in slow.tracks]).reshape(-1, 16),
+                                   atol=1e-12)  # fmt: skip
 
 
 @settings(max_examples=60, deadline=None)

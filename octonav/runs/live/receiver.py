@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import logging
 import socket
+import struct
+import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +30,9 @@ BLOCK_OFFSETS = tuple(range(0, 1200, 100))
 MAX_DATAGRAM = 65535
 FULL_SWEEP = 35000  # hundredths of a degree: a pending revolution this wide is complete
 IDLE_FLUSH_S = 0.01  # a complete revolution is handed over after this long without packets
+# The kernel's receive time of each datagram (Linux `SO_TIMESTAMPNS`, which Python does not
+# name): how late the receiver thread read a packet, e.g. while another thread held the GIL.
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else 0)
 
 
 @dataclass(frozen=True)
@@ -41,6 +46,7 @@ class Scan:
     last_packet: float
     completed: float
     packets: int
+    last_arrival: float | None = None  # monotonic s the kernel received the last packet
 
 
 def malformation(data: bytes, model: str | None = None) -> str | None:
@@ -207,25 +213,58 @@ class Receiver(threading.Thread):
         self.datagrams = 0
         self.last_complete: float | None = None
         self.error: BaseException | None = None
+        self.stamped = _enable_timestamps(sock)
+        # Kernel receive time of the last few datagrams, by the time they were read: a scan's
+        # last packet is one of them (malformed datagrams may have come after it).
+        self._arrivals: dict[float, float] = {}
 
     def _offer(self, scan: Scan | None) -> None:
         if scan is not None:
             self.last_complete = scan.completed
-            self.slot.put(scan)
+            arrival = self._arrivals.get(scan.last_packet)
+            self.slot.put(replace(scan, last_arrival=arrival))
+
+    def _receive(self) -> tuple[bytes, float, float]:
+        """One datagram, the monotonic time it was read, and when the kernel received it."""
+        if not self.stamped:
+            data = self.sock.recv(MAX_DATAGRAM)
+            now = time.monotonic()
+            return data, now, now
+        data, ancillary, _, _ = self.sock.recvmsg(MAX_DATAGRAM, 64)
+        now, wall = time.monotonic(), time.time()
+        for level, kind, payload in ancillary:
+            if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(payload) >= 16:
+                seconds, nanoseconds = struct.unpack("qq", payload[:16])
+                return data, now, now - max(0.0, wall - (seconds + nanoseconds * 1e-9))
+        return data, now, now
 
     def run(self) -> None:
         """Receive until `stop` is set (the socket's timeout bounds each wait)."""
         try:
             while not self.stop.is_set():
                 try:
-                    data = self.sock.recv(MAX_DATAGRAM)
+                    data, now, arrival = self._receive()
                 except TimeoutError:
                     self._offer(self.assembler.idle(time.monotonic()))
                     continue
-                now, wall = time.monotonic(), time.time()
+                wall = time.time()
                 self.datagrams += 1
+                self._arrivals[now] = arrival
+                if len(self._arrivals) > 16:
+                    del self._arrivals[next(iter(self._arrivals))]
                 self._offer(self.assembler.feed(data, wall, now))
         except BaseException as exc:  # handed to the processing thread, which re-raises
             if not self.stop.is_set():
                 self.error = exc
                 log.debug("receiver stopped: %s", exc)  # the live loop reports it, once
+
+
+def _enable_timestamps(sock: socket.socket) -> bool:
+    """Ask the kernel to stamp each datagram's arrival; False where it cannot."""
+    if not SO_TIMESTAMPNS:
+        return False
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+    except OSError:
+        return False
+    return True

@@ -59,6 +59,7 @@ class LiveOptions:
     returns: str = "first"  # Ouster: first or both returns
     odometry: str = "lidar"  # lidar (KISS-ICP) | none: a live stream carries no /tf
     foxglove: str | None = None  # [HOST:]PORT: serve the view to the Foxglove app
+    receiver: str = "thread"  # thread | process: where datagrams are read and assembled
 
 
 @dataclass
@@ -71,6 +72,8 @@ class LiveSummary:
     watchdog_stops: int = 0
     plans: int = 0
     latencies_ms: list[float] = field(default_factory=list)  # last packet → plan decided
+    # The kernel's arrival of each scan's last packet → the receiver thread reading it.
+    receive_lags_ms: list[float] = field(default_factory=list)
     joint_latencies_ms: list[float] = field(default_factory=list)  # ... → gait and joints done
     scans_assembled: int = 0
     datagrams: int = 0
@@ -172,9 +175,16 @@ class LiveRun:
         with bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock:
             self.port = bound_port(sock)
             slot: LatestSlot[Scan] = LatestSlot()
-            assembler = make_assembler(self.decoder, gap_s=options.watchdog_s)
             receiving = threading.Event()
-            receiver = Receiver(sock, assembler, slot, receiving)
+            receiver: Any
+            if options.receiver == "process":  # off this process's GIL (receiver_process.py)
+                from octonav.runs.live.receiver_process import ProcessReceiver
+
+                receiver = ProcessReceiver(sock, self.decoder, slot, receiving,
+                                           gap_s=options.watchdog_s)  # fmt: skip
+            else:
+                assembler = make_assembler(self.decoder, gap_s=options.watchdog_s)
+                receiver = Receiver(sock, assembler, slot, receiving)
             with (
                 LiveOutputs(options.out) as outputs,
                 StatusLine(self.console, enabled=options.status) as status,
@@ -194,7 +204,7 @@ class LiveRun:
                     source = "shutdown" if failure is None else "error"
                     ended = f"run ended ({self._stop_reason})"
                     self._issue(outputs, command_record("stop", source=source, reason=ended))
-                    self._finish(slot, assembler, receiver, began)
+                    self._finish(slot, receiver.assembler, receiver, began)
                     odometry = getattr(self.pipeline, "odometry", None)
                     if odometry is not None:  # its worker process ends with the run
                         self.summary.odometry = odometry.report()
@@ -210,7 +220,7 @@ class LiveRun:
         return self.summary
 
     def _loop(
-        self, slot: LatestSlot[Scan], receiver: Receiver, outputs: LiveOutputs,
+        self, slot: LatestSlot[Scan], receiver: Any, outputs: LiveOutputs,
         status: StatusLine, began: float,
     ) -> None:  # fmt: skip
         options = self.options
@@ -289,6 +299,8 @@ class LiveRun:
             self.state = "running"
         done = time.monotonic()
         self.summary.latencies_ms.append((result.decided_at - scan.last_packet) * 1e3)
+        if scan.last_arrival is not None:
+            self.summary.receive_lags_ms.append((scan.last_packet - scan.last_arrival) * 1e3)
         self.summary.joint_latencies_ms.append((done - scan.last_packet) * 1e3)
         self.summary.scans_processed += 1
         self._rate.tick(done)
@@ -326,7 +338,7 @@ class LiveRun:
         )  # fmt: skip
 
     def _finish(
-        self, slot: LatestSlot[Scan], assembler: ScanAssembler, receiver: Receiver, began: float
+        self, slot: LatestSlot[Scan], assembler: ScanAssembler, receiver: Any, began: float
     ) -> None:
         slot.drop()  # a scan that arrived as the run ended: counted, not processed
         summary = self.summary
