@@ -9,13 +9,14 @@ planner blocked) and a simulated single-return revolution of experiment 1 (the r
 planner + tripod gait on plan cycles). Target: p99 ≤ 30 ms, latency and memory flat.
 
 The real stream runs once per odometry mode (`--odometry`, default `lidar,none`: KISS-ICP in
-its worker process, the live default, against none, in the same run) and, with
-`--busy-neighbour`, again while a process this benchmark starts keeps one core busy (a
-spinning loop; its CPU share and the load average are recorded). Latency is from the last
-packet of a scan, as the receiver thread read it, to the plan decided on that scan; the
-receiver's own lag (the kernel's arrival stamp → read) is reported beside it.
-Takes about (2 + modes × (1 + busy)) × seconds plus ~10 s start-up per run: with the defaults,
-`--seconds 15 --busy-neighbour` about 3 minutes.
+its worker process, the live default, against none) and receiver (`--receiver`, default
+`thread,process`), all in the same run, and with `--busy-neighbour` again while a process this
+benchmark starts keeps one core busy (a spinning loop; its CPU share and the load average are
+recorded). Latency is from the last packet of a scan, as the receiver read it, to the plan
+decided on that scan; the receiver's own lag (the kernel's arrival stamp → read) and the latency
+from arrival are reported beside it. Each window opens at the first scan processed.
+Runs: modes × receivers × (1 + busy) + 1 + receivers, each `seconds` plus ~5–10 s of start-up:
+with the defaults, `--seconds 15 --busy-neighbour` takes about 5 minutes, `--quick` about 2.
 """
 
 from __future__ import annotations

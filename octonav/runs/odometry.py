@@ -165,17 +165,16 @@ def resolve_mode(mode: str, source: Any, *, where: str = "") -> str:
     return NONE
 
 
-def _lower_priority() -> str:
-    """Make this process yield to every other on the machine (the receiver and the plan come
-    first on a small machine; odometry may lag a scan): SCHED_IDLE where Linux has it."""
+WORKER_NICE = 10  # the worker's niceness: ~1/10 of a core's share against each normal process
+
+
+def _lower_priority() -> None:
+    """Make this process yield to the receiver and the plan (they come first on a small
+    machine; odometry may lag a scan). Not SCHED_IDLE: on a machine kept busy by others that
+    would starve it outright and leave the pose many scans behind."""
     import os
 
-    try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))  # type: ignore[attr-defined]
-        return "SCHED_IDLE"
-    except (AttributeError, OSError):
-        os.nice(19)
-        return "nice 19"
+    os.nice(WORKER_NICE)
 
 
 def _serve(conn: Any, config: OdometryConfig | None) -> None:
@@ -216,8 +215,8 @@ class OdometryWorker:
     would stall a receiving thread): `submit` never waits; a scan arriving while the previous
     one registers is left out (newest wins), and `latest` is the newest registered pose.
 
-    The worker runs at the lowest priority (SCHED_IDLE): it takes only CPU time nobody else
-    wants, so a busy machine delays the pose, never the plan. Scans go over shared memory.
+    The worker runs niced (`WORKER_NICE`): the receiver and the plan win the CPU; the pose may
+    lag a scan. Scans go over shared memory: handing one over never waits on the worker.
     """
 
     def __init__(self, config: OdometryConfig | None = None) -> None:
