@@ -19,12 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from perception.config import PerceptionConfig
 from perception.errors import PerceptionError
 from perception.results import Intrinsics
-from perception.tracking import Tracker, TrackerConfig
+from perception.tracking import Tracker, TrackerConfig, gate_pairs
 
 Polar = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 
@@ -76,16 +75,37 @@ def in_view(
     if not out.any():
         return out
     seen_d, seen_b, seen_half = _polar(seen, sensor_xy, yaw) if seen_polar is None else seen_polar
-    # (K', M) over the K' circles whole in view only, against the detections nearer than the
-    # farthest of them: remembered circle k lies behind detection m, within their overlap.
+    # Only the K' circles whole in view need the shadow test.
     check = np.flatnonzero(out)
-    d, b, h = distance[check], bearing[check], half[check]
-    nearer = seen_d < d.max()
-    seen_d, seen_b, seen_half = seen_d[nearer], seen_b[nearer], seen_half[nearer]
-    apart = np.abs((b[:, None] - seen_b + np.pi) % (2.0 * np.pi) - np.pi)
-    shadowed = (d[:, None] > seen_d) & (apart < seen_half + h[:, None])
-    out[check[shadowed.any(axis=1)]] = False
+    out[
+        check[_shadowed(distance[check], bearing[check], half[check], seen_d, seen_b, seen_half)]
+    ] = False
     return out
+
+
+def _shadowed(
+    d: NDArray[np.float64], b: NDArray[np.float64], h: NDArray[np.float64],
+    seen_d: NDArray[np.float64], seen_b: NDArray[np.float64], seen_h: NDArray[np.float64],
+) -> NDArray[np.bool_]:  # fmt: skip
+    """Per circle (distance, bearing, half-width): behind a seen one within their overlap.
+
+    A sweep in bearing, as `gate_pairs` in x: the seen circles sorted by bearing (repeated at
+    ±2π for the wrap), each circle takes those within its half-width plus the widest seen one,
+    and only those pairs are tested — not every circle against every detection.
+    """
+    if len(seen_d) == 0 or len(d) == 0:
+        return np.zeros(len(d), dtype=bool)
+    order = np.argsort(seen_b, kind="stable")
+    ring = np.concatenate([seen_b[order] - 2.0 * np.pi, seen_b[order], seen_b[order] + 2.0 * np.pi])
+    reach = h + seen_h.max()
+    lo = np.searchsorted(ring, b - reach, side="left")
+    count = np.searchsorted(ring, b + reach, side="right") - lo
+    rows = np.repeat(np.arange(len(d)), count)
+    before = np.cumsum(count) - count
+    cols = order[(np.arange(len(rows)) - np.repeat(before - lo, count)) % len(order)]
+    apart = np.abs((b[rows] - seen_b[cols] + np.pi) % (2.0 * np.pi) - np.pi)
+    hit = (d[rows] > seen_d[cols]) & (apart < seen_h[cols] + h[rows])
+    return np.bincount(rows[hit], minlength=len(d)) > 0
 
 
 @dataclass(frozen=True)
@@ -114,8 +134,9 @@ def wall_links(circles: NDArray[np.float64], config: StaticConfig) -> NDArray[np
     if len(index) < 2:
         return out
     xy = circles[index, :2]
-    distance, _ = cKDTree(xy).query(xy, k=2, distance_upper_bound=config.neighbour_m)
-    out[index] = np.isfinite(distance[:, 1])
+    rows, cols, _ = gate_pairs(xy, xy, config.neighbour_m)
+    # Each circle pairs with itself: a link has at least one other.
+    out[index] = np.bincount(rows[rows != cols], minlength=len(index)) > 0
     return out
 
 
@@ -143,10 +164,9 @@ class StaticLayer:
         if len(kept) and len(walls):
             # Seen again: the new circle replaces the remembered one (no average: the wall's
             # circles land a little differently frame to frame, which would only thicken it).
-            distance, _ = cKDTree(walls[:, :2]).query(
-                kept[:, :2], distance_upper_bound=cfg.replace_m
-            )
-            stay = ~np.isfinite(distance)
+            rows, _, _ = gate_pairs(kept, walls, cfg.replace_m)
+            stay = np.ones(len(kept), dtype=bool)
+            stay[rows] = False
             kept, misses = kept[stay], misses[stay]
         if len(kept):
             misses = misses + np.asarray(visible(kept), dtype=bool)

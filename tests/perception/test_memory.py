@@ -146,3 +146,27 @@ def test_a_plain_tracker_still_tracks_every_circle() -> None:
     chain = wall(3.0, -1.0, 3.0, 1.0)
     out = observe(tracker, ALL_ROUND, chain, np.zeros(2), 0.0, 0.0)
     assert len(tracker) == len(chain) == len(out)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), k=st.integers(0, 30), m=st.integers(0, 60),
+       yaw=st.floats(-4.0, 4.0))  # fmt: skip
+def test_in_view_equals_every_pair_tested(seed: int, k: int, m: int, yaw: float) -> None:
+    """The bearing sweep's shadow test against the plain (K, M) one, wrap-around included."""
+    from perception.memory import in_view, polar
+
+    rng = np.random.default_rng(seed)
+    sensor = rng.uniform(-1, 1, 2)
+    remembered = np.column_stack([rng.uniform(-8, 8, (k, 2)), rng.uniform(0.02, 0.6, k)])
+    seen = np.column_stack([rng.uniform(-8, 8, (m, 2)), rng.uniform(0.02, 0.6, m)])
+    for view in (ALL_ROUND, AHEAD):
+        got = in_view(view, remembered, sensor, yaw, seen)
+        d, b, h = polar(remembered, sensor, yaw)
+        want = (d - remembered[:, 2] >= view.near_edge_m) & (
+            d + remembered[:, 2] <= view.far_edge_m
+        )
+        want &= np.abs(b) + h <= view.half_fov_deg
+        sd, sb, sh = polar(seen, sensor, yaw)
+        apart = np.abs((b[:, None] - sb[None, :] + 180.0) % 360.0 - 180.0)
+        shadow = (d[:, None] > sd[None, :]) & (apart < sh[None, :] + h[:, None])
+        np.testing.assert_array_equal(got, want & ~shadow.any(axis=1))
