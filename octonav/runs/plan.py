@@ -60,7 +60,7 @@ def run_plan(
         if foxglove is not None:  # `[HOST:]PORT`: the Foxglove app watches the run
             from octonav.sinks.foxglove_view import FoxgloveView
 
-            view = FoxgloveView(foxglove, frame=frame)
+            view = FoxgloveView(foxglove, frame=frame, mount=cfg.extrinsic)
         stamps: list[float] = []
         final_pose: dict[str, float] = {}
         plans: list[dict[str, Any]] = []

@@ -158,7 +158,8 @@ class LiveRun:
         if options.foxglove is not None:
             from octonav.sinks.foxglove_view import FoxgloveView
 
-            self.view = FoxgloveView(options.foxglove, frame=options.frame)
+            mount = getattr(getattr(self.pipeline, "config", None), "extrinsic", None)
+            self.view = FoxgloveView(options.foxglove, frame=options.frame, mount=mount)
 
     def request_stop(self, reason: str = "requested") -> None:
         """End the run at the next poll (safe from signal handlers and other threads)."""
@@ -228,6 +229,8 @@ class LiveRun:
             watchdog.saw_scan(receiver.last_complete)
             if scan is not None:
                 self._handle(scan, slot, watchdog, outputs)
+                # Scans completed while this one was processed (a long plan cycle) count too.
+                watchdog.saw_scan(receiver.last_complete)
             event = watchdog.check(time.monotonic())
             if event is not None:
                 self.state = "stopped"
