@@ -46,6 +46,21 @@ def simulate(
     no_pose: bool = typer.Option(
         False, "--no-pose", help="Leave /tf odom → base_link out (for odometry tests)."
     ),
+    live: bool = typer.Option(
+        False,
+        "--live",
+        help="Close the loop through `octonav live` instead of recording: "
+        "VLP-16 packets over UDP from the robot's pose, live's commands walked, in real time; "
+        "--out is then the folder for live's outputs and loop.json.",
+    ),  # fmt: skip
+    timeout: float = typer.Option(
+        120.0, "--timeout", min=1.0, help="--live: give up after SECONDS of simulated walk."
+    ),
+    foxglove: str | None = typer.Option(
+        None,
+        "--foxglove",
+        help="--live: live serves its view to the Foxglove app at [HOST:]PORT.",
+    ),  # fmt: skip
 ) -> None:
     """Walk SCENARIO in closed loop and record what the robot's drivers would.
 
@@ -60,6 +75,9 @@ def simulate(
     from octonav.sim.scenario import load_scenario
     from octonav.sim.sensing import is_sensor_mode
 
+    if live:
+        _live_loop(scenario, out, robot=robot, seed=seed, timeout=timeout, foxglove=foxglove)
+        return
     try:
         robot_cfg = load_robot(robot)
         scen = load_scenario(scenario)
@@ -80,6 +98,41 @@ def simulate(
     console.print(
         f"recorded {summary.frames} frames ({summary.fmt}) to {summary.bag}; "
         f"truth in {summary.truth}; walk ended: {summary.status}"
+    )
+
+
+def _live_loop(
+    scenario: str, out: Path, *, robot: str, seed: int, timeout: float, foxglove: str | None
+) -> None:
+    """`simulate --live`: the closed loop through `octonav live` (octonav.sim.live_loop)."""
+    from octonav.config import ConfigError, load_robot
+    from octonav.sim.live_loop import TRUTH, LiveLoopError, run_live_loop
+    from octonav.sim.scenario import load_scenario
+
+    try:
+        load_robot(robot)
+        scen = load_scenario(scenario)
+        if out.exists() and not out.is_dir():
+            raise ConfigError(f"{out}: --out must be a folder with --live, not a file")
+        if foxglove is not None:
+            from octonav.sinks.foxglove_view import parse_address
+
+            parse_address(foxglove)
+        result = run_live_loop(scen, out, robot=robot, seed=seed, timeout_s=timeout,
+                               foxglove=foxglove)  # fmt: skip
+    except (ConfigError, ValueError) as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    except LiveLoopError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(1) from None
+    reach = "—" if result.time_to_reach_s is None else f"{result.time_to_reach_s:.1f} s"
+    error = "—" if result.final_error_m is None else f"{100 * result.final_error_m:.1f} cm"
+    console.print(
+        f"live says {result.status} after {result.seconds:.1f} s (reached at {reach}); walked "
+        f"{result.walked_m:.2f} m; live's pose {error} from the truth; "
+        f"{result.live.get('odometry', {}).get('scans_registered', 0)} scans registered; "
+        f"outputs in {out} ({TRUTH})" + ("" if not result.timed_out else "; timed out")
     )
 
 

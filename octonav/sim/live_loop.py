@@ -167,7 +167,7 @@ class LoopResult:
     reached: bool
     timed_out: bool
     seconds: float  # wall time from the first scan sent to the end
-    time_to_reach_s: float | None  # first scan sent → the first plan cycle that said reached
+    time_to_reach_s: float | None  # first scan sent → the plan cycle that said reached for good
     scans_sent: int
     walked_m: float  # along the simulated truth
     final_truth: dict[str, float]  # odom frame (odom = the robot's start)
@@ -354,7 +354,10 @@ def _result(
         if k >= 0 and abs(walls[k] - line["stamp"]) < SCAN_PERIOD_S:
             pose = line["pose"]
             errors.append(round(float(np.hypot(pose["x"] - xy[k, 0], pose["y"] - xy[k, 1])), 4))
-    reached = [line["stamp"] for line in plan_lines if line["status"] == "reached"]
+    # The last run of `reached` cycles: a stale pose may have said it once before.
+    settled = [line["status"] == "reached" for line in plan_lines]
+    first = len(settled) - next((k for k, ok in enumerate(reversed(settled)) if not ok), 0)
+    reached = [line["stamp"] for line in plan_lines[first:]] if any(settled) else []
     last = truth[-1] if truth else {"x": 0.0, "y": 0.0, "yaw": 0.0}
     pose = final.get("pose")
     error = (None if not isinstance(pose, dict) else

@@ -88,10 +88,11 @@ def _decoder(channel: dict[str, Any]) -> Any:
 def _serve(view: FoxgloveView, frames: list[tuple[Any, Any]]) -> dict[str, list[Any]]:
     """Subscribe to every topic, publish `frames`, and decode one message per topic and frame."""
     import websockets
+    from websockets.typing import Subprotocol
 
     async def client() -> dict[str, list[Any]]:
         url = f"ws://127.0.0.1:{view.port}"
-        async with websockets.connect(url, subprotocols=["foxglove.sdk.v1"]) as ws:
+        async with websockets.connect(url, subprotocols=[Subprotocol("foxglove.sdk.v1")]) as ws:
             channels: dict[str, dict[str, Any]] = {}
             while len(channels) < len(TOPICS):
                 msg = json.loads(await asyncio.wait_for(ws.recv(), 5.0))
