@@ -90,3 +90,20 @@ def test_live_stops_on_a_featureless_floor(tmp_path: Path) -> None:
     xy = np.array([[row["x"], row["y"]] for row in result.truth])
     assert float(np.hypot(*xy[-1])) < 0.75
     np.testing.assert_array_equal(xy[-5:], np.repeat(xy[-1:], 5, axis=0))
+
+
+def test_simulate_live_bad_input_is_one_line_exit_2(tmp_path: Path) -> None:
+    """`simulate --live` with a file as --out, or an unusable --foxglove: exit 2, one line."""
+    from typer.testing import CliRunner
+
+    from octonav.cli import app
+
+    afile = tmp_path / "taken"
+    afile.write_text("x")
+    for extra, words in (([], "must be a folder"), (["--foxglove", "host:port"], "[HOST:]PORT")):
+        out = afile if not extra else tmp_path / "loop"
+        result = CliRunner().invoke(app, ["simulate", "pillar-yard", "--live", "--out", str(out),
+                                          *extra])  # fmt: skip
+        assert result.exit_code == 2, result.output
+        assert words in result.output and len(result.output.strip().splitlines()) <= 2
+    assert not (tmp_path / "loop").exists()
