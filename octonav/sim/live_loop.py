@@ -40,7 +40,6 @@ SCAN_PERIOD_S = 0.1  # a VLP-16 revolution at 600 rpm
 LOCALHOST = "127.0.0.1"
 TRUTH = "loop.json"  # the loop's own record beside live's outputs
 LOG = "live.log"  # live's stderr and stdout
-HOLD_S = 4.5  # a status must hold this long to end the loop: more than a plan cycle (3.75 s)
 
 
 class LiveLoopError(RuntimeError):
@@ -226,7 +225,6 @@ def run_live_loop(
     scenario: Scenario, out: Path | str, *, robot: str = "octopus3", timeout_s: float = 60.0,
     until: tuple[str, ...] = ("reached",), watchdog_s: float = 0.3, odometry: str = "lidar",
     foxglove: str | None = None, seed: int = 0, start_timeout_s: float = 120.0,
-    hold_s: float = HOLD_S,
 ) -> LoopResult:  # fmt: skip
     """Walk `scenario` with `octonav live` in the loop (see the module docstring).
 
@@ -236,10 +234,10 @@ def run_live_loop(
     live.json), its log `live.log` and `loop.json` (`LoopResult.report()`). The target is given
     to live in its odom frame, which starts at the robot's start pose. `timeout_s` counts from
     the first scan sent; `start_timeout_s` bounds live's start (imports, the odometry worker).
-    The loop ends when live.json's status has stayed in `until` for `hold_s`: longer than a
-    plan cycle, so that the robot, standing, is planned once more on a pose registered after it
+    The loop ends when live.json's status is in `until` and so were the last two plan cycles:
+    the second was planned on the standing robot a cycle later, on a pose registered after it
     stopped (a busy machine leaves the background odometry some scans behind a walking robot,
-    and a stale pose can say `reached` short of the target; the next cycle walks on).
+    and a stale pose can say `reached` short of the target; the next cycle then walks on).
     """
     from octonav.runs.live import Endpoint
     from octonav.runs.live.endpoint import sending_socket
@@ -272,7 +270,7 @@ def run_live_loop(
             statuses: list[str] = []
             plan_lines: list[dict[str, Any]] = []
             began = time.monotonic()
-            tick, timed_out, held_since = 0, True, None
+            tick, timed_out = 0, True
             with sending_socket(Endpoint(LOCALHOST, port)) as sock:
                 while time.monotonic() - began < timeout_s and child.poll() is None:
                     pause = began + tick * SCAN_PERIOD_S - time.monotonic()
@@ -296,11 +294,7 @@ def run_live_loop(
                     status = None if summary is None else summary.get("status")
                     if isinstance(status, str) and (not statuses or statuses[-1] != status):
                         statuses.append(status)
-                    if status not in until:
-                        held_since = None
-                    elif held_since is None:
-                        held_since = now
-                    elif now - held_since >= hold_s:
+                    if status in until and _settled(plan_lines, until):
                         timed_out = False
                         break
             seconds = time.monotonic() - began
@@ -313,6 +307,17 @@ def run_live_loop(
     result = _result(final, truth, plan_lines, statuses, walker, seconds, timed_out)
     atomic_write_text(out / TRUTH, dumps(result.report(), indent=1) + "\n")
     return result
+
+
+def live_status(plan_status: str) -> str:
+    """live.json's `status` for a plan cycle's (circling, max_cycles... are `blocked`)."""
+    return plan_status if plan_status in ("walking", "reached", "stopped") else "blocked"
+
+
+def _settled(plan_lines: list[dict[str, Any]], until: tuple[str, ...]) -> bool:
+    """The last two plan cycles both said a status in `until`."""
+    last = plan_lines[-2:]
+    return len(last) == 2 and all(live_status(str(line["status"])) in until for line in last)
 
 
 def _tail_of(path: Path, lines: int = 5) -> str:

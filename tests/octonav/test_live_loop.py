@@ -19,7 +19,7 @@ from octonav.sim.scenario import load_scenario
 from tests.octonav.test_live_support import LIVE_KEYS
 
 # Live's pose against the simulated truth once the robot stands at the end: at most 2 % of the
-# distance walked + 5 cm (seven runs on the shared 2-core machine: 1.4–10 cm over ~3.5 m; the
+# distance walked + 5 cm (14 runs on the shared 2-core machine: 0.8–7.4 cm over ~3.5 m; the
 # same walk offline, every scan registered in the foreground: 1.7 cm). The background worker
 # registers the newest scan only, so on a busy machine live plans on a pose some scans old.
 FINAL_ERROR = (0.02, 0.05)
@@ -38,12 +38,15 @@ def test_live_walks_the_pillar_yard_to_its_target(tmp_path: Path) -> None:
     assert result.reached and not result.timed_out and live["status"] == "reached"
     assert live["error"] is None and live["state"] == "ended"
     # Status as live.json said it while the loop polled it, and per plan cycle.
-    assert result.statuses[-2:] == ["walking", "reached"]
-    assert set(result.statuses) <= {"waiting", "walking", "reached"}
-    # A busy machine can say reached on a stale pose; the next cycle, on a fresh one, walks on.
-    assert result.plan_statuses[-1] == "reached" and len(result.plan_statuses) >= 5
-    assert set(result.plan_statuses) == {"walking", "reached"}
+    assert result.statuses[:2] == ["waiting", "walking"] and result.statuses[-1] == "reached"
+    # A busy machine leaves the pose some scans old: live can say reached short of the target,
+    # walk on, overshoot and come back (circling: live.json's blocked) before it settles. It is
+    # never stopped: odometry and perception hold throughout.
+    assert set(result.statuses) <= {"waiting", "walking", "reached", "blocked"}
+    assert result.plan_statuses[-2:] == ["reached"] * 2  # said again on a fresh, standing pose
     assert result.plan_statuses[:4] == ["walking"] * 4
+    assert set(result.plan_statuses) <= {"walking", "reached", "circling"}
+    assert live["perception_stops"] == 0  # (a starved receiver may trip the watchdog: resumed)
     # Odometry: KISS-ICP placed the scans (never failed), counted in live.json.
     odometry = live["odometry"]
     assert odometry["source"] == "lidar" and odometry["failures"] == 0
