@@ -169,8 +169,11 @@ class FoxgloveView:
         stamp = _stamp(frame.stamp)
         log_time = int(round(frame.stamp * 1e9))
         sensor_frame = frame.frame_id or "sensor"
-        self._transforms(result, stamp, sensor_frame, log_time)
-        if frame.points is not None:
+        # A message is built only for a channel someone subscribed to: with no client the view
+        # costs next to nothing per frame (the obstacles alone are 20 ms of Python objects).
+        if self.tf.has_sinks():
+            self._transforms(result, stamp, sensor_frame, log_time)
+        if frame.points is not None and self.scan.has_sinks():
             self.scan.log(_cloud(stamp, sensor_frame, frame.points), log_time=log_time)
         detection = getattr(result, "detection", None)
         if detection is not None:
@@ -179,13 +182,15 @@ class FoxgloveView:
         plan = getattr(result, "plan", None)
         if plan is not None:
             self._plan(result, plan, stamp, log_time)
-        self._joints(result, frame.stamp, stamp, log_time)
+        if self.joints.has_sinks():
+            self._joints(result, frame.stamp, stamp, log_time)
         x, y, yaw = result.pose
         from foxglove.messages import PoseInFrame
 
-        self.pose.log(PoseInFrame(timestamp=stamp, frame_id=self.frame,
-                                  pose=_pose(x, y, 0.0, yaw)), log_time=log_time)  # fmt: skip
-        if plan_line is not None:
+        if self.pose.has_sinks():
+            self.pose.log(PoseInFrame(timestamp=stamp, frame_id=self.frame,
+                                      pose=_pose(x, y, 0.0, yaw)), log_time=log_time)  # fmt: skip
+        if plan_line is not None and self.plan.has_sinks():
             self.plan.log(json.dumps(plan_line).encode(), log_time=log_time)
 
     def _transforms(self, result: Any, stamp: Any, sensor_frame: str, log_time: int) -> None:
@@ -215,11 +220,12 @@ class FoxgloveView:
         from foxglove.messages import CubePrimitive, SceneEntity, SceneUpdate, Vector3
 
         labels = np.asarray(getattr(detection, "labels", np.zeros(0)))
-        if frame.points is not None and len(labels) == len(frame.points):
-            ground = frame.points[labels == 1]  # perception.LABEL_GROUND
+        points = frame.points
+        if points is not None and len(labels) == len(points) and self.ground.has_sinks():
+            ground = points[labels == 1]  # perception.LABEL_GROUND
             self.ground.log(_cloud(stamp, sensor_frame, ground), log_time=log_time)
         plane = getattr(detection, "ground", None)
-        if plane is not None and plane.normal[2] > 1e-6:
+        if plane is not None and plane.normal[2] > 1e-6 and self.ground_plane.has_sinks():
             normal = np.asarray(plane.normal, dtype=np.float64)
             # A rotation taking +z to the normal (about the axis z × n).
             axis = np.cross([0.0, 0.0, 1.0], normal)
@@ -237,7 +243,7 @@ class FoxgloveView:
             entity = SceneEntity(timestamp=stamp, frame_id=BASE_LINK, id="ground", cubes=[cube])
             self.ground_plane.log(SceneUpdate(entities=[entity]), log_time=log_time)
         grid = getattr(detection, "grid", None)
-        if grid is not None and grid.count.size:
+        if grid is not None and grid.count.size and self.grid.has_sinks():
             self.grid.log(self._grid(grid, stamp), log_time=log_time)
 
     def _grid(self, grid: Any, stamp: Any) -> Any:
@@ -267,12 +273,13 @@ class FoxgloveView:
     def _obstacles(self, result: Any, stamp: Any, log_time: int) -> None:
         from foxglove.messages import SceneEntity, SceneUpdate
 
-        seen = _as_circles(result.obstacles_map, 3)
-        entity = SceneEntity(timestamp=stamp, frame_id=self.frame, id="obstacles",
-                             cylinders=_cylinders(seen, _rgba(0.9, 0.3, 0.2, 0.8)))  # fmt: skip
-        self.obstacles.log(SceneUpdate(entities=[entity]), log_time=log_time)
+        if self.obstacles.has_sinks():
+            seen = _as_circles(result.obstacles_map, 3)
+            entity = SceneEntity(timestamp=stamp, frame_id=self.frame, id="obstacles",
+                                 cylinders=_cylinders(seen, _rgba(0.9, 0.3, 0.2, 0.8)))  # fmt: skip
+            self.obstacles.log(SceneUpdate(entities=[entity]), log_time=log_time)
         memory = getattr(result, "memory", None)
-        if memory is None:
+        if memory is None or not self.tracks.has_sinks():
             return
         tracks = _as_circles(memory, 5)
         moving = tracks[np.hypot(tracks[:, 3], tracks[:, 4]) > 0.05] if tracks.shape[1] >= 5 else []
@@ -294,13 +301,15 @@ class FoxgloveView:
             length = max(float(plan.distance_m), 0.2)
             arrows = [_arrow(x, y, 0.3, float(decision.heading), length, _rgba(0.1, 0.9, 0.2))]
         entity = SceneEntity(timestamp=stamp, frame_id=self.frame, id="direction", arrows=arrows)
-        self.direction.log(SceneUpdate(entities=[entity]), log_time=log_time)
+        if self.direction.has_sinks():
+            self.direction.log(SceneUpdate(entities=[entity]), log_time=log_time)
         steps = np.asarray(plan.steps, dtype=np.float64).reshape(-1, 2)
         heading = float(decision.heading) if decision is not None else yaw
         poses = [_pose(x, y, 0.0, heading)] + [_pose(float(a), float(b), 0.0, heading)
                                                for a, b in steps]  # fmt: skip
-        self.path.log(PosesInFrame(timestamp=stamp, frame_id=self.frame, poses=poses),
-                      log_time=log_time)  # fmt: skip
+        if self.path.has_sinks():
+            self.path.log(PosesInFrame(timestamp=stamp, frame_id=self.frame, poses=poses),
+                          log_time=log_time)  # fmt: skip
         motion = getattr(result, "motion", None)
         if motion is not None:
             self._motion = (float(result.frame.stamp), motion)
