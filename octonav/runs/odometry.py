@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,10 @@ class OdometryConfig:
     max_step_m: float = 1.0  # a larger jump between two scans is a diverged registration
     max_turn_deg: float = 30.0  # ... as is a larger turn
     threads: int = 1  # KISS-ICP's registration threads: one core stays free for the receiver
+    # The newest registered pose may be this old (its scan's stamp to the frame's) before a
+    # plan refuses it: up to here the commanded motion since that scan predicts the pose
+    # (a few cm of error, whatever the age); beyond it the worker is taken to have failed.
+    max_lag_s: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,16 @@ class PoseEstimate:
     pose: np.ndarray | None
     source: str  # recording | lidar | none
     failure: str = ""  # why lidar odometry could not place this frame
+    scan: int | None = None  # index of the scan the pose was registered on (lidar)
+    stamp: float | None = None  # ... and its stamp (s)
+    lag_scans: int = 0  # scans between that one and the frame the pose is used for
+    lag_s: float = 0.0  # ... and the time between them
+    predicted_m: float = 0.0  # how far the commanded motion since that scan moved the pose
+
+    @property
+    def waiting(self) -> bool:
+        """LiDAR odometry has registered nothing yet (not failed either): no pose to walk on."""
+        return self.source == LIDAR and self.pose is None and not self.failure
 
 
 def pose_record(estimate: PoseEstimate | None) -> dict[str, Any] | None:
@@ -56,6 +70,9 @@ def pose_record(estimate: PoseEstimate | None) -> dict[str, Any] | None:
                    yaw=round(math.atan2(pose[1, 0], pose[0, 0]), 6))  # fmt: skip
     if estimate.failure:
         out["failure"] = estimate.failure
+    if estimate.scan is not None:
+        out.update(scan=estimate.scan, lag_scans=estimate.lag_scans,
+                   lag_s=round(estimate.lag_s, 4), predicted_m=round(estimate.predicted_m, 4))  # fmt: skip
     return out
 
 
@@ -238,11 +255,14 @@ class OdometryWorker:
         self.counters: dict[str, Any] = {"source": LIDAR, "scans_registered": 0, "failures": 0,
                                          "last_failure": None}  # fmt: skip
         self.skipped = 0
+        self.inflight: tuple[int | None, float | None] = (None, None)  # scan index, stamp
 
     def poll(self) -> None:
-        """Take every finished estimate (non-blocking)."""
+        """Take every finished estimate (non-blocking), marked with the scan it came from."""
         while self.busy and self.conn.poll():
-            self.latest, self.counters = self.conn.recv()
+            estimate, self.counters = self.conn.recv()
+            scan, stamp = self.inflight
+            self.latest = replace(estimate, scan=scan, stamp=stamp)
             self.busy = False
 
     def _buffer(self, n: int) -> Any:
@@ -257,8 +277,11 @@ class OdometryWorker:
             self.block = shared_memory.SharedMemory(create=True, size=need + need // 2)
         return self.block
 
-    def submit(self, points: np.ndarray, mount: np.ndarray) -> PoseEstimate:
-        """Hand a scan to the worker if it is free; return the newest estimate."""
+    def submit(
+        self, points: np.ndarray, mount: np.ndarray, *, scan: int | None = None,
+        stamp: float | None = None,
+    ) -> PoseEstimate:  # fmt: skip
+        """Hand a scan (its index and stamp) to the worker if it is free; the newest estimate."""
         self.poll()
         if self.busy:
             self.skipped += 1
@@ -267,7 +290,7 @@ class OdometryWorker:
             block = self._buffer(n)  # the worker is idle: it is not reading the block now
             np.ndarray((n, 3), dtype=np.float32, buffer=block.buf)[:] = points[:, :3]
             self.conn.send((block.name, n, np.asarray(mount, dtype=np.float64)))
-            self.busy = True
+            self.busy, self.inflight = True, (scan, stamp)
         else:
             self.latest = PoseEstimate(None, LIDAR, "odometry failed: the odometry worker died")
         return self.latest
@@ -301,6 +324,10 @@ class Odometry:
         if mode not in (RECORDING, LIDAR, NONE):
             raise OdometryError(f"odometry: resolve the mode first, not {mode!r}")
         self.mode = mode
+        self.config = config or OdometryConfig()
+        self.used: dict[str, Any] = {}  # the last pose a frame used: its scan, lag, prediction
+        self.max_lag_s = 0.0
+        self.lag_failures = 0
         self.worker = OdometryWorker(config) if mode == LIDAR and background else None
         self.lidar = LidarOdometry(config) if mode == LIDAR and not background else None
 
@@ -312,24 +339,40 @@ class Odometry:
     def estimate(self, frame: Any, mount: np.ndarray) -> PoseEstimate:
         """This frame's pose (`odom ← base_link`) or, for lidar, a failure saying why not."""
         if self.worker is not None and frame.points is not None:
-            return self.worker.submit(frame.points, mount)
+            return self.worker.submit(frame.points, mount, scan=frame.index, stamp=frame.stamp)
         if self.lidar is not None:
             if frame.points is None:
                 return self.lidar._fail(f"{frame.source}: odometry failed: frame has no points")
-            return self.lidar.update(frame.points, mount)
+            estimate = self.lidar.update(frame.points, mount)
+            return replace(estimate, scan=frame.index, stamp=frame.stamp)
         if self.mode == RECORDING:
             return PoseEstimate(frame.pose, RECORDING, "" if frame.pose is not None else
                                 "odometry failed: no /tf pose at this frame's time")  # fmt: skip
         return PoseEstimate(None, NONE)
 
+    def note(self, estimate: PoseEstimate, *, lagged: bool = False) -> None:
+        """A frame used `estimate` (lagged: refused as too old): counted for `report`."""
+        if estimate.scan is None:
+            return
+        self.used = {"registered_scan": estimate.scan, "lag_scans": estimate.lag_scans,
+                     "lag_s": round(estimate.lag_s, 4),
+                     "predicted_m": round(estimate.predicted_m, 4)}  # fmt: skip
+        self.max_lag_s = max(self.max_lag_s, estimate.lag_s)
+        self.lag_failures += lagged
+
     def report(self) -> dict[str, Any]:
-        """Source, scans registered, failures."""
+        """Source, scans registered, failures; for lidar the pose's scan and lag."""
         if self.worker is not None:
             self.worker.poll()
-            return {**self.worker.counters, "scans_left_out": self.worker.skipped}
-        if self.lidar is not None:
-            return self.lidar.report()
-        return {"source": self.mode, "scans_registered": 0, "failures": 0, "last_failure": None}
+            out = {**self.worker.counters, "scans_left_out": self.worker.skipped}
+        elif self.lidar is not None:
+            out = self.lidar.report()
+        else:
+            return {"source": self.mode, "scans_registered": 0, "failures": 0,
+                    "last_failure": None}  # fmt: skip
+        lag = {"max_lag_s": round(self.max_lag_s, 4), "lag_failures": self.lag_failures,
+               "max_lag_allowed_s": self.config.max_lag_s}  # fmt: skip
+        return {**out, **self.used, **lag}
 
 
 __all__ = [

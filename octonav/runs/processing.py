@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from octonav.runs.dead_reckoning import CommandedPath, compose
 from octonav.runs.odometry import Odometry, PoseEstimate, pose_record
 from octonav.runs.safety import navigator_stop, perception_failure
 from octonav.sources import Frame
@@ -136,6 +137,9 @@ class Pipeline:
         self.last_pose = start
         self.last_stamp: float | None = None  # of the previous frame: a frame older is stale
         self.had_pose = False  # a pose was seen: a frame without one has lost odometry
+        # The walks commanded (frame clock): a pose registered on an older scan is brought up
+        # to the frame by the motion commanded since that scan.
+        self.commanded = CommandedPath()
         if target is not None:
             from planning import Navigator
 
@@ -181,7 +185,7 @@ class Pipeline:
         estimate, lost = None, ""
         if self.odometry is not None:
             mount = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
-            estimate = self.odometry.estimate(frame, mount)
+            estimate = self.fresh(self.odometry.estimate(frame, mount), frame)
             lost = estimate.failure
             frame = replace(frame, pose=estimate.pose)
         t_odo = clock()
@@ -205,6 +209,8 @@ class Pipeline:
         if failure is not None and self.next_plan is not None and frame.stamp < self.next_plan:
             self.next_plan = None  # never keep walking a plan made before perception failed
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
+        # No registration yet (the worker has the first scans): no plan, the robot waits.
+        due = due and not (estimate is not None and estimate.waiting)
         if self.navigator is not None and due:
             t2 = clock()
             if failure is None:
@@ -224,6 +230,10 @@ class Pipeline:
                     self.gait = motion.state
                 except LocomotionError as exc:
                     error = str(exc)
+            if motion is not None:
+                self.commanded.walk(frame.stamp, motion.times, motion.body_xy)
+            else:  # a cycle that walks nothing stops the robot (live sends `stop`)
+                self.commanded.halt(frame.stamp)
                 timing["locomotion"] = (clock() - t3) * 1e3
             # One replanning rule (plan, batch, live, closed loop): the next cycle starts when the
             # gait has walked this one; a cycle that walks nothing lasts `planner.cycle_s`. A
@@ -245,6 +255,30 @@ class Pipeline:
             remembered,
             estimate,
         )
+
+    def fresh(self, estimate: PoseEstimate, frame: Frame) -> PoseEstimate:
+        """`estimate` (registered on scan `estimate.scan`) brought up to `frame`'s time by the
+        motion commanded since, or an odometry failure when it is older than `max_lag_s`."""
+        if estimate.pose is None or estimate.stamp is None or self.odometry is None:
+            return estimate
+        lag_s = max(frame.stamp - estimate.stamp, 0.0)
+        lag = replace(estimate, lag_s=lag_s,
+                      lag_scans=max(frame.index - (estimate.scan or 0), 0))  # fmt: skip
+        limit = self.odometry.config.max_lag_s
+        if lag_s > limit:
+            self.odometry.note(lag, lagged=True)
+            return replace(lag, pose=None, failure=(
+                f"odometry failed: the newest registered pose is {lag_s:.2f} s "
+                f"({lag.lag_scans} scans) old (> {limit:g} s): not walking on it"))  # fmt: skip
+        body = self.commanded.between(estimate.stamp, frame.stamp)
+        fresh = replace(lag, pose=compose(estimate.pose, body),
+                        predicted_m=float(np.hypot(*body)))  # fmt: skip
+        self.odometry.note(fresh)
+        return fresh
+
+    def halt(self, stamp: float) -> None:
+        """The robot was told to stop at `stamp` (a watchdog or perception stop in live)."""
+        self.commanded.halt(stamp)
 
     def failure(self, frame: Frame, detection: Any) -> str | None:
         """Why this frame must not be walked on (perception, a stale frame, lost odometry)."""
@@ -271,7 +305,8 @@ class Pipeline:
             "mode": plan.mode,
             "reason": plan.reason,
             "perception": getattr(result.detection, "status", None),
-            "pose": {"x": result.pose[0], "y": result.pose[1], "yaw": result.pose[2]},
+            "pose": {"x": result.pose[0], "y": result.pose[1], "yaw": result.pose[2],
+                     "predicted_m": _predicted(result)},
             **pose_fields(result),
             "direction_rad": heading,
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],
@@ -284,11 +319,20 @@ class Pipeline:
         }
 
 
+def _predicted(result: FrameResult) -> float:
+    estimate = result.odometry
+    return 0.0 if estimate is None else round(estimate.predicted_m, 4)
+
+
 def pose_fields(result: FrameResult) -> dict[str, Any]:
-    """`pose_source` (recording, lidar, none; frame = the source's own) and odometry failure."""
+    """`pose_source` (recording, lidar, none; frame = the source's own), odometry failure and,
+    for lidar, `odometry`: the scan the pose was registered on, its lag, the motion predicted."""
     estimate = result.odometry
     record = pose_record(estimate) or {"source": "frame"}
-    return {"pose_source": record["source"], "odometry_failure": record.get("failure")}
+    out = {"pose_source": record["source"], "odometry_failure": record.get("failure")}
+    if "scan" in record:
+        out["odometry"] = {k: record[k] for k in ("scan", "lag_scans", "lag_s", "predicted_m")}
+    return out
 
 
 def cycle_duration(plan: Any, motion: Any, planner: Any) -> float:

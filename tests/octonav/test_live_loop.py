@@ -88,11 +88,13 @@ def test_live_stops_on_a_featureless_floor(tmp_path: Path) -> None:
     commands = [json.loads(line) for line in (out / "commands.jsonl").read_text().splitlines()]
     stops = [c for c in commands if c["command"] == "stop" and c["source"] == "perception"]
     assert stops and "odometry failed" in stops[0]["reason"]
-    # The robot stands: at most the first cycle's start was walked (odom = the first scan, so
-    # the first plan had a pose), and it did not move after the stop.
+    # No plan before the worker's first answer (the robot waits), so no walk at all: the first
+    # command is the stop, and the robot never left its start.
+    assert "walk" not in [c["command"] for c in commands]
+    assert commands[0]["command"] == "stop" and "odometry failed" in commands[0]["reason"]
+    assert result.robot["walks"] == 0 and result.statuses[0] == "waiting"
     xy = np.array([[row["x"], row["y"]] for row in result.truth])
-    assert float(np.hypot(*xy[-1])) < 0.75
-    np.testing.assert_array_equal(xy[-5:], np.repeat(xy[-1:], 5, axis=0))
+    np.testing.assert_array_equal(xy, np.zeros_like(xy))
 
 
 def test_simulate_live_bad_input_is_one_line_exit_2(tmp_path: Path) -> None:

@@ -313,8 +313,10 @@ class LiveRun:
         from octonav.runs.processing import pose_fields
 
         x, y, yaw = result.pose
+        estimate = getattr(result, "odometry", None)
         self.summary.pose = {"x": round(x, 4), "y": round(y, 4), "yaw": round(yaw, 5),
-                             "source": pose_fields(result)["pose_source"]}  # fmt: skip
+                             "source": pose_fields(result)["pose_source"],
+                             "predicted_m": round(getattr(estimate, "predicted_m", 0.0), 4)}  # fmt: skip
         tx, ty = self.options.target
         self.summary.distance_to_target_m = round(float(np.hypot(tx - x, ty - y)), 4)
         odometry = getattr(self.pipeline, "odometry", None)
@@ -326,6 +328,9 @@ class LiveRun:
                                    else "blocked")  # fmt: skip
 
     def _issue(self, outputs: LiveOutputs, record: dict[str, Any]) -> None:
+        halt = getattr(self.pipeline, "halt", None)
+        if record["command"] == "stop" and halt is not None:  # dead reckoning: it stands now
+            halt(record["time"])
         outputs.commands.write(record)
         self.summary.commands += 1
         log_command(record)
