@@ -34,10 +34,13 @@ class OdometryConfig:
     max_step_m: float = 1.0  # a larger jump between two scans is a diverged registration
     max_turn_deg: float = 30.0  # ... as is a larger turn
     threads: int = 1  # KISS-ICP's registration threads: one core stays free for the receiver
-    # The newest registered pose may be this old (its scan's stamp to the frame's) before a
-    # plan refuses it: up to here the commanded motion since that scan predicts the pose
-    # (a few cm of error, whatever the age); beyond it the worker is taken to have failed.
-    max_lag_s: float = 2.0
+    # How old the newest registered pose may be (its scan's stamp to the frame's) and how far
+    # the motion commanded since may move it before a plan refuses it as an odometry failure.
+    # Within both, the prediction's error is the gait's slip over that walk, not the age (on
+    # the loaded 2-core test machine the niced worker lags 0.5-2 s, walking 0.1-0.35 m). Past
+    # them the worker is stalled or the robot would walk blind on dead reckoning: it stops.
+    max_lag_s: float = 3.0
+    max_predicted_m: float = 0.75  # one plan cycle's walk
 
 
 @dataclass(frozen=True)
@@ -371,7 +374,8 @@ class Odometry:
             return {"source": self.mode, "scans_registered": 0, "failures": 0,
                     "last_failure": None}  # fmt: skip
         lag = {"max_lag_s": round(self.max_lag_s, 4), "lag_failures": self.lag_failures,
-               "max_lag_allowed_s": self.config.max_lag_s}  # fmt: skip
+               "lag_bound_s": self.config.max_lag_s,
+               "predicted_bound_m": self.config.max_predicted_m}  # fmt: skip
         return {**out, **self.used, **lag}
 
 

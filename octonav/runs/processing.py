@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -140,6 +141,9 @@ class Pipeline:
         # The walks commanded (frame clock): a pose registered on an older scan is brought up
         # to the frame by the motion commanded since that scan.
         self.commanded = CommandedPath()
+        # When a cycle's command reaches the robot, in the frames' clock: None = at the frame's
+        # stamp (a recording); live sets the host clock (its plan takes a while under load).
+        self.command_clock: Callable[[], float] | None = None
         if target is not None:
             from planning import Navigator
 
@@ -182,10 +186,11 @@ class Pipeline:
         """Perceive, and on plan-cycle frames plan and walk."""
         clock = time.perf_counter
         t0 = clock()
-        estimate, lost = None, ""
+        estimate, registered, lost = None, None, ""
         if self.odometry is not None:
             mount = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
-            estimate = self.fresh(self.odometry.estimate(frame, mount), frame)
+            registered = self.odometry.estimate(frame, mount)
+            estimate = self.fresh(registered, frame)
             lost = estimate.failure
             frame = replace(frame, pose=estimate.pose)
         t_odo = clock()
@@ -213,6 +218,14 @@ class Pipeline:
         due = due and not (estimate is not None and estimate.waiting)
         if self.navigator is not None and due:
             t2 = clock()
+            if failure is None and registered is not None and self.command_clock is not None:
+                # Live: plan on where the robot is as the command goes out (it walked on while
+                # this scan was perceived), not where it was at the scan.
+                estimate = self.fresh(registered, frame, at=self.command_clock())
+                failure = estimate.failure or None
+                if estimate.pose is not None:
+                    pose = (float(estimate.pose[0, 3]), float(estimate.pose[1, 3]),
+                            yaw_of(estimate.pose))  # fmt: skip
             if failure is None:
                 plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered)
             else:  # fail-safe: no switch walks blind (nor on a guessed pose)
@@ -230,11 +243,12 @@ class Pipeline:
                     self.gait = motion.state
                 except LocomotionError as exc:
                     error = str(exc)
-            if motion is not None:
-                self.commanded.walk(frame.stamp, motion.times, motion.body_xy)
-            else:  # a cycle that walks nothing stops the robot (live sends `stop`)
-                self.commanded.halt(frame.stamp)
                 timing["locomotion"] = (clock() - t3) * 1e3
+            commanded = frame.stamp if self.command_clock is None else self.command_clock()
+            if motion is not None:
+                self.commanded.walk(commanded, motion.times, motion.body_xy)
+            else:  # a cycle that walks nothing stops the robot (live sends `stop`)
+                self.commanded.halt(commanded)
             # One replanning rule (plan, batch, live, closed loop): the next cycle starts when the
             # gait has walked this one; a cycle that walks nothing lasts `planner.cycle_s`. A
             # stopped robot plans again on the next good frame, not a plan cycle later.
@@ -256,24 +270,32 @@ class Pipeline:
             estimate,
         )
 
-    def fresh(self, estimate: PoseEstimate, frame: Frame) -> PoseEstimate:
-        """`estimate` (registered on scan `estimate.scan`) brought up to `frame`'s time by the
-        motion commanded since, or an odometry failure when it is older than `max_lag_s`."""
+    def fresh(
+        self, estimate: PoseEstimate, frame: Frame, *, at: float | None = None
+    ) -> PoseEstimate:
+        """`estimate` (registered on scan `estimate.scan`) brought up to `at` (default the
+        frame's stamp) by the motion commanded since, or an odometry failure when it is older
+        than `max_lag_s` or that motion longer than `max_predicted_m`."""
         if estimate.pose is None or estimate.stamp is None or self.odometry is None:
             return estimate
-        lag_s = max(frame.stamp - estimate.stamp, 0.0)
+        at = frame.stamp if at is None else at
+        lag_s = max(at - estimate.stamp, 0.0)
         lag = replace(estimate, lag_s=lag_s,
                       lag_scans=max(frame.index - (estimate.scan or 0), 0))  # fmt: skip
-        limit = self.odometry.config.max_lag_s
-        if lag_s > limit:
-            self.odometry.note(lag, lagged=True)
-            return replace(lag, pose=None, failure=(
-                f"odometry failed: the newest registered pose is {lag_s:.2f} s "
-                f"({lag.lag_scans} scans) old (> {limit:g} s): not walking on it"))  # fmt: skip
-        body = self.commanded.between(estimate.stamp, frame.stamp)
+        config = self.odometry.config
+        body = self.commanded.between(estimate.stamp, at)
         fresh = replace(lag, pose=compose(estimate.pose, body),
                         predicted_m=float(np.hypot(*body)))  # fmt: skip
-        self.odometry.note(fresh)
+        why = ""
+        if lag_s > config.max_lag_s:
+            why = f"{lag_s:.2f} s ({lag.lag_scans} scans) old (> {config.max_lag_s:g} s)"
+        elif fresh.predicted_m > config.max_predicted_m:
+            why = (f"{fresh.predicted_m:.2f} m of commanded motion behind "
+                   f"(> {config.max_predicted_m:g} m)")  # fmt: skip
+        self.odometry.note(fresh, lagged=bool(why))
+        if why:
+            return replace(fresh, pose=None, failure=(
+                f"odometry failed: the newest registered pose is {why}: not walking on it"))  # fmt: skip
         return fresh
 
     def halt(self, stamp: float) -> None:

@@ -95,6 +95,17 @@ def test_a_pose_older_than_the_bound_is_an_odometry_failure() -> None:
     assert pipeline.odometry is not None
     limit = pipeline.odometry.config.max_lag_s
     registered = PoseEstimate(np.eye(4), LIDAR, scan=0, stamp=0.0)
-    fresh = pipeline.fresh(registered, _frame(limit + 0.05, 30))
+    fresh = pipeline.fresh(registered, _frame(limit + 0.05, 30))  # standing: age alone
     assert fresh.pose is None and "odometry failed" in fresh.failure and "30 scans" in fresh.failure
     assert pipeline.odometry.lag_failures == 1
+
+
+def test_too_much_predicted_motion_is_an_odometry_failure() -> None:
+    """A pose young enough but a walk of more than `max_predicted_m` behind: refused too."""
+    pipeline = _pipeline()
+    assert pipeline.odometry is not None
+    config = pipeline.odometry.config
+    seconds = config.max_lag_s / 2
+    pipeline.commanded.walk(0.0, *_line(4 * config.max_predicted_m, seconds))
+    fresh = pipeline.fresh(PoseEstimate(np.eye(4), LIDAR, scan=0, stamp=0.0), _frame(seconds, 5))
+    assert fresh.pose is None and "m of commanded motion behind" in fresh.failure

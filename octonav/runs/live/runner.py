@@ -125,9 +125,11 @@ def build_pipeline(options: LiveOptions) -> Any:
         )
     # A live run has no end of recording: it plans until stopped, not for max_cycles cycles.
     # The obstacle map is on whenever there is a pose.
-    return Pipeline(robot, load_sensor(options.perception), options.target, options.frame,
-                    max_cycles=10**9, memory=mode != NONE,
-                    odometry=Odometry(mode, background=True))  # fmt: skip
+    pipeline = Pipeline(robot, load_sensor(options.perception), options.target, options.frame,
+                        max_cycles=10**9, memory=mode != NONE,
+                        odometry=Odometry(mode, background=True))  # fmt: skip
+    pipeline.command_clock = time.time  # scans are stamped on the host's clock: walks too
+    return pipeline
 
 
 class LiveRun:
