@@ -74,8 +74,8 @@ def pose_record(estimate: PoseEstimate | None) -> dict[str, Any] | None:
     if estimate.failure:
         out["failure"] = estimate.failure
     if estimate.scan is not None:
-        out.update(scan=estimate.scan, lag_scans=estimate.lag_scans,
-                   lag_s=round(estimate.lag_s, 4), predicted_m=round(estimate.predicted_m, 4))  # fmt: skip
+        out.update(scan=estimate.scan, lag_scans=estimate.lag_scans, lag_s=round(estimate.lag_s, 4),
+                   predicted_m=round(estimate.predicted_m, 4))  # fmt: skip
     return out
 
 

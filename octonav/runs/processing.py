@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
 from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -294,8 +294,8 @@ class Pipeline:
                    f"(> {config.max_predicted_m:g} m)")  # fmt: skip
         self.odometry.note(fresh, lagged=bool(why))
         if why:
-            return replace(fresh, pose=None, failure=(
-                f"odometry failed: the newest registered pose is {why}: not walking on it"))  # fmt: skip
+            failure = f"odometry failed: the newest registered pose is {why}: not walking on it"
+            return replace(fresh, pose=None, failure=failure)
         return fresh
 
     def halt(self, stamp: float) -> None:
@@ -327,8 +327,12 @@ class Pipeline:
             "mode": plan.mode,
             "reason": plan.reason,
             "perception": getattr(result.detection, "status", None),
-            "pose": {"x": result.pose[0], "y": result.pose[1], "yaw": result.pose[2],
-                     "predicted_m": _predicted(result)},
+            "pose": {
+                "x": result.pose[0],
+                "y": result.pose[1],
+                "yaw": result.pose[2],
+                "predicted_m": _predicted(result),
+            },
             **pose_fields(result),
             "direction_rad": heading,
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],

@@ -16,8 +16,8 @@ from octonav.sim.sensors import DepthCamera, Lidar, LidarScan, pose_matrix
 from octonav.sim.world import World, build_world
 from perception import Detection, PerceptionConfig, detect
 from perception.matching import match_centres
-from perception.memory import ViewLimits, observe
-from perception.tracking import Tracker, TrackerConfig
+from perception.memory import ObstacleMemory, ViewLimits, observe, static_config_for
+from perception.tracking import TrackerConfig
 
 SensorMode = Literal["kinect", "vlp16"]
 PRESETS: dict[str, str] = {"kinect": "kinect-v1", "vlp16": "vlp16"}
@@ -86,7 +86,8 @@ class Sensing:
         self.camera = DepthCamera(min_m=self.config.range.min_m, max_m=self.config.range.max_m)
         self.lidar = Lidar()
         self.view = KINECT_VIEW if mode == "kinect" else VLP16_VIEW
-        self.tracker = Tracker(tracker)
+        # The map every run keeps (plan, live): tracks, and wall chains in a static layer.
+        self.tracker = ObstacleMemory(tracker, static_config_for(self.config))
         self.rng = np.random.default_rng(seed)
         self.frames_per_cycle = frames_per_cycle or 1
         if self.frames_per_cycle < 1:

@@ -39,8 +39,16 @@ def test_walks_queue_and_a_stop_halts() -> None:
 
 @settings(max_examples=50, deadline=None)
 @given(
-    walks=st.lists(st.tuples(st.floats(0.0, 3.0), st.floats(0.05, 1.0), st.floats(0.2, 3.0),
-                             st.floats(-math.pi, math.pi)), min_size=1, max_size=6),  # fmt: skip
+    walks=st.lists(
+        st.tuples(
+            st.floats(0.0, 3.0),
+            st.floats(0.05, 1.0),
+            st.floats(0.2, 3.0),
+            st.floats(-math.pi, math.pi),
+        ),
+        min_size=1,
+        max_size=6,
+    ),  # fmt: skip
     t=st.lists(st.floats(0.0, 30.0), min_size=3, max_size=3),
 )
 def test_displacements_add_up(walks: list[tuple[float, ...]], t: list[float]) -> None:

@@ -80,8 +80,10 @@ def test_simulated_recording_at_its_pace(simulated: Path, tmp_path: Path) -> Non
     packets = packets_of(str(simulated))
     scans = len(packets) // 75
     span = (packets[-1][0] - packets[0][0]) / 4.0
-    with streaming(tmp_path, lambda: packets, rate=4.0, loop=False,
-                   duration_s=span + 1.0) as (live, _):  # fmt: skip
+    # Without odometry: with lidar the first scan waits for its registration (no plan before
+    # the worker's first answer, tests/octonav/test_live_loop.py), and this is about pacing.
+    with streaming(tmp_path, lambda: packets, rate=4.0, loop=False, duration_s=span + 1.0,
+                   odometry="none") as (live, _):  # fmt: skip
         summary = live.finish()
     outputs = read_outputs(tmp_path)
     check_accounting(summary, outputs)

@@ -315,10 +315,10 @@ class LiveRun:
         from octonav.runs.processing import pose_fields
 
         x, y, yaw = result.pose
-        estimate = getattr(result, "odometry", None)
+        predicted = round(getattr(getattr(result, "odometry", None), "predicted_m", 0.0), 4)
         self.summary.pose = {"x": round(x, 4), "y": round(y, 4), "yaw": round(yaw, 5),
                              "source": pose_fields(result)["pose_source"],
-                             "predicted_m": round(getattr(estimate, "predicted_m", 0.0), 4)}  # fmt: skip
+                             "predicted_m": predicted}  # fmt: skip
         tx, ty = self.options.target
         self.summary.distance_to_target_m = round(float(np.hypot(tx - x, ty - y)), 4)
         odometry = getattr(self.pipeline, "odometry", None)
