@@ -5,15 +5,16 @@ from __future__ import annotations
 from importlib.resources import as_file, files
 from importlib.resources.abc import Traversable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ValidationError
 
-from locomotion.config import LocomotionConfig
 from octonav import DEFAULT_ROBOT
 from perception.config import PerceptionConfig, format_validation_error, read_yaml_mapping
 from perception.errors import PerceptionError
-from planning.config import PlannerConfig
+
+if TYPE_CHECKING:
+    from octonav.robot_config import RobotConfig as RobotConfig
 
 ModelT = TypeVar("ModelT", bound=BaseModel)
 
@@ -86,18 +87,20 @@ def _load_named(model: type[ModelT], name_or_path: str | Path, kind: str) -> Mod
         return load_model(model, path)
 
 
-class RobotConfig(BaseModel):
-    """One robot: its name, the §3 planner's parameters and the §4 mechanism."""
+def __getattr__(name: str) -> Any:
+    # RobotConfig needs the planner and locomotion packages (~0.1-0.2 s to import): loaded
+    # when a robot is, not when `detect` reads a sensor config.
+    if name == "RobotConfig":
+        from octonav.robot_config import RobotConfig
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: str
-    planner: PlannerConfig
-    locomotion: LocomotionConfig | None = None
+        return RobotConfig
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def load_robot(name_or_path: str | Path = DEFAULT_ROBOT) -> RobotConfig:
     """A robot config by preset name (`octopus3`) or by path."""
+    from octonav.robot_config import RobotConfig
+
     return _load_named(RobotConfig, name_or_path, "robots")
 
 

@@ -27,11 +27,13 @@ def source_options(
     An unknown `--sensor-model`, a missing or malformed `--calibration` / `--meta`, a bad
     `--returns` or `--depth-scale` are SourceErrors (one line, exit 2) before anything is read.
     """
-    from octonav.sources.velodyne import load_calibration, resolve_model
+    model = None
+    if sensor_model is not None or calibration is not None:  # the decoder only when asked
+        from octonav.sources.velodyne import load_calibration, resolve_model
 
-    model = resolve_model(sensor_model)
-    if calibration is not None:
-        load_calibration(calibration, model=model)
+        model = resolve_model(sensor_model)
+        if calibration is not None:
+            load_calibration(calibration, model=model)
     if meta is not None:
         from octonav.sources.ouster import read_metadata
 

@@ -13,8 +13,6 @@ from octonav.runs.odometry import Odometry, PoseEstimate, pose_record
 from octonav.runs.safety import navigator_stop, perception_failure
 from octonav.sources import Frame
 from perception.errors import PerceptionError
-from perception.memory import observe, view_of
-from perception.tracking import Tracker
 
 if TYPE_CHECKING:  # types only: the stages are imported when a pipeline needs them
     from locomotion import CycleMotion, GaitState, RobotModel
@@ -131,6 +129,8 @@ class Pipeline:
         self.gait: GaitState | None = None
         self.next_plan: float | None = None
         # Tracks give ids and velocities across frames; the memory keeps what left the view.
+        from perception.tracking import Tracker  # here: `detect` needs no tracker (start-up)
+
         self.tracker = Tracker() if memory else None
         self.odometry = odometry  # None: the frame's pose as the source gave it
         self.last_pose = start
@@ -158,6 +158,9 @@ class Pipeline:
         """This frame's circles folded into the map-frame memory: `(K, 5)` x, y, r, vx, vy."""
         if self.tracker is None:
             return np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
+        from perception.memory import observe, view_of
+        from perception.tracking import Tracker
+
         extrinsic = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
         intrinsics = frame.intrinsics if frame.depth is not None else None
         view = view_of(self.config, extrinsic, intrinsics=intrinsics)

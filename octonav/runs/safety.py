@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from planning import CyclePlan
+if TYPE_CHECKING:  # `detect` wires perception only: planning is imported when a plan stops
+    from planning import CyclePlan
 
 STOPPED = "stopped"  # a plan cycle that stands still because its input cannot be trusted
 
@@ -28,6 +29,8 @@ def stopped_plan(
     The navigator is not stepped: its cycle count, progress history and route stay as they
     were, so a robot that stood still is not judged to be circling or out of cycles.
     """
+    from planning import CyclePlan
+
     return CyclePlan(
         cycle, STOPPED, mode, None, np.asarray(target, dtype=np.float64), np.zeros((0, 2)),
         config.cycle_s / config.n_t, reason=reason, full_steps=config.n_t,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -10,14 +12,45 @@ from octonav.sources.cloudfile import PointCloudFileSource
 from octonav.sources.depthfile import DepthImageSource
 from octonav.sources.kitti import KittiBinSource
 from octonav.sources.ouster import OusterSource, bag_holds_ouster, is_ouster_pcap
-from octonav.sources.pcap import VelodynePcapSource
-from octonav.sources.rosbag import RosbagSource
 
-SOURCES: dict[str, type[Source]] = {
-    cls.name: cls
-    for cls in (RosbagSource, KittiBinSource, PointCloudFileSource, DepthImageSource,
-                VelodynePcapSource, OusterSource)
-}  # fmt: skip
+# The bag and pcap readers pull in rosbags and velodyne_decoder (~0.1 s each): imported when a
+# recording of theirs is opened, not for a PCD (`octonav detect cloud.pcd` starts faster).
+_HEAVY = {"rosbag": "octonav.sources.rosbag:RosbagSource",
+          "velodyne-pcap": "octonav.sources.pcap:VelodynePcapSource"}  # fmt: skip
+_ORDER = ("rosbag", "kitti", "pointcloud", "depth", "velodyne-pcap", "ouster")
+_LIGHT: dict[str, type[Source]] = {
+    cls.name: cls for cls in (KittiBinSource, PointCloudFileSource, DepthImageSource, OusterSource)
+}
+
+
+def source_class(name: str) -> type[Source]:
+    """The source class of kind `name` (imported on first use)."""
+    if name in _LIGHT:
+        return _LIGHT[name]
+    module, _, attr = _HEAVY[name].partition(":")
+    cls: type[Source] = getattr(importlib.import_module(module), attr)
+    return cls
+
+
+class _Sources(Mapping[str, type[Source]]):
+    """Kind → source class, in the order formats are tried; classes imported when looked up."""
+
+    def __getitem__(self, name: str) -> type[Source]:
+        if name not in _ORDER:
+            raise KeyError(name)
+        return source_class(name)
+
+    def __contains__(self, name: object) -> bool:
+        return name in _ORDER  # without importing the class
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_ORDER)
+
+    def __len__(self) -> int:
+        return len(_ORDER)
+
+
+SOURCES: Mapping[str, type[Source]] = _Sources()
 BAG_OPTIONS = {"velodyne_model", "velodyne_calibration", "depth_scale"}
 OUSTER_OPTIONS = {"meta", "returns"}
 FILE_OPTIONS = {"period"}
@@ -31,18 +64,18 @@ def guess_source(path: Path | str) -> type[Source]:
         raise SourceError(f"{path}: no such file or folder")
     if path.is_dir():
         if (path / "metadata.yaml").is_file():
-            return RosbagSource
+            return source_class("rosbag")
         suffixes = {p.suffix.lower() for p in path.iterdir() if p.is_file()}
-        for cls in (KittiBinSource, PointCloudFileSource, DepthImageSource, VelodynePcapSource):
-            if suffixes & set(cls.suffixes):
-                return cls
+        for name in ("kitti", "pointcloud", "depth", "velodyne-pcap"):
+            if suffixes & set(source_class(name).suffixes):
+                return source_class(name)
         raise SourceError(f"{path}: folder holds no recording octonav reads ({known()})")
     suffix = path.suffix.lower()
     if path.name == "metadata.yaml" or suffix in {".bag", ".mcap", ".db3"}:
-        return RosbagSource
-    for source in SOURCES.values():
-        if suffix in source.suffixes and source not in (RosbagSource, OusterSource):
-            return source
+        return source_class("rosbag")
+    for name in _ORDER:
+        if name not in ("rosbag", "ouster") and suffix in source_class(name).suffixes:
+            return source_class(name)
     raise SourceError(f"{path}: unknown recording format {suffix!r} ({known()})")
 
 
@@ -77,15 +110,15 @@ def open_source(
     cls = SOURCES[kind] if kind else guess_source(path)
     if (
         kind is None
-        and cls is VelodynePcapSource
+        and cls.name == "velodyne-pcap"
         and is_ouster_pcap(Path(path), options.get("meta"))
     ):
         cls = OusterSource
-    if kind is None and cls is RosbagSource and bag_holds_ouster(Path(path)):
+    if kind is None and cls.name == "rosbag" and bag_holds_ouster(Path(path)):
         cls = OusterSource
     accepted = (
-        BAG_OPTIONS - {"depth_scale"} if cls is VelodynePcapSource
-        else BAG_OPTIONS if cls is RosbagSource
+        BAG_OPTIONS - {"depth_scale"} if cls.name == "velodyne-pcap"
+        else BAG_OPTIONS if cls.name == "rosbag"
         else OUSTER_OPTIONS if cls is OusterSource
         else DEPTH_OPTIONS if cls is DepthImageSource else FILE_OPTIONS
     )  # fmt: skip
