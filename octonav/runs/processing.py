@@ -18,6 +18,7 @@ if TYPE_CHECKING:  # types only: the stages are imported when a pipeline needs t
     from locomotion import CycleMotion, GaitState, RobotModel
     from octonav.config import RobotConfig
     from perception import Detection, PerceptionConfig
+    from perception.tracking import Tracker
     from planning import CyclePlan, Navigator
 
 
@@ -83,8 +84,8 @@ def detection_record(frame: Frame, detection: Detection) -> dict[str, Any]:
         "status": detection.status,
         "message": detection.message,
         "obstacles": [
-            {"x": round(float(x), 4), "y": round(float(y), 4), "r": round(float(r), 4)}
-            for x, y, r in np.asarray(detection.circles)[:, :3]
+            {"x": round(x, 4), "y": round(y, 4), "r": round(r, 4)}
+            for x, y, r in np.asarray(detection.circles)[:, :3].tolist()  # floats, not scalars
         ],
         "ground": None
         if ground is None
@@ -129,9 +130,11 @@ class Pipeline:
         self.gait: GaitState | None = None
         self.next_plan: float | None = None
         # Tracks give ids and velocities across frames; the memory keeps what left the view.
-        from perception.tracking import Tracker  # here: `detect` needs no tracker (start-up)
+        self.tracker: Tracker | None = None
+        if memory:  # imported here: `detect` and memory-less runs need no tracker (start-up)
+            from perception.tracking import Tracker
 
-        self.tracker = Tracker() if memory else None
+            self.tracker = Tracker()
         self.odometry = odometry  # None: the frame's pose as the source gave it
         self.last_pose = start
         self.last_stamp: float | None = None  # of the previous frame: a frame older is stale
@@ -277,8 +280,8 @@ class Pipeline:
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],
             "distance_m": plan.distance_m,
             "goal": [float(v) for v in plan.goal],
-            "path": [[round(float(x), 4), round(float(y), 4)] for x, y in plan.steps],
-            "obstacles": [[round(float(v), 4) for v in c] for c in _planned_obstacles(result)],
+            "path": [[round(x, 4), round(y, 4)] for x, y in np.asarray(plan.steps).tolist()],
+            "obstacles": [[round(v, 4) for v in c] for c in _planned_obstacles(result).tolist()],
             "gait_steps": None if result.motion is None else result.motion.gait_steps,
             "locomotion_error": result.locomotion_error or None,
         }

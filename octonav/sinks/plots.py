@@ -6,16 +6,34 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
+
+from octonav.sinks.atomic import atomic_path
+from planning import PlannerConfig
+from planning.geometry import robot_circle_offsets
 
 matplotlib.use("Agg")  # no display needed: figures go to files
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
 
-from octonav.sinks.atomic import atomic_path  # noqa: E402
-from planning import PlannerConfig  # noqa: E402
-from planning.geometry import robot_circle_offsets  # noqa: E402
+SEEN_GRID_M = 0.01  # circles seen again within a centimetre are drawn once (a robot standing)
+
+
+def _subplots(nrows: int = 1, ncols: int = 1, **options: Any) -> tuple[Figure, Any]:
+    # `plt.subplots` without pyplot (~0.1-0.3 s to import, a figure manager per figure): the
+    # same Figure, drawn by the same Agg canvas on `savefig`.
+    figsize = options.pop("figsize", None)
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **options)
+
+
+def distinct_circles(circles: NDArray[np.float64], grid: float = SEEN_GRID_M) -> NDArray[np.float64]:
+    """`(M, 3)` circles with repeats within `grid` (centre and radius) dropped, first kept."""
+    if len(circles) < 2:
+        return circles
+    keys = np.round(circles[:, :3] / grid).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return circles[np.sort(first)]
 
 
 def plot_trajectory(
@@ -34,6 +52,9 @@ def plot_trajectory(
 ) -> None:
     """Obstacles in red, the robot's two circles at each cycle in blue, the path in black;
     the walk's status and, when it stopped short, the reason written in the figure."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
     fig, ax = plt.subplots(figsize=(6, 8))
     for x, y, r in obstacles[:, :3]:
         ax.add_patch(Circle((x, y), r, color="tab:red", alpha=0.35, lw=0))
@@ -75,9 +96,11 @@ def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None
     """The robot's poses, each plan cycle's predicted path and the last obstacles (Fig. 18)."""
     from matplotlib.collections import EllipseCollection
 
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = _subplots(figsize=(6, 6))
     cycles = [r for r in results if r.plan is not None]
-    seen = np.vstack([np.zeros((0, 3))] + [r.obstacles_map[:, :3] for r in cycles])
+    # Each cycle's circles once: a robot standing for a minute sees the same ones 600 times
+    # (drawing them, and `loc="best"` weighing them for the legend, took seconds).
+    seen = distinct_circles(np.vstack([np.zeros((0, 3))] + [r.obstacles_map[:, :3] for r in cycles]))
     for circles, alpha in ((seen, 0.15), (results[-1].obstacles_map[:, :3], 0.5)):
         # what each plan cycle saw, faint; the last frame's, stronger
         ax.add_collection(
@@ -111,7 +134,6 @@ def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None
     if last is not None:
         _status_note(ax, str(last.status), str(getattr(last, "reason", "") or ""), poses[-1])
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def status_text(status: str, reason: str) -> str:
@@ -144,7 +166,7 @@ def plot_grids(path: Path, grids: list[tuple[float, Any]]) -> None:
     means = [np.asarray(grid.mean, dtype=float) for _, grid in grids]
     finite = np.concatenate([m[np.isfinite(m)] for m in means] + [np.zeros(1)])
     low, high = np.percentile(finite, [1, 99])
-    fig, axes = plt.subplots(1, len(grids), figsize=(3.6 * len(grids) + 1, 3.6), squeeze=False)
+    fig, axes = _subplots(1, len(grids), figsize=(3.6 * len(grids) + 1, 3.6), squeeze=False)
     for ax, (t, grid), mean in zip(axes[0], grids, means, strict=True):
         extent = (grid.x_min, grid.x_min + mean.shape[0] * grid.resolution,
                   grid.y_min, grid.y_min + mean.shape[1] * grid.resolution)  # fmt: skip
@@ -155,4 +177,3 @@ def plot_grids(path: Path, grids: list[tuple[float, Any]]) -> None:
     axes[0][0].set_ylabel("y (m)", fontsize=8)
     fig.colorbar(image, ax=list(axes[0]), label="mean height (m)", shrink=0.8)
     fig.savefig(path, dpi=80)
-    plt.close(fig)
