@@ -87,7 +87,9 @@ def main() -> None:
     for name, values in times.items():
         target = TARGETS.get(name.removesuffix(" (baseline)"))
         median, best = statistics.median(values), min(values)
-        table.add_row(name, f"{median:.3f}", f"{best:.3f}", "—" if target is None else f"≤ {target}")
+        table.add_row(
+            name, f"{median:.3f}", f"{best:.3f}", "—" if target is None else f"≤ {target}"
+        )
         out_rows[name] = {"seconds": median, "best_s": best, "target_s": target}
     Console().print(table)
     load = os.getloadavg()

@@ -27,7 +27,9 @@ def _subplots(nrows: int = 1, ncols: int = 1, **options: Any) -> tuple[Figure, A
     return fig, fig.subplots(nrows, ncols, **options)
 
 
-def distinct_circles(circles: NDArray[np.float64], grid: float = SEEN_GRID_M) -> NDArray[np.float64]:
+def distinct_circles(
+    circles: NDArray[np.float64], grid: float = SEEN_GRID_M
+) -> NDArray[np.float64]:
     """`(M, 3)` circles with repeats within `grid` (centre and radius) dropped, first kept."""
     if len(circles) < 2:
         return circles
@@ -100,7 +102,9 @@ def plot_path(path: Path, results: list[Any], target: tuple[float, float] | None
     cycles = [r for r in results if r.plan is not None]
     # Each cycle's circles once: a robot standing for a minute sees the same ones 600 times
     # (drawing them, and `loc="best"` weighing them for the legend, took seconds).
-    seen = distinct_circles(np.vstack([np.zeros((0, 3))] + [r.obstacles_map[:, :3] for r in cycles]))
+    seen = distinct_circles(
+        np.vstack([np.zeros((0, 3))] + [r.obstacles_map[:, :3] for r in cycles])
+    )
     for circles, alpha in ((seen, 0.15), (results[-1].obstacles_map[:, :3], 0.5)):
         # what each plan cycle saw, faint; the last frame's, stronger
         ax.add_collection(

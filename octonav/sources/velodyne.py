@@ -174,8 +174,8 @@ class ScanDecoding:
         # The binding copies each packet element by element from a Python sequence (~10 ns a
         # byte): a list of ints (`tolist`, in C) through `decode_message` is the cheapest way
         # in, ~40 % under `VelodynePacket(stamp, bytes)` per packet (benchmarks/batch.py).
-        scan = _Scan([_Packet(_Stamp(t), row)
-                      for t, row in zip(stamps.tolist(), packets.tolist(), strict=True)])  # fmt: skip
+        rows = zip(stamps.tolist(), packets.tolist(), strict=True)
+        scan = _Scan([_Packet(_Stamp(t), row) for t, row in rows])
         try:
             _, points = self._decoder.decode_message(scan)
         except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
