@@ -36,12 +36,15 @@ if not FRAME.exists():  # a worktree beside the checkout: the shared data from t
 TARGETS = {"octonav --help": 0.3, "octonav detect (one PCD frame)": 0.6}
 
 
+OCTONAV = [sys.executable, "-c", "from octonav.cli import main; main()"]
+PLAIN = "TYPER_USE_RICH=0 "  # typer's plain click help: what --help costs without rich's
+
+
 def commands(checkout: Path) -> dict[str, list[str]]:
     """The timed commands, run from `checkout` (its code first on sys.path)."""
-    octonav = [sys.executable, "-c", "from octonav.cli import main; main()"]
     return {
-        "octonav --help": [*octonav, "--help"],
-        "octonav detect (one PCD frame)": [*octonav, "detect", str(FRAME), "--config", "vlp16"],
+        "octonav --help": [*OCTONAV, "--help"],
+        "octonav detect (one PCD frame)": [*OCTONAV, "detect", str(FRAME), "--config", "vlp16"],
     }
 
 
@@ -53,9 +56,9 @@ FLOORS = {
 }
 
 
-def wall_s(command: list[str], cwd: Path) -> float:
+def wall_s(command: list[str], cwd: Path, extra_env: dict[str, str] | None = None) -> float:
     """Wall-clock seconds of `command` as a fresh process."""
-    env = {**os.environ, "PYTHONPATH": str(cwd)}  # that checkout's code, not the installed one
+    env = {**os.environ, "PYTHONPATH": str(cwd), **(extra_env or {})}  # that checkout's code
     began = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True, cwd=cwd, env=env)
     return time.perf_counter() - began
@@ -72,6 +75,7 @@ def main() -> None:
         name: ([sys.executable, "-c", code], REPO) for name, code in FLOORS.items()
     }
     rows |= {name: (command, REPO) for name, command in commands(REPO).items()}
+    rows[f"{PLAIN}octonav --help (plain click help, for scale)"] = ([*OCTONAV, "--help"], REPO)
     if args.baseline is not None:
         rows |= {f"{name} (baseline)": (command, args.baseline.resolve())
                  for name, command in commands(args.baseline).items()}  # fmt: skip
@@ -79,7 +83,8 @@ def main() -> None:
     times: dict[str, list[float]] = {name: [] for name in rows}
     for _ in range(repeat):
         for name, (command, cwd) in rows.items():
-            times[name].append(wall_s(command, cwd))
+            plain = {"TYPER_USE_RICH": "0"} if name.startswith(PLAIN) else None
+            times[name].append(wall_s(command, cwd, plain))
     table = Table(title=f"start-up ({repeat} fresh processes each, interleaved)")
     for column in ("command", "median (s)", "best (s)", "target (s)"):
         table.add_column(column, justify="left" if column == "command" else "right")

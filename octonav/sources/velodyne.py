@@ -171,48 +171,19 @@ class ScanDecoding:
             packets, stamps = packets[keep], stamps[keep]
         if self._decoder is None:
             self._decoder = vd.ScanDecoder(self.settings.config(self.model))
-        # The binding copies each packet element by element from a Python sequence (~10 ns a
-        # byte): a list of ints (`tolist`, in C) through `decode_message` is the cheapest way
-        # in, ~40 % under `VelodynePacket(stamp, bytes)` per packet (benchmarks/batch.py).
-        rows = zip(stamps.tolist(), packets.tolist(), strict=True)
-        scan = _Scan([_Packet(_Stamp(t), row) for t, row in rows])
+        # The binding copies each packet byte by byte from a Python sequence (~10 ns a byte,
+        # ~3× the decoder's own C++ time); bytes, int lists and decode_message cost the same.
+        blob = packets.tobytes()  # each packet a slice of it: no per-packet numpy
+        vector = vd.PacketVector([
+            vd.VelodynePacket(t, blob[k : k + PACKET_BYTES])
+            for t, k in zip(stamps.tolist(), range(0, len(blob), PACKET_BYTES), strict=True)
+        ])  # fmt: skip
         try:
-            _, points = self._decoder.decode_message(scan)
+            _, points = self._decoder.decode(vector)
         except Exception as exc:  # the decoder raises plain RuntimeErrors on bad packets
             self.stats.dropped_scans += 1
             raise FrameError(f"{where}: Velodyne packets do not decode: {exc}") from exc
         return np.ascontiguousarray(points, dtype=np.float32)
-
-
-class _Stamp:
-    """A packet stamp as `decode_message` reads it (`to_sec()`)."""
-
-    __slots__ = ("seconds",)
-
-    def __init__(self, seconds: float) -> None:
-        self.seconds = seconds
-
-    def to_sec(self) -> float:
-        """Seconds."""
-        return self.seconds
-
-
-class _Packet:
-    """A VelodynePacket as `decode_message` reads it: `stamp`, `data` (1206 ints)."""
-
-    __slots__ = ("data", "stamp")
-
-    def __init__(self, stamp: _Stamp, data: list[int]) -> None:
-        self.stamp, self.data = stamp, data
-
-
-class _Scan:
-    """A VelodyneScan as `decode_message` reads it: `packets`."""
-
-    __slots__ = ("packets",)
-
-    def __init__(self, packets: list[_Packet]) -> None:
-        self.packets = packets
 
 
 def scan_packets(msg: Any, *, where: str) -> tuple[NDArray[np.uint8], NDArray[np.float64]]:

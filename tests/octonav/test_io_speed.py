@@ -26,8 +26,8 @@ VLP16 = "velodyne_vlp16_rosbag2"
 
 
 def test_scan_decoding_equals_the_decoders_own_packet_vector(shared_data: Path) -> None:
-    # The packets go in as int lists through decode_message: the points must be exactly those
-    # of velodyne_decoder's documented route (VelodynePacket(stamp, bytes) in a PacketVector).
+    # Packets read straight from the CDR bytes, checked, then decoded: on a good recording the
+    # points must be exactly those of velodyne_decoder's own route, nothing dropped or moved.
     decoding = ScanDecoding(VelodyneSettings())
     with RosbagSource(shared_data / VLP16 / "1673400471837873222") as source:
         raws = [raw for _, _, raw in source.raw_messages()]
