@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -70,6 +71,23 @@ def bag_holds_ouster(path: Path) -> bool:
     sensors = {"sensor_msgs/msg/PointCloud2", "velodyne_msgs/msg/VelodyneScan",
                "sensor_msgs/msg/Image"}  # fmt: skip
     return bool(types & set(PACKET_TYPES)) and not types & sensors
+
+
+@contextmanager
+def _rosbags_unpatched() -> Iterator[None]:
+    # ouster-sdk's bag source replaces rosbags' AnyReader and rosbag2 Reader `__init__` for the
+    # whole process, with a route that fails on rosbags 0.11 (`MCAPFile`): every .mcap opened
+    # later (a batch worker, a test session) would break. Its readers are built in its
+    # constructor, and for the ROS1 bags and pcaps we give it the patch calls the originals:
+    # put them back when it returns.
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+
+    saved = AnyReader.__init__, Reader.__init__
+    try:
+        yield
+    finally:
+        AnyReader.__init__, Reader.__init__ = saved  # type: ignore[method-assign]
 
 
 def ouster_sdk() -> Any:
@@ -154,7 +172,8 @@ class OusterSource(Source):
             read_metadata(meta)
         try:
             kwargs: dict[str, Any] = {} if meta is None else {"meta": [str(meta)]}
-            self._source = open_source(str(self.path), **kwargs)
+            with _rosbags_unpatched():
+                self._source = open_source(str(self.path), **kwargs)
         except Exception as exc:
             reason = " ".join(str(exc).split())[:300]
             raise SourceError(f"{self.path}: ouster-sdk cannot open it ({reason})") from None

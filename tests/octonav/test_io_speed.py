@@ -1,5 +1,6 @@
 """What the issue-17 speed work must not change: decoded points, figures' circles, config
-classes; and what it promises about start-up (a command imports only what it runs)."""
+classes; what it promises about start-up (a command imports only what it runs); rosbags left
+unpatched by ouster-sdk."""
 
 from __future__ import annotations
 
@@ -118,3 +119,21 @@ def test_lazy_registry_opens_every_kind(shared_data: Path) -> None:
         assert source.name == "pointcloud" and len(next(iter(source)).points) > 10_000
     with open_source(shared_data / VLP16 / "1673400471837873222", kind="rosbag") as source:
         assert isinstance(source, RosbagSource)
+
+
+def test_mcap_still_opens_after_an_ouster_bag(shared_data: Path, tmp_path: Path) -> None:
+    # ouster-sdk patches rosbags' readers process-wide when it opens a bag; a later .mcap in the
+    # same process (a Dask worker's next recording) must still read.
+    from rosbags.highlevel import AnyReader
+
+    from octonav.sinks.bagio import BagWriter
+
+    before = AnyReader.__init__
+    with open_source(shared_data / "ouster" / "512x10_raw.bag") as source:
+        assert source.name == "ouster" and len(next(iter(source)).points) > 1000
+    assert AnyReader.__init__ is before
+    cloud = np.c_[np.random.default_rng(0).normal(size=(100, 3)), np.ones(100)]
+    with BagWriter(tmp_path / "rec", fmt="mcap") as bag:
+        bag.pointcloud("/points", 1.0, cloud.astype(np.float32), frame_id="lidar")
+    with open_source(tmp_path / "rec") as source:
+        assert len(next(iter(source)).points) == 100
