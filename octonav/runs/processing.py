@@ -18,7 +18,7 @@ if TYPE_CHECKING:  # types only: the stages are imported when a pipeline needs t
     from locomotion import CycleMotion, GaitState, RobotModel
     from octonav.config import RobotConfig
     from perception import Detection, PerceptionConfig
-    from perception.tracking import Tracker
+    from perception.memory import ObstacleMemory
     from planning import CyclePlan, Navigator
 
 
@@ -129,12 +129,9 @@ class Pipeline:
         self.model: RobotModel | None = None
         self.gait: GaitState | None = None
         self.next_plan: float | None = None
-        # Tracks give ids and velocities across frames; the memory keeps what left the view.
-        self.tracker: Tracker | None = None
-        if memory:  # imported here: `detect` and memory-less runs need no tracker (start-up)
-            from perception.tracking import Tracker
-
-            self.tracker = Tracker()
+        # Tracks give ids and velocities across frames; the memory keeps what left the view,
+        # wall chains in a static layer (not tracked one circle at a time).
+        self.tracker = self._new_memory() if memory else None
         self.odometry = odometry  # None: the frame's pose as the source gave it
         self.last_pose = start
         self.last_stamp: float | None = None  # of the previous frame: a frame older is stale
@@ -149,6 +146,12 @@ class Pipeline:
             self.model = RobotModel.from_config(LocomotionConfig.model_validate(robot.locomotion))
             self.gait = initial_state(self.model)
 
+    def _new_memory(self) -> ObstacleMemory:
+        # imported here: `detect` and memory-less runs need no tracker (scipy; start-up)
+        from perception.memory import ObstacleMemory, static_config_for
+
+        return ObstacleMemory(static=static_config_for(self.config))
+
     def pose_of(self, frame: Frame) -> tuple[float, float, float]:
         """Robot x, y, yaw in the plan frame."""
         if frame.pose is None:
@@ -162,7 +165,6 @@ class Pipeline:
         if self.tracker is None:
             return np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
         from perception.memory import observe, view_of
-        from perception.tracking import Tracker
 
         extrinsic = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
         intrinsics = frame.intrinsics if frame.depth is not None else None
@@ -174,7 +176,7 @@ class Pipeline:
         try:
             return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
         except PerceptionError:  # time went back (a looped or re-stamped source): start afresh
-            self.tracker = Tracker(self.tracker.config)
+            self.tracker = self._new_memory()
             return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
 
     def process(self, frame: Frame) -> FrameResult:
