@@ -7,6 +7,12 @@ import numpy as np
 from perception.config import CircleConfig
 
 
+def _norm(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    # Euclidean length: np.hypot calls libm's overflow-safe hypot, ~6x slower here, and
+    # the coordinates (≤ 100 m) cannot overflow.
+    return np.sqrt(dx * dx + dy * dy)
+
+
 def _group_mean(values: np.ndarray, group: np.ndarray, count: np.ndarray) -> np.ndarray:
     return np.bincount(group, weights=values, minlength=len(count)) / np.maximum(count, 1)
 
@@ -47,13 +53,23 @@ def taubin_fit_groups(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.nd
     a0 = suz * (suz * svv - svz * suv) + svz * (svz * suu - suz * suv) - szz * cov_xy
     root = np.zeros(n_groups)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        for _ in range(30):  # Newton from 0 converges to the smallest positive root
-            poly = a0 + root * (a1 + root * (a2 + root * a3))
-            deriv = a1 + root * (2.0 * a2 + root * 3.0 * a3)
+        # Newton from 0 converges to the smallest positive root; the groups still moving are
+        # iterated alone (a few collinear ones may run the whole 30 steps).
+        active = np.arange(n_groups)
+        b0, b1, b2, b3 = a0, a1, a2, a3
+        for _ in range(30):
+            x = root[active]
+            poly = b0 + x * (b1 + x * (b2 + x * b3))
+            deriv = b1 + x * (2.0 * b2 + x * 3.0 * b3)
             step = poly / deriv
-            root = root - step
-            if not (np.abs(step) > 1e-12 * np.maximum(1.0, np.abs(root))).any():
+            x = x - step
+            root[active] = x
+            moving = np.abs(step) > 1e-12 * np.maximum(1.0, np.abs(x))
+            if not moving.any():
                 break
+            if moving.sum() < 0.5 * len(active):
+                active = active[moving]
+                b0, b1, b2, b3 = b0[moving], b1[moving], b2[moving], b3[moving]
         det = root * root - root * zmean + cov_xy
         cu = (suz * (svv - root) - svz * suv) / det / 2.0
         cv = (svz * (suu - root) - suz * suv) / det / 2.0
@@ -74,7 +90,7 @@ def bounding_circles(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.nda
     lo, hi = _group_extent(xy, group, n_groups)
     with np.errstate(invalid="ignore"):
         centre = 0.5 * (lo + hi)
-    return np.column_stack([centre, 0.5 * np.hypot(*(hi - lo).T)])
+    return np.column_stack([centre, 0.5 * _norm(*(hi - lo).T)])
 
 
 def _minor_spread(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
@@ -103,7 +119,7 @@ def fit_compact_groups(
     fit = taubin_fit_groups(xy, group, n_groups)
     count = np.bincount(group, minlength=n_groups)
     spread = _minor_spread(xy, group, n_groups)
-    residual = np.hypot(xy[:, 0] - fit[group, 0], xy[:, 1] - fit[group, 1]) - fit[group, 2]
+    residual = _norm(xy[:, 0] - fit[group, 0], xy[:, 1] - fit[group, 1]) - fit[group, 2]
     rms = np.sqrt(_group_mean(residual * residual, group, count.astype(np.float64)))
     with np.errstate(invalid="ignore"):
         stable = (
@@ -171,18 +187,26 @@ def near_side_bulge(
     """
     n = len(circles)
     angle = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
-    qx = circles[:, 0, None] + circles[:, 2, None] * np.cos(angle)
-    qy = circles[:, 1, None] + circles[:, 2, None] * np.sin(angle)
     ox, oy = origin
     to_sensor = np.arctan2(oy - circles[:, 1], ox - circles[:, 0])
     # within 60° of the sensor's direction: the limbs of a pole's arc are seen at grazing angles
     near = np.cos(angle[None, :] - to_sensor[:, None]) > 0.5
+    # Only the near samples (a third of them) are measured: each circle's near sample indices,
+    # padded with its first one (a repeat does not change the maximum).
+    width = max(int(near.sum(axis=1).max(initial=0)), 1)
+    order = np.argsort(~near, axis=1, kind="stable")[:, :width]
+    pick = np.where(np.take_along_axis(near, order, axis=1), order, order[:, :1])
+    j = pick[owner]  # (K, width) sample index per point
+    r = circles[owner, 2, None]
+    qx = circles[owner, 0, None] + r * np.cos(angle)[j]
+    qy = circles[owner, 1, None] + r * np.sin(angle)[j]
+    dx, dy = xy[:, 0, None] - qx, xy[:, 1, None] - qy
     flat = np.full(n * samples, np.inf)
-    d = np.hypot(xy[:, 0, None] - qx[owner], xy[:, 1, None] - qy[owner])
-    index = owner[:, None] * samples + np.arange(samples)
-    np.minimum.at(flat, index.ravel(), d.ravel())  # 1-D: numpy's fast ufunc.at
+    index = owner[:, None] * samples + j
+    np.minimum.at(flat, index.ravel(), (dx * dx + dy * dy).ravel())  # 1-D: numpy's fast ufunc.at
     with np.errstate(invalid="ignore"):
-        return np.where(near, flat.reshape(n, samples), 0.0).max(axis=1, initial=0.0)
+        nearest = np.where(near, flat.reshape(n, samples), 0.0).max(axis=1, initial=0.0)
+    return np.sqrt(nearest)
 
 
 def sagitta_ratio(
@@ -213,18 +237,24 @@ def sagitta_ratio(
     np.minimum.at(lo, group, t)
     np.maximum.at(hi, group, t)
     half = np.maximum((hi - lo) / 2.0, 1e-9)
-    s = [_group_mean(t**k, group, count) for k in range(5)]
-    r = [_group_mean(d * t**k, group, count) for k in range(3)]
-    m = np.stack(
-        [np.stack([s[0], s[1], s[2]], -1), np.stack([s[1], s[2], s[3]], -1),
-         np.stack([s[2], s[3], s[4]], -1)], axis=-2,
-    )  # fmt: skip
-    rhs = np.stack(r, -1)
-    det = np.linalg.det(m)
+    t2 = t * t  # powers by products: t**k goes through pow(), many times slower
+    s = [count > 0, _group_mean(t, group, count), _group_mean(t2, group, count),
+         _group_mean(t2 * t, group, count), _group_mean(t2 * t2, group, count)]  # fmt: skip
+    s[0] = s[0].astype(np.float64)
+    r = [_group_mean(d, group, count), _group_mean(d * t, group, count),
+         _group_mean(d * t2, group, count)]  # fmt: skip
+    # The 3×3 normal equations [[s0 s1 s2] [s1 s2 s3] [s2 s3 s4]] · coef = r of every group at
+    # once by Cramer's rule (np.linalg.solve on G tiny systems costs ten times more).
+    c00, c01, c02 = s[2] * s[4] - s[3] * s[3], s[2] * s[3] - s[1] * s[4], s[1] * s[3] - s[2] * s[2]
+    c11, c12, c22 = s[0] * s[4] - s[2] * s[2], s[1] * s[2] - s[0] * s[3], s[0] * s[2] - s[1] * s[1]
+    det = s[0] * c00 + s[1] * c01 + s[2] * c02
     ok = (count >= 3) & (np.abs(det) > 1e-18)
-    coef = np.zeros((n_groups, 3))
-    if ok.any():
-        coef[ok] = np.linalg.solve(m[ok], rhs[ok][..., None])[..., 0]
+    safe = np.where(ok, det, 1.0)
+    coef = np.column_stack(
+        [(c00 * r[0] + c01 * r[1] + c02 * r[2]) / safe, (c01 * r[0] + c11 * r[1] + c12 * r[2]) / safe,
+         (c02 * r[0] + c12 * r[1] + c22 * r[2]) / safe]
+    )  # fmt: skip
+    coef[~ok] = 0.0
     residual = d - (coef[group, 0] + t * (coef[group, 1] + t * coef[group, 2]))
     rms = np.sqrt(_group_mean(residual * residual, group, count))
     sag = np.where(ok, coef[:, 2] * half, np.nan)
@@ -315,13 +345,13 @@ def chain_circles_points(
         # Snap each block's centre to its nearest sub-cell mean: the circle sits on points (and
         # lands on the same spot frame after frame, which the tracker needs). Half the snap's
         # offset counts against the allowance: noisy wall points do not push the circle out.
-        gap = np.hypot(*(mean[live] - centre[block]).T)
+        gap = _norm(*(mean[live] - centre[block]).T)
         order = np.lexsort((gap, block))
         first = order[np.r_[0, np.flatnonzero(np.diff(block[order])) + 1]]
         offset = gap[first]
         centre = mean[live[first]]
         radius = np.zeros(nb)
-        np.maximum.at(radius, block, np.hypot(*(mean[live] - centre[block]).T) + reach[live])
+        np.maximum.at(radius, block, _norm(*(mean[live] - centre[block]).T) + reach[live])
         accept = radius + 0.5 * offset <= max_bulge
         out.append(np.column_stack([centre[accept], radius[accept]]))
         done[live[accept[block]]] = True
@@ -350,7 +380,7 @@ def chain_circles(xy: np.ndarray, max_bulge: float, *, resolution: float = 0.1) 
 
 def cover_radius(circles: np.ndarray, owner: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Radii grown so that circle `owner[k]` covers point `xy[k]` (all circles at once)."""
-    d = np.hypot(xy[:, 0] - circles[owner, 0], xy[:, 1] - circles[owner, 1])
+    d = _norm(xy[:, 0] - circles[owner, 0], xy[:, 1] - circles[owner, 1])
     radius = circles[:, 2].copy()
     np.maximum.at(radius, owner, d)
     return radius

@@ -5,9 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
-
 from perception.config import GroundConfig
+from perception.filters import box_sum, minimum_filter
 from perception.results import GroundPlane, HeightGrid
 
 
@@ -277,17 +276,13 @@ def ground_height_map(grid: HeightGrid, plane: GroundPlane, config: GroundConfig
     filled = (grid.count > 0) & ((grid.max - grid.min) < flat_m)
     lowest = np.where(grid.count > 0, grid.min, 0.0).astype(np.float32)
     # Nor do cells standing above their neighbourhood's lowest point (a wall's far slice).
-    floor = ndimage.minimum_filter(
-        np.where(grid.count > 0, grid.min, np.inf).astype(np.float32), size=size, mode="nearest"
-    )
+    floor = minimum_filter(np.where(grid.count > 0, grid.min, np.inf).astype(np.float32), size)
     filled &= lowest - floor < band
     estimate = base
     for scale in (3.0, 1.0)[-config.terrain_passes :]:  # a wide first pass, then the band
         ground_like = filled & (np.abs(lowest - estimate) < band * scale)
-        weight = ndimage.uniform_filter(ground_like.astype(np.float32), size=size, mode="constant")
-        total = ndimage.uniform_filter(
-            np.where(ground_like, lowest - base, 0.0).astype(np.float32), size=size, mode="constant"
-        )
+        weight = box_sum(ground_like, size)  # cells in the window (exact integers)
+        total = box_sum(np.where(ground_like, lowest - base, 0.0), size)
         with np.errstate(invalid="ignore", divide="ignore"):
             local = base + total / weight
         estimate = np.where(weight > 0, local, base).astype(np.float32)

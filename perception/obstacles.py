@@ -5,8 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
-
 from perception.circles import (
     bounding_circles,
     chain_circles_points,
@@ -17,6 +15,7 @@ from perception.circles import (
     tile_groups,
 )
 from perception.config import CircleConfig, ObstacleConfig
+from perception.filters import label_cells
 from perception.results import HeightGrid
 
 # A cluster (or tile) is compact, one circle, when its visible surface bows toward the sensor
@@ -26,8 +25,6 @@ from perception.results import HeightGrid
 # thickness ≤ 0.17 on the raycast scenes).
 COMPACT_BOW = 0.15
 COMPACT_THICKNESS = 0.185
-
-_STRUCTURE = {4: ndimage.generate_binary_structure(2, 1), 8: np.ones((3, 3), dtype=bool)}
 
 
 @dataclass(frozen=True)
@@ -73,7 +70,7 @@ def obstacle_cells(
 
 def cluster_cells(mask: np.ndarray, config: ObstacleConfig) -> Clusters:
     """8- (or 4-) connected components of obstacle cells; those under min_cluster_cells dropped."""
-    labels, n = ndimage.label(mask, structure=_STRUCTURE[config.connectivity])
+    labels, n = label_cells(mask, config.connectivity)
     sizes = np.bincount(labels.ravel(), minlength=n + 1)
     kept = np.flatnonzero(sizes >= config.min_cluster_cells)
     kept = kept[kept > 0]
@@ -147,14 +144,22 @@ def envelope(
     noise = 0.25 * res / config.subcells
     single = fit_compact_groups(fit_xy, fit_owner, n_kept, config, noise_m=noise)
     single[:, 2] = cover_radius(single, fit_owner, fit_xy)
-    bulge = near_side_bulge(single, fit_xy, fit_owner, origin)
-    bow, thick = sagitta_ratio(fit_xy, fit_owner, n_kept, origin)
     with np.errstate(invalid="ignore"):
-        is_compact = (
-            np.isfinite(single).all(axis=1)
-            & (single[:, 2] <= config.max_radius_m)
-            & ((bulge <= config.max_bulge_m) | (bow >= COMPACT_BOW) | (thick >= COMPACT_THICKNESS))
-        )
+        is_compact = np.isfinite(single).all(axis=1) & (single[:, 2] <= config.max_radius_m)
+    # The shape tests run only where they decide something: the bow and thickness on circles
+    # within the size limit, the (costlier) near-side bulge on those neither test made compact.
+    if is_compact.any():
+        xy_s, owner_s, slot = _only(is_compact, fit_xy, fit_owner)
+        bow, thick = sagitta_ratio(xy_s, owner_s, len(slot), origin)
+        with np.errstate(invalid="ignore"):
+            shaped = (bow >= COMPACT_BOW) | (thick >= COMPACT_THICKNESS)
+        if not shaped.all():
+            undecided = np.zeros(n_kept, dtype=bool)
+            undecided[slot[~shaped]] = True
+            xy_b, owner_b, slot_b = _only(undecided, fit_xy, fit_owner)
+            bulge = near_side_bulge(single[slot_b], xy_b, owner_b, origin)
+            shaped[~shaped] = bulge <= config.max_bulge_m
+        is_compact[slot] = shaped
     parts = [np.zeros((0, 3))]
     if is_compact.any():
         cslot = np.full(n_kept, -1, dtype=np.int64)
@@ -166,7 +171,7 @@ def envelope(
         cell_owner = np.full(nx * ny, -1, dtype=np.int64)
         cell_owner[cell_ids[mine]] = owner_c[mine]
         near = np.abs(centres[mine] - circles[owner_c[mine], :2]) + res / 2
-        outside = np.hypot(near[:, 0], near[:, 1]) > circles[owner_c[mine], 2]
+        outside = np.sqrt((near * near).sum(axis=1)) > circles[owner_c[mine], 2]
         cell_owner[cell_ids[mine][~outside]] = -1
         if cover is None:
             cover_x, cover_y = point_xy
@@ -208,6 +213,16 @@ def envelope(
     return result
 
 
+def _only(
+    need: np.ndarray, xy: np.ndarray, owner: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # The points of the groups marked in `need`, their group renumbered 0 … S−1, and the
+    # original id of each of those S groups.
+    pick = need[owner]
+    renumber = np.cumsum(need) - 1
+    return xy[pick], renumber[owner[pick]], np.flatnonzero(need)
+
+
 def _subcell_means(
     point_xy: tuple[np.ndarray, np.ndarray],
     point_cell: np.ndarray,
@@ -223,7 +238,14 @@ def _subcell_means(
     scale = subcells / grid.resolution
     fx = (point_xy[0] - grid.x_min) * scale
     fy = (point_xy[1] - grid.y_min) * scale
-    sub = (fx.astype(np.intp) % subcells) * subcells + fy.astype(np.intp) % subcells
+    ix, iy = fx.astype(np.intp), fy.astype(np.intp)
+    if subcells & (subcells - 1) == 0:  # a power of two: a bit mask, not an integer division
+        ix &= subcells - 1
+        iy &= subcells - 1
+    else:
+        ix %= subcells
+        iy %= subcells
+    sub = ix * subcells + iy
     key = compact_id[point_cell] * subcells * subcells + sub
     size = len(cell_ids) * subcells * subcells
     count = np.bincount(key, minlength=size)
