@@ -58,10 +58,17 @@ def _cloud_points(points: np.ndarray, matrix: np.ndarray, config: PerceptionConf
         )
     rot = matrix[:3, :3].astype(np.float32)
     t = matrix[:3, 3].astype(np.float32)
+    invalid = ~valid
     out = []
     for k in range(3):
-        row = rot[k, 0] * px + rot[k, 1] * py + rot[k, 2] * pz + t[k]
-        out.append(np.where(valid, row, np.float32(np.nan)))
+        # Only the rotation's non-zero terms: a level mount (most LiDARs) is one add per row.
+        terms = [(rot[k, j], p_) for j, p_ in enumerate((px, py, pz)) if rot[k, j] != 0]
+        row = px * np.float32(0) if not terms else terms[0][1] * terms[0][0]
+        for weight, values in terms[1:]:
+            row += weight * values
+        row += t[k]
+        np.copyto(row, np.float32(np.nan), where=invalid)
+        out.append(row)
     return out[0], out[1], out[2]
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -93,11 +94,21 @@ class HeightGrid:
         return self.count == 0
 
     def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
-        """x and y (m) of every cell centre, each shaped like the grid."""
-        nx, ny = self.shape
-        xs = self.x_min + (np.arange(nx) + 0.5) * self.resolution
-        ys = self.y_min + (np.arange(ny) + 0.5) * self.resolution
-        return np.meshgrid(xs, ys, indexing="ij")
+        """x and y (m) of every cell centre, each shaped like the grid (read-only, shared)."""
+        return _cell_centres(self.shape, self.x_min, self.y_min, self.resolution)
+
+
+@lru_cache(maxsize=8)
+def _cell_centres(
+    shape: tuple[int, int], x_min: float, y_min: float, resolution: float
+) -> tuple[np.ndarray, np.ndarray]:
+    # One pair per grid geometry: detection asks for them four times a frame.
+    xs = x_min + (np.arange(shape[0]) + 0.5) * resolution
+    ys = y_min + (np.arange(shape[1]) + 0.5) * resolution
+    grid = np.meshgrid(xs, ys, indexing="ij")
+    for array in grid:
+        array.setflags(write=False)
+    return grid[0], grid[1]
 
 
 @dataclass(frozen=True)
