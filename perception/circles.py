@@ -36,6 +36,14 @@ def taubin_fit_groups(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.nd
     Newton's iteration on the characteristic polynomial (as in Chernov's code) runs vectorised.
     It works on a partial arc (the near side of a pole), unlike an enclosing circle.
     """
+    return _taubin(xy, group, n_groups)[0]
+
+
+def _taubin(
+    xy: np.ndarray, group: np.ndarray, n_groups: int
+) -> tuple[np.ndarray, np.ndarray]:
+    # Taubin's fit and, from the same moments, each group's RMS distance (m) from its best
+    # straight line (PCA minor axis).
     count = np.bincount(group, minlength=n_groups).astype(np.float64)
     centre_x = _group_mean(xy[:, 0], group, count)
     centre_y = _group_mean(xy[:, 1], group, count)
@@ -76,7 +84,8 @@ def taubin_fit_groups(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.nd
         r = np.sqrt(cu * cu + cv * cv + zmean)
     out = np.column_stack([cu + centre_x, cv + centre_y, r])
     out[(count < 3) | ~np.isfinite(out).all(axis=1)] = np.nan
-    return out
+    minor = 0.5 * (suu + svv) - np.sqrt(0.25 * (suu - svv) ** 2 + suv * suv)
+    return out, np.sqrt(np.maximum(minor, 0.0))
 
 
 def taubin_fit(xy: np.ndarray) -> tuple[float, float, float] | None:
@@ -93,16 +102,6 @@ def bounding_circles(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.nda
     return np.column_stack([centre, 0.5 * _norm(*(hi - lo).T)])
 
 
-def _minor_spread(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
-    # RMS distance (m) of each group's points from its best straight line (PCA minor axis).
-    count = np.bincount(group, minlength=n_groups).astype(np.float64)
-    mx, my = _group_mean(xy[:, 0], group, count), _group_mean(xy[:, 1], group, count)
-    u, v = xy[:, 0] - mx[group], xy[:, 1] - my[group]
-    suu, svv, suv = (_group_mean(w, group, count) for w in (u * u, v * v, u * v))
-    minor = 0.5 * (suu + svv) - np.sqrt(0.25 * (suu - svv) ** 2 + suv * suv)
-    return np.sqrt(np.maximum(minor, 0.0))
-
-
 def fit_compact_groups(
     xy: np.ndarray, group: np.ndarray, n_groups: int, config: CircleConfig, *, noise_m: float
 ) -> np.ndarray:
@@ -116,9 +115,8 @@ def fit_compact_groups(
     box = bounding_circles(xy, group, n_groups)
     if config.fit != "taubin":
         return box
-    fit = taubin_fit_groups(xy, group, n_groups)
+    fit, spread = _taubin(xy, group, n_groups)
     count = np.bincount(group, minlength=n_groups)
-    spread = _minor_spread(xy, group, n_groups)
     residual = _norm(xy[:, 0] - fit[group, 0], xy[:, 1] - fit[group, 1]) - fit[group, 2]
     rms = np.sqrt(_group_mean(residual * residual, group, count.astype(np.float64)))
     with np.errstate(invalid="ignore"):
@@ -346,8 +344,12 @@ def chain_circles_points(
         # lands on the same spot frame after frame, which the tracker needs). Half the snap's
         # offset counts against the allowance: noisy wall points do not push the circle out.
         gap = _norm(*(mean[live] - centre[block]).T)
-        order = np.lexsort((gap, block))
-        first = order[np.r_[0, np.flatnonzero(np.diff(block[order])) + 1]]
+        # Per block the first sub-cell of least gap, by two scatter-minimums (no sort).
+        least = np.full(nb, np.inf)
+        np.minimum.at(least, block, gap)
+        tie = np.flatnonzero(gap == least[block])
+        first = np.full(nb, len(live), dtype=np.intp)
+        np.minimum.at(first, block[tie], tie)
         offset = gap[first]
         centre = mean[live[first]]
         radius = np.zeros(nb)
