@@ -30,8 +30,8 @@ def local_plane_heights(
     with np.errstate(invalid="ignore"):
         near = np.flatnonzero(np.abs(height) < np.float32(band_m))
     key = cells[near]
-    dx = (x[near] - xs.ravel()[key]).astype(np.float64)  # m from the cell centre
-    dy = (y[near] - ys.ravel()[key]).astype(np.float64)
+    px = x[near].astype(np.float64)  # m; moments about the origin, centred per cell below
+    py = y[near].astype(np.float64)
     dz = height[near].astype(np.float64)
 
     count = np.bincount(key, minlength=size)
@@ -41,9 +41,20 @@ def local_plane_heights(
         return np.bincount(key, weights=weights, minlength=size)[occupied]
 
     n = count[occupied].astype(np.float64)
-    sx, sy, sz = total(dx), total(dy), total(dz)
-    sxx, sxy, syy = total(dx * dx), total(dx * dy), total(dy * dy)
-    sxz, syz = total(dx * dz), total(dy * dz)
+    sx, sy, sz = total(px), total(py), total(dz)
+    sxx, sxy, syy = total(px * px), total(px * py), total(py * py)
+    sxz, syz = total(px * dz), total(py * dz)
+    # Moments about each cell's centre (cx, cy) from those about the origin, per cell: two
+    # gathers fewer per point than subtracting the centre from every point (float64: the
+    # cancellation costs ~1e-11 of a cell's spread).
+    cx, cy = xs.ravel()[occupied], ys.ravel()[occupied]
+    sxx = sxx - 2.0 * cx * sx + n * cx * cx
+    syy = syy - 2.0 * cy * sy + n * cy * cy
+    sxy = sxy - cx * sy - cy * sx + n * cx * cy
+    sxz = sxz - cx * sz
+    syz = syz - cy * sz
+    sx = sx - n * cx
+    sy = sy - n * cy
     ridge = grid.resolution**2 / 6.0  # ≈ two level points' worth of slope prior (m²)
     sxx += ridge
     syy += ridge
@@ -57,7 +68,7 @@ def local_plane_heights(
     safe = np.where(ok, det, 1.0)
     a, b, c = (np.where(ok, d / safe, 0.0) for d in (det_a, det_b, det_c))
     # Fold the cell centre into the offset: correction = a' + b·x + c·y per point.
-    a = a - b * xs.ravel()[occupied] - c * ys.ravel()[occupied]
+    a = a - b * cx - c * cy
     coef = []
     for values in (a, b, c):
         table = np.zeros(size + 1, dtype=np.float32)  # the spare bin and empty cells: no shift
