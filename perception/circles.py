@@ -39,9 +39,7 @@ def taubin_fit_groups(xy: np.ndarray, group: np.ndarray, n_groups: int) -> np.nd
     return _taubin(xy, group, n_groups)[0]
 
 
-def _taubin(
-    xy: np.ndarray, group: np.ndarray, n_groups: int
-) -> tuple[np.ndarray, np.ndarray]:
+def _taubin(xy: np.ndarray, group: np.ndarray, n_groups: int) -> tuple[np.ndarray, np.ndarray]:
     # Taubin's fit and, from the same moments, each group's RMS distance (m) from its best
     # straight line (PCA minor axis).
     count = np.bincount(group, minlength=n_groups).astype(np.float64)
@@ -249,9 +247,12 @@ def sagitta_ratio(
     ok = (count >= 3) & (np.abs(det) > 1e-18)
     safe = np.where(ok, det, 1.0)
     coef = np.column_stack(
-        [(c00 * r[0] + c01 * r[1] + c02 * r[2]) / safe, (c01 * r[0] + c11 * r[1] + c12 * r[2]) / safe,
-         (c02 * r[0] + c12 * r[1] + c22 * r[2]) / safe]
-    )  # fmt: skip
+        [
+            (c00 * r[0] + c01 * r[1] + c02 * r[2]) / safe,
+            (c01 * r[0] + c11 * r[1] + c12 * r[2]) / safe,
+            (c02 * r[0] + c12 * r[1] + c22 * r[2]) / safe,
+        ]
+    )
     coef[~ok] = 0.0
     residual = d - (coef[group, 0] + t * (coef[group, 1] + t * coef[group, 2]))
     rms = np.sqrt(_group_mean(residual * residual, group, count))

@@ -5,24 +5,28 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from perception.config import GroundConfig
 from perception.filters import box_sum, minimum_filter
 from perception.results import GroundPlane, HeightGrid
 
 
 def _plane_from_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
-    # Unit normals (flipped to point up) and offsets of the planes through H point triples.
-    u, v = b - a, c - a
-    normal = np.empty_like(u)  # u × v by components: np.cross costs more on small batches
-    normal[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
-    normal[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
-    normal[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    length = np.linalg.norm(normal, axis=1)
+    # Unit normals (flipped to point up) and offsets of the planes through H point triples,
+    # each point given as (3, H) rows x, y, z: every step below runs on contiguous rows.
+    ux, uy, uz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    vx, vy, vz = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    nx = uy * vz - uz * vy  # u × v by components: np.cross costs more on small batches
+    ny = uz * vx - ux * vz
+    nz = ux * vy - uy * vx
+    length = np.sqrt(nx * nx + ny * ny + nz * nz)
     valid = length > 1e-9
-    normal = normal / np.where(valid, length, 1.0)[:, None]
-    normal *= np.where(normal[:, 2] < 0, -1.0, 1.0)[:, None]
-    offset = -np.einsum("ij,ij->i", normal, a)
-    return normal, offset, valid
+    scale = np.where(nz < 0, -1.0, 1.0) / np.where(valid, length, 1.0)
+    nx *= scale
+    ny *= scale
+    nz *= scale
+    offset = -(nx * a[0] + ny * a[1] + nz * a[2])
+    return np.stack([nx, ny, nz], axis=1), offset, valid
 
 
 @dataclass(frozen=True)
@@ -82,6 +86,7 @@ def _ransac(
     # scoring: a plane with the most support on all points ranks near the top on a subset).
     threshold = config.distance_threshold_m
     subset = sample[rng.permutation(len(sample))[:PRESCORE_POINTS]]
+    rows = np.ascontiguousarray(sample.T)  # (3, S): triples gathered as contiguous rows
     best: tuple[np.ndarray, float] | None = None
     best_score, drawn, needed = 0, 0, min(config.hypotheses, cap)
     while drawn < needed:
@@ -89,7 +94,7 @@ def _ransac(
         batch = min(needed - drawn, max(config.hypotheses, drawn), cap - drawn)
         picks = rng.integers(0, len(sample), size=(batch, 3))
         normal, offset, valid = _plane_from_triples(
-            sample[picks[:, 0]], sample[picks[:, 1]], sample[picks[:, 2]]
+            rows[:, picks[:, 0]], rows[:, picks[:, 1]], rows[:, picks[:, 2]]
         )
         drawn += batch
         valid &= limits.accept(normal, offset)
@@ -159,7 +164,9 @@ def _best_plane(
 ) -> tuple[GroundPlane | None, np.ndarray, int]:
     # RANSAC + least squares within `limits`; the plane (if its inlier share of `total` cells
     # is enough), its inlier mask over `candidates`, and the hypotheses drawn (≤ cap).
-    found = _ransac(sample, rng, limits, config, cap) if len(sample) >= 3 else None
+    # Fewer candidates than the least inlier share of all cells: no plane here could pass.
+    enough = len(sample) >= 3 and len(candidates) >= config.min_inlier_fraction * total
+    found = _ransac(sample, rng, limits, config, cap) if enough else None
     if found is None:
         return None, np.zeros(len(candidates), dtype=bool), 0
     normal, offset, inliers = _refined(candidates, (found[0], found[1]), limits, config)
@@ -167,6 +174,19 @@ def _best_plane(
     if fraction < config.min_inlier_fraction or inliers.sum() < 3:
         return None, inliers, found[2]
     return GroundPlane(normal=normal, offset=offset, inlier_fraction=fraction), inliers, found[2]
+
+
+def _within_reach(points: np.ndarray, limits: _Limits, threshold: float) -> np.ndarray:
+    # Points that can be inliers of some plane within `limits`: such a plane's z at (x, y) is
+    # within height_m + tan(tilt)·r of the expected height, and an inlier within
+    # threshold / cos(tilt) of it. Sampling only these raises the inlier share a level floor
+    # has among them, so the adaptive count stops far sooner; no acceptable plane is lost.
+    if limits.expected_m is None or limits.height_m is None:
+        return np.ones(len(points), dtype=bool)
+    tilt = np.radians(limits.tilt_deg)
+    reach = np.hypot(points[:, 0], points[:, 1]) * np.tan(tilt)
+    allowance = limits.height_m + reach + threshold / np.cos(tilt)
+    return np.abs(points[:, 2] - limits.expected_m) <= allowance
 
 
 def _sample(candidates: np.ndarray, rng: np.random.Generator, size: int) -> np.ndarray:
@@ -216,6 +236,7 @@ def search_ground(candidates: np.ndarray, config: GroundConfig) -> GroundSearch:
     if limits.accept(plane.normal[None], np.array([plane.offset]))[0]:
         return GroundSearch(plane, hypotheses=drawn)
     rest = candidates[~inliers]
+    rest = rest[_within_reach(rest, limits, config.distance_threshold_m)]
     budget = max(config.hypotheses, config.max_hypotheses - drawn)  # the cap, shared
     level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng, limits,
                                  config, total, budget)  # fmt: skip

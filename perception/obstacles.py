@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from perception.circles import (
     bounding_circles,
     chain_circles_points,
