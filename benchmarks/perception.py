@@ -288,6 +288,18 @@ def bench_semantickitti(repeats: int) -> list[dict]:
     return rows
 
 
+def patchwork_ratios(rows: list[dict]) -> dict[str, float]:
+    """Per input with both rows: octonav detect's ms over Patchwork++ (ground only) ms."""
+    ms: dict[str, dict[str, float]] = {}
+    for row in rows:
+        ms.setdefault(row["input"], {})[row["method"]] = row["ms"]
+    return {
+        name: round(m["octonav detect"] / m["Patchwork++ (ground only)"], 3)
+        for name, m in ms.items()
+        if "octonav detect" in m and "Patchwork++ (ground only)" in m
+    }
+
+
 def _f1(predicted: np.ndarray, truth: np.ndarray, scored: np.ndarray) -> float:
     tp = int((predicted & truth & scored).sum())
     fp = int((predicted & ~truth & scored).sum())
@@ -335,6 +347,7 @@ def main() -> None:
     repeats = 5 if args.quick else 30
     load_before = os.getloadavg()
     rows = bench_frames(repeats) + bench_walls(repeats) + bench_semantickitti(repeats)
+    ratios = patchwork_ratios(rows)
     report = {
         "benchmark": "perception",
         "repeats": repeats,
@@ -346,7 +359,10 @@ def main() -> None:
             "load_average_before": load_before,
             "load_average_after": os.getloadavg(),
         },
-        "targets_ms": {"kinect_frame": 10.0, "vlp16_scan": 5.0},
+        "targets_ms": {"kinect_frame": 8.0, "vlp16_scan": 5.0},
+        # octonav's whole detect over Patchwork++'s ground step on the same scans, same run:
+        # the figure to compare across machines and loads (absolute times are noisy).
+        "detect_over_patchwork": ratios,
         "rows": rows,
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
@@ -371,6 +387,8 @@ def main() -> None:
             _pct(row.get("object_covered")),
         )
     Console(width=160).print(table)
+    for name, ratio in ratios.items():
+        print(f"{name}: whole detect / Patchwork++ ground = {ratio:.2f} (same run)")
     print(f"wrote {RESULTS.relative_to(REPO)}; load average {load_before} → {os.getloadavg()}")
 
 

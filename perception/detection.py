@@ -193,7 +193,8 @@ def detect(
     kept_cells = clusters.kept_cells
     kept_flat = np.append(kept_cells.ravel(), False)
     is_obstacle = band & kept_flat[cells]
-    fit = np.flatnonzero(is_obstacle if lattice is None else stats.band & kept_flat[cs_])
+    obstacle_at = np.flatnonzero(is_obstacle)
+    fit = obstacle_at if lattice is None else np.flatnonzero(stats.band & kept_flat[cs_])
     timing["obstacles"] = (clock() - mark) * 1e3
     mark = clock()
 
@@ -204,11 +205,14 @@ def detect(
         (xs_[fit], ys_[fit]),
         cs_[fit],
         config.circles,
-        cover=None if lattice is None else (x, y, cells, is_obstacle),
+        # Every full-resolution obstacle pixel, gathered once (a fraction of the image).
+        cover=None
+        if lattice is None
+        else (x[obstacle_at], y[obstacle_at], cells[obstacle_at], None),
         origin=(float(matrix[0, 3]), float(matrix[1, 3])),
     )
     timing["circles"] = (clock() - mark) * 1e3
     labels = is_ground.view(np.uint8)  # True → 1 = LABEL_GROUND, without a copy
-    labels[is_obstacle] = LABEL_OBSTACLE
+    labels[obstacle_at] = LABEL_OBSTACLE
     grid = replace(grid, obstacle=kept_cells)
     return finish(status, circles, None if assumed else ground, message)

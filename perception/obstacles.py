@@ -86,14 +86,15 @@ def envelope(
     point_cell: np.ndarray,
     config: CircleConfig,
     *,
-    cover: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+    cover: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None = None,
     origin: tuple[float, float] = (0.0, 0.0),
 ) -> np.ndarray:
     """`(M, 3)` circles x, y, r (m) covering every kept cluster's obstacle points.
 
     `point_xy` and `point_cell` are the obstacle points of kept clusters and their cells;
     `cover` = (x, y, cell, mask) over all points, `mask` marking those the circles must
-    cover (default: the fit points themselves); `origin` is the sensor's x, y (m).
+    cover (None: every point given; default: the fit points themselves); `origin` is the
+    sensor's x, y (m).
     A cluster wider than `max_radius_m` is first cut into tiles along its principal axes.
     Every cluster or tile gets one circle fitted to its per-cell (or sub-cell) point means,
     grown to cover them. It is kept when it is compact by geometry: within `max_radius_m`, and
@@ -181,7 +182,8 @@ def envelope(
         else:  # index the full arrays only where a point can push a radius out
             cover_x, cover_y, cover_cell, cover_mask = cover
             pts_owner = np.append(cell_owner, -1)[cover_cell]
-            check = np.flatnonzero((pts_owner >= 0) & cover_mask)
+            inside = pts_owner >= 0
+            check = np.flatnonzero(inside if cover_mask is None else inside & cover_mask)
         owner_check = pts_owner[check]
         centre_x = circles[:, 0].astype(np.float32)
         centre_y = circles[:, 1].astype(np.float32)
@@ -202,7 +204,7 @@ def envelope(
         else:
             px, py, cover_cell, cover_mask = cover
             rank = rank_of_cell[cover_cell]
-            pick = np.flatnonzero((rank >= 0) & cover_mask)
+            pick = np.flatnonzero(rank >= 0 if cover_mask is None else (rank >= 0) & cover_mask)
         parts.append(
             chain_circles_points(
                 px[pick], py[pick], rank[pick], chain_cells // ny, chain_cells % ny,
