@@ -176,19 +176,6 @@ def _best_plane(
     return GroundPlane(normal=normal, offset=offset, inlier_fraction=fraction), inliers, found[2]
 
 
-def _within_reach(points: np.ndarray, limits: _Limits, threshold: float) -> np.ndarray:
-    # Points that can be inliers of some plane within `limits`: such a plane's z at (x, y) is
-    # within height_m + tan(tilt)·r of the expected height, and an inlier within
-    # threshold / cos(tilt) of it. Sampling only these raises the inlier share a level floor
-    # has among them, so the adaptive count stops far sooner; no acceptable plane is lost.
-    if limits.expected_m is None or limits.height_m is None:
-        return np.ones(len(points), dtype=bool)
-    tilt = np.radians(limits.tilt_deg)
-    reach = np.hypot(points[:, 0], points[:, 1]) * np.tan(tilt)
-    allowance = limits.height_m + reach + threshold / np.cos(tilt)
-    return np.abs(points[:, 2] - limits.expected_m) <= allowance
-
-
 def _sample(candidates: np.ndarray, rng: np.random.Generator, size: int) -> np.ndarray:
     if len(candidates) <= size:
         return candidates
@@ -236,7 +223,6 @@ def search_ground(candidates: np.ndarray, config: GroundConfig) -> GroundSearch:
     if limits.accept(plane.normal[None], np.array([plane.offset]))[0]:
         return GroundSearch(plane, hypotheses=drawn)
     rest = candidates[~inliers]
-    rest = rest[_within_reach(rest, limits, config.distance_threshold_m)]
     budget = max(config.hypotheses, config.max_hypotheses - drawn)  # the cap, shared
     level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng, limits,
                                  config, total, budget)  # fmt: skip
