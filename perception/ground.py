@@ -176,6 +176,20 @@ def _best_plane(
     return GroundPlane(normal=normal, offset=offset, inlier_fraction=fraction), inliers, found[2]
 
 
+def _within_reach(points: np.ndarray, limits: _Limits, threshold: float) -> np.ndarray:
+    """Points that can be inliers of some plane within `limits` (a necessary condition).
+
+    Such a plane's z at (x, y) lies within height_m + tan(tilt)·r of the expected height, and
+    an inlier within threshold / cos(tilt) of the plane's z.
+    """
+    if limits.expected_m is None or limits.height_m is None:
+        return np.ones(len(points), dtype=bool)
+    tilt = np.radians(limits.tilt_deg)
+    reach = np.hypot(points[:, 0], points[:, 1]) * np.tan(tilt)
+    allowance = limits.height_m + reach + threshold / np.cos(tilt)
+    return np.abs(points[:, 2] - limits.expected_m) <= allowance
+
+
 def _sample(candidates: np.ndarray, rng: np.random.Generator, size: int) -> np.ndarray:
     if len(candidates) <= size:
         return candidates
@@ -224,8 +238,15 @@ def search_ground(candidates: np.ndarray, config: GroundConfig) -> GroundSearch:
         return GroundSearch(plane, hypotheses=drawn)
     rest = candidates[~inliers]
     budget = max(config.hypotheses, config.max_hypotheses - drawn)  # the cap, shared
-    level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng, limits,
-                                 config, total, budget)  # fmt: skip
+    level, more = None, 0
+    # Skipped when too few cells could be inliers of any plane within the ground limits to
+    # reach the least inlier share (exact: such a plane would be rejected; a tilted mount
+    # over clutter otherwise draws ~1000 hopeless triples every frame).
+    if _within_reach(rest, limits, config.distance_threshold_m).sum() >= (
+        config.min_inlier_fraction * total
+    ):
+        level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng,
+                                     limits, config, total, budget)  # fmt: skip
     if level is not None:
         return GroundSearch(level, rejected=plane, hypotheses=drawn + more)
     dz = plane.height_m - (config.expected_height_m or 0.0)
