@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
 
 _GATED_OUT = 1e6  # cost of a pair beyond the gate (m): never preferred to a real pair
 
@@ -41,8 +42,6 @@ def match_centres(a: NDArray[np.float64], b: NDArray[np.float64], gate_m: float)
     cols_in = np.flatnonzero((distance <= gate_m).any(axis=0))
     if rows_in.size == 0:
         return empty
-    from scipy.optimize import linear_sum_assignment  # here: scipy.optimize costs ~0.2 s to import
-
     sub = distance[np.ix_(rows_in, cols_in)]
     rows, cols = linear_sum_assignment(np.where(sub <= gate_m, sub, _GATED_OUT))
     keep = sub[rows, cols] <= gate_m
