@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from perception.circles import (
     bounding_circles,
@@ -17,6 +16,7 @@ from perception.circles import (
     tile_groups,
 )
 from perception.config import CircleConfig, ObstacleConfig
+from perception.filters import label_cells
 from perception.results import HeightGrid
 
 # A cluster (or tile) is compact, one circle, when its visible surface bows toward the sensor
@@ -26,8 +26,6 @@ from perception.results import HeightGrid
 # thickness ≤ 0.17 on the raycast scenes).
 COMPACT_BOW = 0.15
 COMPACT_THICKNESS = 0.185
-
-_STRUCTURE = {4: ndimage.generate_binary_structure(2, 1), 8: np.ones((3, 3), dtype=bool)}
 
 
 @dataclass(frozen=True)
@@ -73,7 +71,7 @@ def obstacle_cells(
 
 def cluster_cells(mask: np.ndarray, config: ObstacleConfig) -> Clusters:
     """8- (or 4-) connected components of obstacle cells; those under min_cluster_cells dropped."""
-    labels, n = ndimage.label(mask, structure=_STRUCTURE[config.connectivity])
+    labels, n = label_cells(mask, config.connectivity)
     sizes = np.bincount(labels.ravel(), minlength=n + 1)
     kept = np.flatnonzero(sizes >= config.min_cluster_cells)
     kept = kept[kept > 0]
@@ -88,14 +86,15 @@ def envelope(
     point_cell: np.ndarray,
     config: CircleConfig,
     *,
-    cover: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+    cover: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None = None,
     origin: tuple[float, float] = (0.0, 0.0),
 ) -> np.ndarray:
     """`(M, 3)` circles x, y, r (m) covering every kept cluster's obstacle points.
 
     `point_xy` and `point_cell` are the obstacle points of kept clusters and their cells;
     `cover` = (x, y, cell, mask) over all points, `mask` marking those the circles must
-    cover (default: the fit points themselves); `origin` is the sensor's x, y (m).
+    cover (None: every point given; default: the fit points themselves); `origin` is the
+    sensor's x, y (m).
     A cluster wider than `max_radius_m` is first cut into tiles along its principal axes.
     Every cluster or tile gets one circle fitted to its per-cell (or sub-cell) point means,
     grown to cover them. It is kept when it is compact by geometry: within `max_radius_m`, and
@@ -147,14 +146,22 @@ def envelope(
     noise = 0.25 * res / config.subcells
     single = fit_compact_groups(fit_xy, fit_owner, n_kept, config, noise_m=noise)
     single[:, 2] = cover_radius(single, fit_owner, fit_xy)
-    bulge = near_side_bulge(single, fit_xy, fit_owner, origin)
-    bow, thick = sagitta_ratio(fit_xy, fit_owner, n_kept, origin)
     with np.errstate(invalid="ignore"):
-        is_compact = (
-            np.isfinite(single).all(axis=1)
-            & (single[:, 2] <= config.max_radius_m)
-            & ((bulge <= config.max_bulge_m) | (bow >= COMPACT_BOW) | (thick >= COMPACT_THICKNESS))
-        )
+        is_compact = np.isfinite(single).all(axis=1) & (single[:, 2] <= config.max_radius_m)
+    # The shape tests run only where they decide something: the bow and thickness on circles
+    # within the size limit, the (costlier) near-side bulge on those neither test made compact.
+    if is_compact.any():
+        xy_s, owner_s, slot = _only(is_compact, fit_xy, fit_owner)
+        bow, thick = sagitta_ratio(xy_s, owner_s, len(slot), origin)
+        with np.errstate(invalid="ignore"):
+            shaped = (bow >= COMPACT_BOW) | (thick >= COMPACT_THICKNESS)
+        if not shaped.all():
+            undecided = np.zeros(n_kept, dtype=bool)
+            undecided[slot[~shaped]] = True
+            xy_b, owner_b, slot_b = _only(undecided, fit_xy, fit_owner)
+            bulge = near_side_bulge(single[slot_b], xy_b, owner_b, origin)
+            shaped[~shaped] = bulge <= config.max_bulge_m
+        is_compact[slot] = shaped
     parts = [np.zeros((0, 3))]
     if is_compact.any():
         cslot = np.full(n_kept, -1, dtype=np.int64)
@@ -166,7 +173,7 @@ def envelope(
         cell_owner = np.full(nx * ny, -1, dtype=np.int64)
         cell_owner[cell_ids[mine]] = owner_c[mine]
         near = np.abs(centres[mine] - circles[owner_c[mine], :2]) + res / 2
-        outside = np.hypot(near[:, 0], near[:, 1]) > circles[owner_c[mine], 2]
+        outside = np.sqrt((near * near).sum(axis=1)) > circles[owner_c[mine], 2]
         cell_owner[cell_ids[mine][~outside]] = -1
         if cover is None:
             cover_x, cover_y = point_xy
@@ -175,7 +182,8 @@ def envelope(
         else:  # index the full arrays only where a point can push a radius out
             cover_x, cover_y, cover_cell, cover_mask = cover
             pts_owner = np.append(cell_owner, -1)[cover_cell]
-            check = np.flatnonzero((pts_owner >= 0) & cover_mask)
+            inside = pts_owner >= 0
+            check = np.flatnonzero(inside if cover_mask is None else inside & cover_mask)
         owner_check = pts_owner[check]
         centre_x = circles[:, 0].astype(np.float32)
         centre_y = circles[:, 1].astype(np.float32)
@@ -196,7 +204,7 @@ def envelope(
         else:
             px, py, cover_cell, cover_mask = cover
             rank = rank_of_cell[cover_cell]
-            pick = np.flatnonzero((rank >= 0) & cover_mask)
+            pick = np.flatnonzero(rank >= 0 if cover_mask is None else (rank >= 0) & cover_mask)
         parts.append(
             chain_circles_points(
                 px[pick], py[pick], rank[pick], chain_cells // ny, chain_cells % ny,
@@ -206,6 +214,16 @@ def envelope(
     result = np.concatenate(parts, axis=0)
     result[:, 2] += config.margin_m
     return result
+
+
+def _only(
+    need: np.ndarray, xy: np.ndarray, owner: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # The points of the groups marked in `need`, their group renumbered 0 … S−1, and the
+    # original id of each of those S groups.
+    pick = need[owner]
+    renumber = np.cumsum(need) - 1
+    return xy[pick], renumber[owner[pick]], np.flatnonzero(need)
 
 
 def _subcell_means(
@@ -223,7 +241,14 @@ def _subcell_means(
     scale = subcells / grid.resolution
     fx = (point_xy[0] - grid.x_min) * scale
     fy = (point_xy[1] - grid.y_min) * scale
-    sub = (fx.astype(np.intp) % subcells) * subcells + fy.astype(np.intp) % subcells
+    ix, iy = fx.astype(np.intp), fy.astype(np.intp)
+    if subcells & (subcells - 1) == 0:  # a power of two: a bit mask, not an integer division
+        ix &= subcells - 1
+        iy &= subcells - 1
+    else:
+        ix %= subcells
+        iy %= subcells
+    sub = ix * subcells + iy
     key = compact_id[point_cell] * subcells * subcells + sub
     size = len(cell_ids) * subcells * subcells
     count = np.bincount(key, minlength=size)
