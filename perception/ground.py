@@ -5,25 +5,28 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from perception.config import GroundConfig
+from perception.filters import box_sum, minimum_filter
 from perception.results import GroundPlane, HeightGrid
 
 
 def _plane_from_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
-    # Unit normals (flipped to point up) and offsets of the planes through H point triples.
-    u, v = b - a, c - a
-    normal = np.empty_like(u)  # u × v by components: np.cross costs more on small batches
-    normal[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
-    normal[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
-    normal[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    length = np.linalg.norm(normal, axis=1)
+    # Unit normals (flipped to point up) and offsets of the planes through H point triples,
+    # each point given as (3, H) rows x, y, z: every step below runs on contiguous rows.
+    ux, uy, uz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    vx, vy, vz = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    nx = uy * vz - uz * vy  # u × v by components: np.cross costs more on small batches
+    ny = uz * vx - ux * vz
+    nz = ux * vy - uy * vx
+    length = np.sqrt(nx * nx + ny * ny + nz * nz)
     valid = length > 1e-9
-    normal = normal / np.where(valid, length, 1.0)[:, None]
-    normal *= np.where(normal[:, 2] < 0, -1.0, 1.0)[:, None]
-    offset = -np.einsum("ij,ij->i", normal, a)
-    return normal, offset, valid
+    scale = np.where(nz < 0, -1.0, 1.0) / np.where(valid, length, 1.0)
+    nx *= scale
+    ny *= scale
+    nz *= scale
+    offset = -(nx * a[0] + ny * a[1] + nz * a[2])
+    return np.stack([nx, ny, nz], axis=1), offset, valid
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,7 @@ def _ransac(
     # scoring: a plane with the most support on all points ranks near the top on a subset).
     threshold = config.distance_threshold_m
     subset = sample[rng.permutation(len(sample))[:PRESCORE_POINTS]]
+    rows = np.ascontiguousarray(sample.T)  # (3, S): triples gathered as contiguous rows
     best: tuple[np.ndarray, float] | None = None
     best_score, drawn, needed = 0, 0, min(config.hypotheses, cap)
     while drawn < needed:
@@ -90,7 +94,7 @@ def _ransac(
         batch = min(needed - drawn, max(config.hypotheses, drawn), cap - drawn)
         picks = rng.integers(0, len(sample), size=(batch, 3))
         normal, offset, valid = _plane_from_triples(
-            sample[picks[:, 0]], sample[picks[:, 1]], sample[picks[:, 2]]
+            rows[:, picks[:, 0]], rows[:, picks[:, 1]], rows[:, picks[:, 2]]
         )
         drawn += batch
         valid &= limits.accept(normal, offset)
@@ -160,7 +164,9 @@ def _best_plane(
 ) -> tuple[GroundPlane | None, np.ndarray, int]:
     # RANSAC + least squares within `limits`; the plane (if its inlier share of `total` cells
     # is enough), its inlier mask over `candidates`, and the hypotheses drawn (≤ cap).
-    found = _ransac(sample, rng, limits, config, cap) if len(sample) >= 3 else None
+    # Fewer candidates than the least inlier share of all cells: no plane here could pass.
+    enough = len(sample) >= 3 and len(candidates) >= config.min_inlier_fraction * total
+    found = _ransac(sample, rng, limits, config, cap) if enough else None
     if found is None:
         return None, np.zeros(len(candidates), dtype=bool), 0
     normal, offset, inliers = _refined(candidates, (found[0], found[1]), limits, config)
@@ -168,6 +174,20 @@ def _best_plane(
     if fraction < config.min_inlier_fraction or inliers.sum() < 3:
         return None, inliers, found[2]
     return GroundPlane(normal=normal, offset=offset, inlier_fraction=fraction), inliers, found[2]
+
+
+def _within_reach(points: np.ndarray, limits: _Limits, threshold: float) -> np.ndarray:
+    """Points that can be inliers of some plane within `limits` (a necessary condition).
+
+    Such a plane's z at (x, y) lies within height_m + tan(tilt)·r of the expected height, and
+    an inlier within threshold / cos(tilt) of the plane's z.
+    """
+    if limits.expected_m is None or limits.height_m is None:
+        return np.ones(len(points), dtype=bool)
+    tilt = np.radians(limits.tilt_deg)
+    reach = np.hypot(points[:, 0], points[:, 1]) * np.tan(tilt)
+    allowance = limits.height_m + reach + threshold / np.cos(tilt)
+    return np.abs(points[:, 2] - limits.expected_m) <= allowance
 
 
 def _sample(candidates: np.ndarray, rng: np.random.Generator, size: int) -> np.ndarray:
@@ -218,8 +238,15 @@ def search_ground(candidates: np.ndarray, config: GroundConfig) -> GroundSearch:
         return GroundSearch(plane, hypotheses=drawn)
     rest = candidates[~inliers]
     budget = max(config.hypotheses, config.max_hypotheses - drawn)  # the cap, shared
-    level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng, limits,
-                                 config, total, budget)  # fmt: skip
+    level, more = None, 0
+    # Skipped when too few cells could be inliers of any plane within the ground limits to
+    # reach the least inlier share (exact: such a plane would be rejected; a tilted mount
+    # over clutter otherwise draws ~1000 hopeless triples every frame).
+    if _within_reach(rest, limits, config.distance_threshold_m).sum() >= (
+        config.min_inlier_fraction * total
+    ):
+        level, _, more = _best_plane(rest, _sample(rest, rng, config.sample_points), rng,
+                                     limits, config, total, budget)  # fmt: skip
     if level is not None:
         return GroundSearch(level, rejected=plane, hypotheses=drawn + more)
     dz = plane.height_m - (config.expected_height_m or 0.0)
@@ -277,17 +304,13 @@ def ground_height_map(grid: HeightGrid, plane: GroundPlane, config: GroundConfig
     filled = (grid.count > 0) & ((grid.max - grid.min) < flat_m)
     lowest = np.where(grid.count > 0, grid.min, 0.0).astype(np.float32)
     # Nor do cells standing above their neighbourhood's lowest point (a wall's far slice).
-    floor = ndimage.minimum_filter(
-        np.where(grid.count > 0, grid.min, np.inf).astype(np.float32), size=size, mode="nearest"
-    )
+    floor = minimum_filter(np.where(grid.count > 0, grid.min, np.inf).astype(np.float32), size)
     filled &= lowest - floor < band
     estimate = base
     for scale in (3.0, 1.0)[-config.terrain_passes :]:  # a wide first pass, then the band
         ground_like = filled & (np.abs(lowest - estimate) < band * scale)
-        weight = ndimage.uniform_filter(ground_like.astype(np.float32), size=size, mode="constant")
-        total = ndimage.uniform_filter(
-            np.where(ground_like, lowest - base, 0.0).astype(np.float32), size=size, mode="constant"
-        )
+        weight = box_sum(ground_like, size)  # cells in the window (exact integers)
+        total = box_sum(np.where(ground_like, lowest - base, 0.0), size)
         with np.errstate(invalid="ignore", divide="ignore"):
             local = base + total / weight
         estimate = np.where(weight > 0, local, base).astype(np.float32)
