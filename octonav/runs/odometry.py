@@ -342,12 +342,14 @@ class Odometry:
     def estimate(self, frame: Any, mount: np.ndarray) -> PoseEstimate:
         """This frame's pose (`odom ← base_link`) or, for lidar, a failure saying why not."""
         if self.worker is not None and frame.points is not None:
-            return self.worker.submit(frame.points, mount, scan=frame.index, stamp=frame.stamp)
+            return self.worker.submit(frame.points, mount, scan=getattr(frame, "index", None),
+                                      stamp=getattr(frame, "stamp", None))  # fmt: skip
         if self.lidar is not None:
             if frame.points is None:
                 return self.lidar._fail(f"{frame.source}: odometry failed: frame has no points")
             estimate = self.lidar.update(frame.points, mount)
-            return replace(estimate, scan=frame.index, stamp=frame.stamp)
+            return replace(estimate, scan=getattr(frame, "index", None),
+                           stamp=getattr(frame, "stamp", None))  # fmt: skip
         if self.mode == RECORDING:
             return PoseEstimate(frame.pose, RECORDING, "" if frame.pose is not None else
                                 "odometry failed: no /tf pose at this frame's time")  # fmt: skip

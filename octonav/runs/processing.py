@@ -144,6 +144,9 @@ class Pipeline:
         # When a cycle's command reaches the robot, in the frames' clock: None = at the frame's
         # stamp (a recording); live sets the host clock (its plan takes a while under load).
         self.command_clock: Callable[[], float] | None = None
+        # False: the robot does not walk these commands (a replayed recording walks its own):
+        # a lagging pose is used as registered.
+        self.dead_reckoning = True
         if target is not None:
             from planning import Navigator
 
@@ -288,7 +291,7 @@ class Pipeline:
         lag = replace(estimate, lag_s=lag_s,
                       lag_scans=max(frame.index - (estimate.scan or 0), 0))  # fmt: skip
         config = self.odometry.config
-        body = self.commanded.between(estimate.stamp, at)
+        body = self.commanded.between(estimate.stamp, at) if self.dead_reckoning else np.zeros(2)
         fresh = replace(lag, pose=compose(estimate.pose, body),
                         predicted_m=float(np.hypot(*body)))  # fmt: skip
         why = ""

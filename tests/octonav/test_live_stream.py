@@ -233,8 +233,10 @@ def test_loopback_walk_poses_from_lidar_odometry(tmp_path: Path) -> None:
     packets = packets_of(str(bag))
     span = (packets[-1][0] - packets[0][0]) / 0.5
     out = tmp_path / "live"
+    # The replayed robot walks the recording's plan, not live's commands: no dead reckoning.
     with streaming(out, lambda: packets, rate=0.5, loop=False, duration_s=span + 2.0,
-                   target=(11.0, 0.0), watchdog_s=1.0) as (live, _):  # fmt: skip
+                   target=(11.0, 0.0), watchdog_s=1.0,
+                   dead_reckoning=False) as (live, _):  # fmt: skip
         summary = live.finish(timeout=120.0)
     live_json = read_outputs(out)[SUMMARY]
     odometry = live_json["odometry"]

@@ -60,6 +60,9 @@ class LiveOptions:
     odometry: str = "lidar"  # lidar (KISS-ICP) | none: a live stream carries no /tf
     foxglove: str | None = None  # [HOST:]PORT: serve the view to the Foxglove app
     receiver: str = "thread"  # thread | process: where datagrams are read and assembled
+    # The robot walks live's commands: a lagging pose is brought up to now by them. False for
+    # a replayed recording (its robot walked its own plan).
+    dead_reckoning: bool = True
 
 
 @dataclass
@@ -129,6 +132,7 @@ def build_pipeline(options: LiveOptions) -> Any:
                         max_cycles=10**9, memory=mode != NONE,
                         odometry=Odometry(mode, background=True))  # fmt: skip
     pipeline.command_clock = time.time  # scans are stamped on the host's clock: walks too
+    pipeline.dead_reckoning = options.dead_reckoning
     return pipeline
 
 
