@@ -11,13 +11,16 @@ corners the footprint allows.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from dataclasses import field as dc_field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import maximum_filter
+from scipy.ndimage import label, maximum_filter
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+
+from planning.gates import blocked_discs, find_gates, free_links
 
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 _STEP_COST = np.hypot(_NEIGHBOURS[:, 0], _NEIGHBOURS[:, 1])
@@ -48,31 +51,42 @@ def free_spaces(
     radii: NDArray[np.float64],
     clearances: tuple[float, ...],
 ) -> list[NDArray[np.bool_]]:
-    """`free_space` for several clearances from one pass over the discs."""
-    masks = [np.ones((len(ys), len(xs)), dtype=bool) for _ in clearances]
-    if len(xs) == 0 or len(ys) == 0 or len(obstacles) == 0:
+    """`free_space` for several clearances from one pass over the discs.
+
+    Each disc blocks, on every grid row it crosses, one run of cells; the runs are marked in
+    a difference array (+1 at a run's first cell, −1 past its last) whose running sum along
+    the row is the number of discs covering a cell: a few values per disc and row instead of
+    a test per cell of its window.
+    """
+    ny, nx = len(ys), len(xs)
+    masks = [np.ones((ny, nx), dtype=bool) for _ in clearances]
+    if nx == 0 or ny == 0 or len(obstacles) == 0:
         return masks
-    step_x = float(xs[1] - xs[0]) if len(xs) > 1 else 1.0
-    step_y = float(ys[1] - ys[0]) if len(ys) > 1 else 1.0
+    step_x = float(xs[1] - xs[0]) if nx > 1 else 1.0
+    step_y = float(ys[1] - ys[0]) if ny > 1 else 1.0
     # The robot at p puts circle k at p + offset_k: it is blocked within `reach` of o - offset_k.
     cx = (obstacles[None, :, 0] - offsets.real[:, None]).ravel()
     cy = (obstacles[None, :, 1] - offsets.imag[:, None]).ravel()
     base = (obstacles[None, :, 2] + radii[:, None]).ravel()
     widest = base + max(clearances)
-    i0 = np.floor((cx - widest - xs[0]) / step_x).astype(np.int64)
     j0 = np.floor((cy - widest - ys[0]) / step_y).astype(np.int64)
-    wx = int(np.ceil(2.0 * widest.max() / step_x)) + 2
     wy = int(np.ceil(2.0 * widest.max() / step_y)) + 2
-    ii = i0[:, None] + np.arange(wx)[None, :]  # (D, wx) column of every window cell
-    jj = j0[:, None] + np.arange(wy)[None, :]  # (D, wy)
-    d2 = (ys[0] + jj * step_y - cy[:, None])[:, :, None] ** 2 + (xs[0] + ii * step_x - cx[:, None])[
-        :, None, :
-    ] ** 2
-    inside = ((ii >= 0) & (ii < len(xs)))[:, None, :] & ((jj >= 0) & (jj < len(ys)))[:, :, None]
+    jj = j0[:, None] + np.arange(wy)[None, :]  # (D, wy): every row a disc may cross
+    dy2 = (ys[0] + jj * step_y - cy[:, None]) ** 2
+    row_ok = (jj >= 0) & (jj < ny)
     for mask, clearance in zip(masks, clearances, strict=True):
-        reach = base + clearance
-        d, j, i = np.nonzero((d2 <= (reach * reach)[:, None, None]) & inside)
-        mask[jj[d, j], ii[d, i]] = False
+        reach2 = ((base + clearance) ** 2)[:, None]
+        half = np.sqrt(np.maximum(reach2 - dy2, 0.0))  # half the run's width on each row
+        first = np.maximum(np.ceil((cx[:, None] - half - xs[0]) / step_x), 0.0)
+        last = np.minimum(np.floor((cx[:, None] + half - xs[0]) / step_x), nx - 1.0)
+        run = row_ok & (dy2 <= reach2) & (first <= last)
+        rows = jj[run]
+        starts = rows * (nx + 1) + first[run].astype(np.int64)
+        ends = rows * (nx + 1) + last[run].astype(np.int64) + 1
+        size = ny * (nx + 1)
+        diff = np.bincount(starts, minlength=size) - np.bincount(ends, minlength=size)
+        covered = np.cumsum(diff.reshape(ny, nx + 1), axis=1)[:, :nx]
+        mask &= covered == 0
     return masks
 
 
@@ -93,6 +107,8 @@ class RouteField:
     pred: NDArray[np.int32]  # node -> the next node toward the goal
     sight: NDArray[np.bool_]  # cells a pulled-straight line may cross
     goal: NDArray[np.float64]
+    # Nodes beyond the cells' (gates: `planning.gates`), as (row, col) in cells, not on cells.
+    extra: NDArray[np.float64] = dc_field(default_factory=lambda: np.zeros((0, 2)))
 
     def _start(self, p: NDArray[np.float64]) -> tuple[int, float]:
         """The reachable node nearest p (its own cell or one up to two cells away: a robot
@@ -117,26 +133,34 @@ class RouteField:
         """Grid route length from p to the goal (m); inf when p cannot reach it."""
         return self._start(p)[1]
 
-    def cells_from(self, p: NDArray[np.float64]) -> NDArray[np.int64] | None:
-        """The grid path's cells `(N, 2)` (row, col) from near p to the goal, or None."""
+    def cells_from(self, p: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The grid path `(N, 2)` (row, col, in cells; gates between cells) from near p to the
+        goal, or None."""
         node, _ = self._start(p)
         if node < 0:
             return None
         chain = [node]
         while self.dist[chain[-1]] > 0.0:
             chain.append(int(self.pred[chain[-1]]))
-        return np.column_stack(np.divmod(self.nodes[chain], self.shape[1]))
+        at = np.asarray(chain)
+        k = len(self.nodes)
+        cells = np.column_stack(np.divmod(self.nodes[np.minimum(at, k - 1)], self.shape[1]))
+        out = cells.astype(np.float64)
+        if len(self.extra):
+            out[at >= k] = self.extra[at[at >= k] - k]
+        return out
 
     def route_from(self, p: NDArray[np.float64]) -> NDArray[np.float64] | None:
         """The route from p to the goal, pulled straight, as an `(N, 2)` polyline, or None."""
         cells = self.cells_from(p)
         if cells is None:
             return None
-        rows, cols = cells[:, 0], cells[:, 1]
+        on_cells = np.all(cells == np.round(cells), axis=1)  # not the gates
+        rows, cols = cells[on_cells, 0].astype(np.int64), cells[on_cells, 1].astype(np.int64)
         sight = self.sight.copy()
         sight[rows, cols] = True  # the grid path's own cells may always be crossed
         kept = pull_straight(cells, sight)
-        route = self.lo[None, :] + self.resolution * kept[:, ::-1].astype(np.float64)
+        route = self.lo[None, :] + self.resolution * kept[:, ::-1]
         # p, then its cell's centre (where the sight checks start: p may stand a few cells
         # off), then the pulled corners, then the goal itself.
         return np.vstack([p[None, :2], route[:-1], self.goal[None, :2]])
@@ -146,46 +170,64 @@ def grid_field(
     free: NDArray[np.bool_],
     goal: tuple[int, int],
     roomy: NDArray[np.bool_] | None = None,
+    links: tuple[int, NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]] | None = None,
 ) -> tuple[NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int32]]:
     """8-connected shortest distances (in cells) from every free cell to `goal` (row, col).
 
     Returns (number, nodes, dist, pred) as in `RouteField`. With `roomy`, a step touching a
-    cell that is not roomy costs `_CROWDED_COST` times more.
+    cell that is not roomy costs `_CROWDED_COST` times more. `links`: (n, a, b, w) — n extra
+    nodes numbered after the cells' and undirected edges a–b of length w (cells) between any
+    nodes, cells given by their flat index (≥ 0) and extra nodes by −1 − their number.
     """
     ny, nx = free.shape
     nodes = np.flatnonzero(free)  # the graph has only the free cells: a band costs its size
     k = len(nodes)
     number = np.full(ny * nx, -1, dtype=np.int32)
     number[nodes] = np.arange(k, dtype=np.int32)
-    rows, cols = np.divmod(nodes, nx)
-    nr = rows[:, None] + _NEIGHBOURS[None, :, 0]
-    nc = cols[:, None] + _NEIGHBOURS[None, :, 1]
-    inside = (nr >= 0) & (nr < ny) & (nc >= 0) & (nc < nx)
-    other = number[np.where(inside, nr * nx + nc, 0)]
-    ok = inside & (other >= 0)
+    # Neighbours by flat offsets in a copy padded with one blocked cell all round: no bounds
+    # checks (and no row/column arithmetic) per edge.
+    wide = nx + 2
+    padded = np.full((ny + 2) * wide, -1, dtype=np.int32)
+    padded.reshape(ny + 2, wide)[1:-1, 1:-1] = number.reshape(ny, nx)
+    at = nodes + wide + 1 + 2 * (nodes // nx)  # each node's index in the padded copy
+    other = padded[at[:, None] + (_NEIGHBOURS[:, 0] * wide + _NEIGHBOURS[:, 1])[None, :]]
     # Every node has eight edge slots; a slot without a free neighbour is a self-loop, so the
     # sparse graph is built without sorting or deduplication.
     self_ = np.arange(k, dtype=np.int32)[:, None]
-    indices = np.where(ok, other, self_).ravel()
-    weights = np.broadcast_to(_STEP_COST, (k, 8))
+    indices = np.where(other >= 0, other, self_).ravel()
     if roomy is not None:
         crowded = ~roomy.ravel()[nodes]
-        weights = weights * np.where(crowded[:, None] | crowded[np.maximum(other, 0)],
-                                     _CROWDED_COST, 1.0)  # fmt: skip
-    indptr = np.arange(0, 8 * k + 1, 8, dtype=np.int32)
-    graph = csr_matrix((weights.ravel(), indices, indptr), shape=(k, k))
+        weights = _STEP_COST[None, :] * np.where(
+            crowded[:, None] | crowded[np.maximum(other, 0)], _CROWDED_COST, 1.0
+        )
+    else:
+        weights = np.broadcast_to(_STEP_COST, (k, 8))
+    extra = 0 if links is None else links[0]
+    indptr = np.concatenate([np.arange(0, 8 * k + 1, 8), np.full(extra, 8 * k)]).astype(np.int32)
+    graph = csr_matrix((weights.ravel(), indices, indptr), shape=(k + extra, k + extra))
+    if links is not None and extra:
+        _, a, b, w = links
+        a = np.where(a >= 0, number[np.maximum(a, 0)], k - 1 - a)
+        b = np.where(b >= 0, number[np.maximum(b, 0)], k - 1 - b)
+        ok = (a >= 0) & (b >= 0)  # a link to a blocked cell is no link
+        a, b, w = a[ok], b[ok], w[ok]
+        # A few links, added as a second sparse matrix (a linear merge, no sort of the grid).
+        graph = graph + csr_matrix((np.concatenate([w, w]), (np.concatenate([a, b]),
+                                    np.concatenate([b, a]))), shape=graph.shape)  # fmt: skip
     source = int(number[goal[0] * nx + goal[1]])
     if source < 0:
-        return number, nodes, np.full(k, np.inf), np.full(k, -1, dtype=np.int32)
+        n = graph.shape[0]
+        return number, nodes, np.full(n, np.inf), np.full(n, -1, dtype=np.int32)
     dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
     return number, nodes, dist, pred.astype(np.int32)
 
 
-def pull_straight(cells: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[np.int64]:
+def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArray[np.float64]:
     """String pulling: from each kept cell, straight to the farthest later cell in free sight.
 
     A straight line is in sight when every cell it passes (sampled at a third of a cell) is
-    free. `cells` is `(N, 2)` row, col, a chain of neighbours; the result keeps its ends.
+    free. `cells` is `(N, 2)` row, col (in cells: gates lie between them), a chain of
+    neighbours (a gate and its linked cells count as neighbours); the result keeps its ends.
     """
     if len(cells) <= 2:
         return cells
@@ -254,8 +296,7 @@ def route_field(
     for n, (a_lo, a_hi) in enumerate(areas):
         field = _route_in_area(
             start, goal, obstacles, offsets, radii, clearance, max(coarse, resolution),
-            resolution, max_cells if n == 0 else max_cells // 2, a_lo, a_hi,
-            thorough=n == len(areas) - 1, prefer=prefer,
+            resolution, max_cells if n == 0 else max_cells // 2, a_lo, a_hi, prefer=prefer,
         )  # fmt: skip
         if field is not None:
             return field
@@ -288,13 +329,16 @@ def _route_in_area(
     lo: NDArray[np.float64],
     hi: NDArray[np.float64],
     *,
-    thorough: bool = True,
     prefer: float = 0.0,
 ) -> RouteField | None:
     """The route field inside the box lo..hi (its edge counts as blocked), if start reaches it.
 
-    Not `thorough`: when the band around the optimistic path holds no finer route, give up
-    instead of searching the whole box finely (a later, wider search will).
+    Coarse to fine: the `coarse` grid first (exact: every cell keeps `clearance`); where it
+    has no path, an optimistic coarse grid (a cell counts free if any point within half a
+    diagonal of its centre may be) — no path even there means none at any resolution: stop.
+    Otherwise the finer levels, each first as a graph of blocks (`_block_chain`: a coarse-size
+    graph with the fine grid's exact connectivity), then Dijkstra on the fine cells of the
+    blocks along its chain. A fine search over the whole box is never made.
     """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
     floor = float((hi - lo).max()) / max_cells
@@ -307,85 +351,216 @@ def _route_in_area(
         )
         obstacles = obstacles[inside]
 
-    # Coarse to fine: at each level an exact search (in the band the previous level's
-    # optimistic path marks; the whole box only at the first level, and at the last when
-    # `thorough`); where it finds nothing, an optimistic one: a cell counts free if any point
-    # within half a diagonal of its centre may be. No path even then means no path at all,
-    # at any resolution: stop.
-    def search(
-        level: float, room: float, band: tuple[NDArray[np.int64], float] | None = None
-    ) -> RouteField | None:
-        return _grid_field(start, goal, obstacles, offsets, radii, clearance - room, level, lo,
-                           hi, band=band, prefer=prefer if room == 0.0 else 0.0)  # fmt: skip
-
-    band = None
-    levels = [coarse, *(r for r in (fine, fine / 2.0) if floor <= r < coarse)]
+    grid = _Grid.make(start, goal, obstacles, offsets, radii, clearance, coarse, lo, hi, prefer)
+    if grid.connected():
+        return grid.field(goal)
+    hint = _Grid.make(start, goal, obstacles, offsets, radii, clearance - coarse / np.sqrt(2.0),
+                      coarse, lo, hi, 0.0)  # fmt: skip
+    if not hint.connected():
+        return None
+    # Narrow gaps between blocked discs as gates of the coarse grid.
+    field = grid.field(goal, blocked_discs(obstacles, offsets, radii, clearance), hint.free)
+    if field is not None:
+        return field
+    levels = [r for r in (fine, fine / 2.0) if floor <= r < coarse]
     for level in levels:
-        last = level == levels[-1]
-        field = None if band is None else search(level, 0.0, band)
-        if field is None and (band is None or (thorough and last)):
-            field = search(level, 0.0)
-        if field is not None or last:
-            return field
-        hint = search(level, level / np.sqrt(2.0))
-        cells = None if hint is None else hint.cells_from(start)
-        if cells is None:
-            return None
-        band = (cells, level)
+        grid = _Grid.make(start, goal, obstacles, offsets, radii, clearance, level, lo, hi,
+                          prefer)  # fmt: skip
+        band = _block_chain(grid.free, grid.s, grid.g, max(2, int(round(coarse / level))))
+        if band is not None:
+            return replace(grid, free=grid.free & band).field(goal)
     return None
 
 
-_BAND_M = 0.6  # half-width of the fine search's band around the optimistic coarse path
 _WIDE_ONLY = 2.5  # the wide area alone is searched when it is at most this many times larger
 _CROWDED_COST = 1.5  # a step between cells without the preferred room counts this many times
+_EIGHT = np.ones((3, 3), dtype=bool)  # 8-connectivity for scipy.ndimage.label
+_GATE_CELLS = 1.5  # gaps narrower than this many cells get a gate
+_LINK_CELLS = 2  # a gate links to cells and gates up to this many cells away
 
 
-def _grid_field(
-    start: NDArray[np.float64],
-    goal: NDArray[np.float64],
-    obstacles: NDArray[np.float64],
-    offsets: NDArray[np.complex128],
-    radii: NDArray[np.float64],
-    clearance: float,
-    resolution: float,
-    lo: NDArray[np.float64],
-    hi: NDArray[np.float64],
-    band: tuple[NDArray[np.int64], float] | None = None,
-    prefer: float = 0.0,
-) -> RouteField | None:
-    """Dijkstra from the goal on one grid over lo..hi; None when start cannot reach it.
+@dataclass(frozen=True)
+class _Grid:
+    """One grid over a box: free cells (edge blocked; start and goal cells free), roomy ones."""
 
-    `band`: another grid's path cells and spacing (same origin); only cells within `_BAND_M`
-    of them are searched.
+    lo: NDArray[np.float64]
+    resolution: float
+    free: NDArray[np.bool_]
+    roomy: NDArray[np.bool_] | None  # None: no room asked for beyond the clearance
+    s: tuple[int, int]  # start cell (row, col)
+    g: tuple[int, int]  # goal cell
+
+    @staticmethod
+    def make(
+        start: NDArray[np.float64],
+        goal: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        offsets: NDArray[np.complex128],
+        radii: NDArray[np.float64],
+        clearance: float,
+        resolution: float,
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+        prefer: float,
+    ) -> _Grid:
+        xs = np.arange(lo[0], hi[0] + resolution, resolution)
+        ys = np.arange(lo[1], hi[1] + resolution, resolution)
+        clearances = (clearance, clearance + prefer) if prefer else (clearance,)
+        masks = free_spaces(xs, ys, obstacles, offsets, radii, clearances)
+        free = masks[0]
+        free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False  # the box edge is a wall
+
+        def cell(p: NDArray[np.float64]) -> tuple[int, int]:
+            r = int(np.clip(round((p[1] - lo[1]) / resolution), 0, len(ys) - 1))
+            return r, int(np.clip(round((p[0] - lo[0]) / resolution), 0, len(xs) - 1))
+
+        s, g = cell(start), cell(goal)
+        # The robot stands where it stands, and the goal is asked for: both count as free.
+        free[s] = True
+        free[g] = True
+        roomy = masks[1] if prefer else None
+        return _Grid(lo.astype(np.float64), resolution, free, roomy, s, g)
+
+    def connected(self) -> bool:
+        """Whether the start's cell reaches the goal's over free cells (labelling: no search)."""
+        labels, _ = label(self.free, structure=_EIGHT)
+        return bool(labels[self.s] == labels[self.g])
+
+    def field(
+        self,
+        goal: NDArray[np.float64],
+        discs: tuple[NDArray[np.complex128], NDArray[np.float64]] | None = None,
+        hint: NDArray[np.bool_] | None = None,
+    ) -> RouteField | None:
+        """Dijkstra from the goal over the free cells (and, given the blocked `discs`, the
+        gates between them; `hint`: the optimistic grid's free cells, where gates may lie);
+        None when the start cannot reach it."""
+        ny, nx = self.free.shape
+        links, extra = None, np.zeros((0, 2))
+        if discs is not None:
+            links, extra = self._gate_links(*discs, hint)
+        number, nodes, dist, pred = grid_field(self.free, self.g, self.roomy, links)
+        if not np.isfinite(dist[number[self.s[0] * nx + self.s[1]]]):
+            return None
+        # Pulled straight only across cells with the room where room was asked for.
+        sight = self.free if self.roomy is None else self.roomy & self.free
+        end = np.asarray(goal[:2], dtype=np.float64)
+        return RouteField(self.lo, self.resolution, (ny, nx), number, nodes,
+                          dist * self.resolution, pred, sight, end, extra)  # fmt: skip
+
+    def _gate_links(
+        self,
+        centres: NDArray[np.complex128],
+        reach: NDArray[np.float64],
+        hint: NDArray[np.bool_] | None,
+    ) -> tuple[
+        tuple[int, NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]], NDArray[np.float64]
+    ]:
+        """The gates of gaps this grid cannot resolve, linked to the free cells and gates
+        within `_LINK_CELLS` by exactly free segments; and the gates as (row, col) in cells."""
+        ny, nx = self.free.shape
+        h = self.resolution
+        origin = complex(self.lo[0], self.lo[1])
+
+        def maybe(points: NDArray[np.complex128]) -> NDArray[np.bool_]:
+            # A free point lies in a cell of the optimistic grid (`hint`): most middles do not.
+            if hint is None:
+                return np.ones(len(points), dtype=bool)
+            cell = (points - origin) / h
+            r = np.clip(np.rint(cell.imag).astype(np.int64), 0, ny - 1)
+            c = np.clip(np.rint(cell.real).astype(np.int64), 0, nx - 1)
+            return np.asarray(hint[r, c])
+
+        gates = find_gates(centres, reach, _GATE_CELLS * h, maybe)
+        at = (gates - origin) / h  # in cells: x = col, y = row
+        inside = (at.real > 1) & (at.real < nx - 2) & (at.imag > 1) & (at.imag < ny - 2)
+        gates, at = gates[inside], at[inside]
+        n = len(gates)
+        if n == 0:
+            return (0, *(np.zeros(0, dtype=np.int64),) * 2, np.zeros(0)), np.zeros((0, 2))
+        # Gate → cell: every free cell within the link radius.
+        d = np.arange(-_LINK_CELLS, _LINK_CELLS + 1)
+        r = np.rint(at.imag).astype(np.int64)[:, None, None] + d[None, :, None]
+        c = np.rint(at.real).astype(np.int64)[:, None, None] + d[None, None, :]
+        r, c = np.broadcast_arrays(r, c)
+        which = np.broadcast_to(np.arange(n)[:, None, None], r.shape)
+        r = np.clip(r, 0, ny - 1)
+        c = np.clip(c, 0, nx - 1)
+        to_cell = (np.hypot(r - at.imag[:, None, None], c - at.real[:, None, None])
+                   <= _LINK_CELLS) & self.free[r, c]  # fmt: skip
+        gi, ci = which[to_cell], (r * nx + c)[to_cell]
+        cell_xy = self.lo[0] + h * c[to_cell] + 1j * (self.lo[1] + h * r[to_cell])
+        # Gate → gate.
+        ga, gb = np.triu_indices(n, 1)
+        close = np.abs(gates[ga] - gates[gb]) <= _LINK_CELLS * h
+        ga, gb = ga[close], gb[close]
+        p = np.concatenate([gates[gi], gates[ga]])
+        q = np.concatenate([cell_xy, gates[gb]])
+        ok = free_links(gates, np.concatenate([gi, ga]), q, centres, reach)
+        a = np.concatenate([-1 - gi, -1 - ga])[ok]
+        b = np.concatenate([ci, -1 - gb])[ok]
+        # Gates are narrow: their links count as crowded (the route keeps room where it can).
+        w = np.abs(q - p)[ok] / h * (1.0 if self.roomy is None else _CROWDED_COST)
+        return (n, a, b, w), np.column_stack([at.imag, at.real])
+
+
+def _block_chain(
+    free: NDArray[np.bool_], s: tuple[int, int], g: tuple[int, int], b: int
+) -> NDArray[np.bool_] | None:
+    """The cells of the blocks (b × b cells) along a path from cell s to cell g, or None.
+
+    A graph with one node per connected piece of free cells inside each block (labelled at
+    once: blocks apart by a blocked separator row and column), an edge where two pieces of
+    neighbouring blocks touch: the fine grid's connectivity exactly, with about as many nodes
+    as a coarse grid has cells. Its shortest path (between the pieces' centroids) marks the
+    blocks, and the blocks around them, that the fine search needs.
     """
-    xs = np.arange(lo[0], hi[0] + resolution, resolution)
-    ys = np.arange(lo[1], hi[1] + resolution, resolution)
-    free, roomy = free_spaces(xs, ys, obstacles, offsets, radii, (clearance, clearance + prefer))
-    free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False  # the box edge is a wall
-    if band is not None:
-        path, spacing = band
-        near = np.zeros_like(free)
-        r = np.clip(np.rint(path[:, 0] * spacing / resolution).astype(np.int64), 0, len(ys) - 1)
-        c = np.clip(np.rint(path[:, 1] * spacing / resolution).astype(np.int64), 0, len(xs) - 1)
-        near[r, c] = True
-        free &= maximum_filter(near, size=2 * int(np.ceil(_BAND_M / resolution)) + 1)
-
-    def cell(p: NDArray[np.float64]) -> tuple[int, int]:
-        r = int(np.clip(round((p[1] - lo[1]) / resolution), 0, len(ys) - 1))
-        return r, int(np.clip(round((p[0] - lo[0]) / resolution), 0, len(xs) - 1))
-
-    s, g = cell(start), cell(goal)
-    # The robot stands where it stands, and the goal is asked for: both count as free.
-    free[s] = True
-    free[g] = True
-    number, nodes, dist, pred = grid_field(free, g, roomy if prefer else None)
-    if not np.isfinite(dist[number[s[0] * len(xs) + s[1]]]):
+    ny, nx = free.shape
+    by, bx = -(-ny // b), -(-nx // b)
+    apart = np.zeros((by, b + 1, bx, b + 1), dtype=bool)
+    padded = np.zeros((by * b, bx * b), dtype=bool)
+    padded[:ny, :nx] = free
+    apart[:, :b, :, :b] = padded.reshape(by, b, bx, b)
+    labels4, k = label(apart.reshape(by * (b + 1), bx * (b + 1)), structure=_EIGHT)
+    pieces = labels4.reshape(by, b + 1, bx, b + 1)[:, :b, :, :b].reshape(by * b, bx * b)
+    ps, pg = int(pieces[s]) - 1, int(pieces[g]) - 1
+    # Pieces of neighbouring blocks that touch (pieces of one block never do).
+    a_parts, b_parts = [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        one = pieces[: by * b - dr, max(0, -dc) : bx * b - max(0, dc)]
+        two = pieces[dr:, max(0, dc) : bx * b - max(0, -dc) or None]
+        touch = (one > 0) & (two > 0) & (one != two)
+        a_parts.append(one[touch])
+        b_parts.append(two[touch])
+    pa = np.concatenate(a_parts) - 1
+    pb = np.concatenate(b_parts) - 1
+    # Centroids of the pieces (cells), for the edge lengths.
+    rows, cols = np.nonzero(pieces)
+    which = pieces[rows, cols] - 1
+    count = np.bincount(which, minlength=k)
+    cy = np.bincount(which, rows, minlength=k) / np.maximum(count, 1)
+    cx = np.bincount(which, cols, minlength=k) / np.maximum(count, 1)
+    # COO → CSR sums duplicate pairs (a counting sort, no comparison sort); the lengths are
+    # set on the merged pairs.
+    touching = csr_matrix((np.ones(len(pa)), (pa, pb)), shape=(k, k))
+    touching = (touching + touching.T).tocsr()
+    i = np.repeat(np.arange(k), np.diff(touching.indptr))
+    touching.data = np.hypot(cy[i] - cy[touching.indices], cx[i] - cx[touching.indices]) + 1e-9
+    dist, pred = dijkstra(touching, indices=pg, return_predecessors=True)
+    if not np.isfinite(dist[ps]):
         return None
-    # Pulled straight only across cells with the room where room was asked for.
-    sight = roomy & free if prefer else free
-    end = np.asarray(goal[:2], dtype=np.float64)
-    return RouteField(lo.astype(np.float64), resolution, (len(ys), len(xs)), number, nodes,
-                      dist * resolution, pred, sight, end)  # fmt: skip
+    chain = [ps]
+    while chain[-1] != pg:
+        chain.append(int(pred[chain[-1]]))
+    # The chain's blocks and their neighbours, as cells.
+    block_of = (rows // b) * bx + cols // b
+    home = np.zeros(k, dtype=np.int64)
+    home[which] = block_of
+    near = np.zeros((by, bx), dtype=bool)
+    near.flat[home[chain]] = True
+    near = maximum_filter(near, size=3)
+    cells: NDArray[np.bool_] = np.repeat(np.repeat(near, b, axis=0), b, axis=1)[:ny, :nx]
+    return cells
 
 
 def point_along(route: NDArray[np.float64], distance: float) -> NDArray[np.float64]:
