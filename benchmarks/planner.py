@@ -1,24 +1,28 @@
-"""Direction planner: decisions, route searches (vs the previous route code), world success.
+"""Direction planner: decisions, route searches and world success, beside the previous code.
 
-    python benchmarks/planner.py [--quick]
+    python benchmarks/planner.py [--quick]      # --quick: about 2 minutes on a busy 2-core machine
 
-Median of repeated runs on one core. The paper quotes ~5 ms per decision. Route searches are
-timed against the previous `planning/route.py` (from git `main~` history, loaded beside the new
-one) on the same scenes. Plan-cycle decisions are timed over hard worlds in every navigator
-mode, each decision repeated on copies of the navigator and the fastest kept (the machine is
-shared; the raw wall-clock figures, neighbours included, are `octonav eval planner`'s).
+One core. The previous `planning` package (git PREVIOUS_COMMIT, loaded beside this one as
+`planning_prev`) runs on the same scenes in the same run, so both see the same neighbours.
+Every timing is reported as wall-clock and as the thread's CPU time (`time.thread_time`: what
+a busy neighbour cannot add to, except by cache and memory contention). Route searches: the
+fastest of a few repeats. Plan-cycle decisions over hard worlds in every navigator mode: each
+decision repeated on copies of the navigator, the fastest kept (the raw wall-clock figures,
+neighbours included, are `octonav eval planner`'s).
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
-import importlib.util
+import importlib
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
+import tempfile
 import time
 import timeit
 from collections.abc import Callable
@@ -37,11 +41,9 @@ from octonav.runs.closed_loop import run_closed_loop  # noqa: E402
 from octonav.sim.random_worlds import make_worlds, random_field, static_circles  # noqa: E402
 from octonav.sim.scenario import load_scenario  # noqa: E402
 from planning import CyclePlan, Navigator, choose_direction  # noqa: E402
-from planning.geometry import robot_circle_offsets  # noqa: E402
-from planning.route import plan_route  # noqa: E402
 
-# The route code before issue 17/18's rewrite, timed beside the new one.
-PREVIOUS_ROUTE_COMMIT = "7c3bbef"
+# The planner before issue 17.3/18.4's round (main when it began), timed beside this one.
+PREVIOUS_COMMIT = "99a8bfa"
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -91,28 +93,45 @@ def decision_times(quick: bool) -> dict[str, float]:
     }
 
 
-def previous_route() -> ModuleType | None:
-    """`planning/route.py` as of PREVIOUS_ROUTE_COMMIT, loaded as a module (None outside git)."""
+def previous_planning() -> ModuleType | None:
+    """The `planning` package as of PREVIOUS_COMMIT, importable as `planning_prev` (None
+    outside git)."""
     root = Path(__file__).resolve().parents[1]
+    target = Path(tempfile.mkdtemp(prefix="planning_prev_"))
     try:
-        source = subprocess.run(
-            ["git", "show", f"{PREVIOUS_ROUTE_COMMIT}:planning/route.py"],
-            cwd=root, capture_output=True, text=True, check=True,
+        archive = subprocess.run(
+            ["git", "archive", PREVIOUS_COMMIT, "planning"], cwd=root, capture_output=True,
+            check=True,
         ).stdout  # fmt: skip
+        subprocess.run(["tar", "-x", "-C", str(target)], input=archive, check=True)
     except (OSError, subprocess.CalledProcessError):
         return None
-    spec = importlib.util.spec_from_loader("route_previous", loader=None)
-    assert spec is not None
-    module = importlib.util.module_from_spec(spec)
-    exec(compile(source, "route_previous.py", "exec"), module.__dict__)  # noqa: S102
-    return module
+    package = target / "planning_prev"
+    (target / "planning").rename(package)
+    for source in package.rglob("*.py"):
+        text = re.sub(r"\bplanning\.", "planning_prev.", source.read_text())
+        source.write_text(re.sub(r"from planning import", "from planning_prev import", text))
+    sys.path.insert(0, str(target))
+    return importlib.import_module("planning_prev")
 
 
-def route_times(quick: bool) -> dict[str, float]:
-    """One route search from scratch: 4 obstacles (experiment 1), 200 random ones, and the
-    first search of each hard world; the previous route code on the same scenes."""
-    cfg = load_robot().planner
-    offsets, radii = robot_circle_offsets(cfg, np.pi / 2)
+def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
+    """The fastest of `repeat` calls: (wall ms, CPU ms of this thread)."""
+    wall = cpu = float("inf")
+    for _ in range(repeat):
+        t, c = time.perf_counter(), time.thread_time()
+        fn()
+        wall = min(wall, time.perf_counter() - t)
+        cpu = min(cpu, time.thread_time() - c)
+    return wall * 1e3, cpu * 1e3
+
+
+def route_times(quick: bool, prev: ModuleType | None) -> dict[str, float]:
+    """One route search from scratch, as the navigator asks for it: 4 obstacles (experiment
+    1), 200 random ones, and the first search of each hard world; the previous code on the
+    same scenes."""
+    robot = load_robot()
+    cfg = robot.planner
     rng = np.random.default_rng(1)
     clutter = np.column_stack(
         [rng.uniform(-6, 6, 200), rng.uniform(1, 12, 200), rng.uniform(0.1, 0.3, 200)]
@@ -122,44 +141,35 @@ def route_times(quick: bool) -> dict[str, float]:
                         load_scenario("experiment1").circles_at(0.0)[:, :3]),
         "200_obstacles": (np.array([0.0, -1.5]), np.array([0.0, 13.5]), clutter),
     }  # fmt: skip
-    hard = make_worlds(5 if quick else 20, seed=5, robot=load_robot(), kinds=("hard",))
-    old = previous_route()
+    hard = make_worlds(8 if quick else 40, seed=5, robot=robot, kinds=("hard",))
+    repeat = 3 if quick else 5
+    yaw = np.pi / 2
+
+    def search(package: ModuleType, a: np.ndarray, b: np.ndarray, obs: np.ndarray) -> object:
+        # The navigator's own call (a fresh navigator: nothing cached).
+        nav = package.Navigator(cfg, b)
+        return nav._route_field(a, yaw, obs)
+
+    packages = {"": sys.modules["planning"]}
+    if prev is not None:
+        packages["_previous"] = prev
     out: dict[str, float] = {}
-    repeat = 3 if quick else 7
-
-    def best_ms(fn: Callable[[], object]) -> float:
-        return min(timeit.repeat(fn, number=1, repeat=repeat)) * 1e3
-
-    nav = cfg.navigator
-
-    def new_search(a: np.ndarray, b: np.ndarray, obs: np.ndarray) -> object:
-        return plan_route(a, b, obs, offsets, radii, clearance=cfg.d_min,
-                          resolution=nav.route_resolution_m, prefer=nav.route_margin_m)  # fmt: skip
-
-    def old_search(a: np.ndarray, b: np.ndarray, obs: np.ndarray) -> object:
-        # As the navigator called it: with the margin in the box, then d_min, widened.
-        assert old is not None
-        route = old.plan_route(a, b, obs, offsets, radii, clearance=cfg.d_min + nav.route_margin_m,
-                               resolution=0.05, widen=False)  # fmt: skip
-        if route is None:
-            route = old.plan_route(a, b, obs, offsets, radii, clearance=cfg.d_min, resolution=0.05)
-        return route
-
-    for name, (a, b, obs) in scenes.items():
-        out[f"route_{name}_ms"] = best_ms(partial(new_search, a, b, obs))
-        if old is not None:
-            out[f"route_{name}_previous_ms"] = best_ms(partial(old_search, a, b, obs))
-    new_hard, old_hard = [], []
-    for _, world in hard:
-        a, b, obs = np.array(world.start), np.array(world.target), static_circles(world)
-        new_hard.append(best_ms(partial(new_search, a, b, obs)))
-        if old is not None:
-            old_hard.append(best_ms(partial(old_search, a, b, obs)))
-    out["route_hard_worlds_median_ms"] = float(np.median(new_hard))
-    out["route_hard_worlds_max_ms"] = float(np.max(new_hard))
-    if old_hard:
-        out["route_hard_worlds_previous_median_ms"] = float(np.median(old_hard))
-        out["route_hard_worlds_previous_max_ms"] = float(np.max(old_hard))
+    for suffix, package in packages.items():
+        for name, (a, b, obs) in scenes.items():
+            wall, cpu = timed(partial(search, package, a, b, obs), repeat)
+            out[f"route_{name}{suffix}_ms"] = wall
+            out[f"route_{name}{suffix}_cpu_ms"] = cpu
+        walls, cpus = [], []
+        for _, world in hard:
+            a, b, obs = np.array(world.start), np.array(world.target), static_circles(world)
+            wall, cpu = timed(partial(search, package, a, b, obs), repeat)
+            walls.append(wall)
+            cpus.append(cpu)
+        out[f"route_hard_worlds{suffix}_median_ms"] = float(np.median(walls))
+        out[f"route_hard_worlds{suffix}_max_ms"] = float(np.max(walls))
+        out[f"route_hard_worlds{suffix}_cpu_median_ms"] = float(np.median(cpus))
+        out[f"route_hard_worlds{suffix}_cpu_max_ms"] = float(np.max(cpus))
+    out["route_hard_worlds"] = len(hard)
     return out
 
 
@@ -168,41 +178,52 @@ class _BestOf:
 
     def __init__(self, nav: Navigator, n: int) -> None:
         self.nav, self.n = nav, n
-        self.times: list[float] = []
+        self.times: list[tuple[float, float]] = []  # (wall ms, CPU ms)
         self.modes: list[str] = []
 
     def step(self, position: np.ndarray, yaw: float, obstacles: np.ndarray) -> CyclePlan:
-        best = float("inf")
+        wall = cpu = float("inf")
         for _ in range(self.n):
             twin = copy.deepcopy(self.nav)
-            tic = time.perf_counter()
+            t, c = time.perf_counter(), time.thread_time()
             twin.step(position, yaw, obstacles)
-            best = min(best, time.perf_counter() - tic)
+            wall = min(wall, time.perf_counter() - t)
+            cpu = min(cpu, time.thread_time() - c)
         plan = self.nav.step(position, yaw, obstacles)
-        self.times.append(best * 1e3)
-        self.modes.append(plan.mode)
+        if plan.status == "walking":  # a decision (not the final `reached` check)
+            self.times.append((wall * 1e3, cpu * 1e3))
+            self.modes.append(plan.mode)
         return plan
 
 
-def hard_world_decisions(quick: bool) -> dict[str, float]:
-    """Plan-cycle decisions of the navigator over hard worlds, per mode: median and max."""
+def hard_world_decisions(quick: bool, prev: ModuleType | None) -> dict[str, float]:
+    """Plan-cycle decisions of the navigator over hard worlds, per mode (the plan's): median
+    and max, wall-clock and CPU; the previous navigator on the same worlds."""
     robot = load_robot()
     worlds = make_worlds(10 if quick else 40, seed=9, robot=robot, kinds=("hard",))
-    times: dict[str, list[float]] = {"direct": [], "route": []}
-    reached = 0
-    for _, world in worlds:
-        rec = _BestOf(Navigator(robot.planner, np.array(world.target), max_cycles=world.max_cycles),
-                      2 if quick else 3)  # fmt: skip
-        result = run_closed_loop(world, robot, navigator=rec)
-        reached += result.reached
-        for mode, t in zip(rec.modes, rec.times, strict=True):
-            times[mode].append(t)
-    out: dict[str, float] = {"hard_worlds": len(worlds), "hard_reached": reached / len(worlds)}
-    for mode, values in times.items():
-        if values:
-            out[f"decision_{mode}_median_ms"] = float(np.median(values))
-            out[f"decision_{mode}_max_ms"] = float(np.max(values))
-            out[f"decision_{mode}_count"] = len(values)
+    navigators = {"": Navigator}
+    if prev is not None:
+        navigators["_previous"] = prev.Navigator
+    out: dict[str, float] = {"hard_worlds": len(worlds)}
+    for suffix, make in navigators.items():
+        times: dict[str, list[tuple[float, float]]] = {"direct": [], "route": []}
+        reached = 0
+        for _, world in worlds:
+            rec = _BestOf(make(robot.planner, np.array(world.target),
+                               max_cycles=world.max_cycles), 2 if quick else 3)  # fmt: skip
+            result = run_closed_loop(world, robot, navigator=rec)
+            reached += result.reached
+            for mode, t in zip(rec.modes, rec.times, strict=True):
+                times[mode].append(t)
+        out[f"hard_reached{suffix}"] = reached / len(worlds)
+        for mode, values in times.items():
+            if values:
+                wall, cpu = np.array(values).T
+                out[f"decision_{mode}{suffix}_median_ms"] = float(np.median(wall))
+                out[f"decision_{mode}{suffix}_max_ms"] = float(np.max(wall))
+                out[f"decision_{mode}{suffix}_cpu_median_ms"] = float(np.median(cpu))
+                out[f"decision_{mode}{suffix}_cpu_max_ms"] = float(np.max(cpu))
+                out[f"decision_{mode}{suffix}_count"] = len(values)
     return out
 
 
@@ -230,6 +251,20 @@ def success_rates(worlds: int) -> dict[str, float]:
     return out
 
 
+def _pair(figures: dict[str, float | str], stem: str, stat: str = "") -> tuple[str, str]:
+    """'wall (cpu) ms' of one figure now and with the previous code, as far as the run has."""
+    tail = f"_{stat}" if stat else ""
+
+    def one(suffix: str) -> str:
+        wall = figures.get(f"{stem}{suffix}{tail}_ms")
+        cpu = figures.get(f"{stem}{suffix}_cpu{tail}_ms")
+        if wall is None:
+            return "—"
+        return f"{float(wall):.2f}" + (f" ({float(cpu):.2f})" if cpu is not None else "") + " ms"
+
+    return one(""), one("_previous")
+
+
 def main() -> None:
     """Run, print a table, write benchmarks/results/planner.json."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -238,75 +273,61 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
     load_before = os.getloadavg()[0]
+    started = time.perf_counter()
+    prev = previous_planning()
     figures: dict[str, float | str] = {
         **decision_times(args.quick),
-        **route_times(args.quick),
-        **hard_world_decisions(args.quick),
+        **route_times(args.quick, prev),
+        **hard_world_decisions(args.quick, prev),
         **success_rates(40 if args.quick else 200),
     }
+    figures["previous_commit"] = PREVIOUS_COMMIT if prev is not None else "unavailable"
     figures["machine"] = (
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used"
     )
     figures["load_average_1min"] = f"{load_before:.1f} before, {os.getloadavg()[0]:.1f} after"
+    figures["run_s"] = round(time.perf_counter() - started, 1)
     # A yardstick for the neighbours' load: the same 4-obstacle decision took 0.088 ms on a
     # quiet machine (README); every figure of this run is slowed by about this factor.
     figures["slowdown_vs_quiet"] = round(float(figures["decision_4_obstacles_ms"]) / 0.088, 1)
-    table = Table(title="octonav planner (median of repeated runs, one core)")
+    table = Table(title="octonav planner: wall ms (CPU ms), fastest of repeats, one core")
     table.add_column("measure")
-    table.add_column("octonav", justify="right")
-    table.add_column("target / paper", justify="right")
-    table.add_row(
-        "decision, 4 obstacles",
-        f"{figures['decision_4_obstacles_ms']:.3f} ms",
-        "≤ 0.1 ms (paper ~5 ms)",
-    )
-    table.add_row(
-        "decision, 200 obstacles", f"{figures['decision_200_obstacles_ms']:.3f} ms", "≤ 1 ms"
-    )
+    table.add_column("now", justify="right")
+    table.add_column(f"previous ({PREVIOUS_COMMIT})", justify="right")
+    table.add_column("target", justify="right")
+    table.add_row("decision, 4 obstacles", f"{figures['decision_4_obstacles_ms']:.3f} ms", "",
+                  "≤ 0.1 ms (paper ~5 ms)")  # fmt: skip
+    table.add_row("decision, 200 obstacles", f"{figures['decision_200_obstacles_ms']:.3f} ms",
+                  "", "≤ 1 ms")  # fmt: skip
     for name in ("4_obstacles", "200_obstacles"):
-        prev = figures.get(f"route_{name}_previous_ms")
-        table.add_row(
-            f"route search, {name.replace('_', ' ')}",
-            f"{figures[f'route_{name}_ms']:.2f} ms"
-            + (f" (previous code {prev:.1f} ms)" if prev is not None else ""),
-            "≤ 5 ms",
-        )
-    prev_h = figures.get("route_hard_worlds_previous_median_ms")
-    table.add_row(
-        "route search, hard worlds (median / max)",
-        f"{figures['route_hard_worlds_median_ms']:.2f} / {figures['route_hard_worlds_max_ms']:.2f}"
-        " ms" + (f" (previous {prev_h:.1f} / {figures['route_hard_worlds_previous_max_ms']:.1f})"
-                 if prev_h is not None else ""),
-        "≤ 5 ms",
-    )  # fmt: skip
+        table.add_row(f"route search from scratch, {name.replace('_', ' ')}",
+                      *_pair(figures, f"route_{name}"), "≤ 5 ms")  # fmt: skip
+    for stat in ("median", "max"):
+        label = f"route search from scratch, {figures['route_hard_worlds']} hard worlds, {stat}"
+        table.add_row(label, *_pair(figures, "route_hard_worlds", stat), "≤ 5 ms")
     for mode in ("direct", "route"):
-        if f"decision_{mode}_median_ms" in figures:
-            table.add_row(
-                f"plan-cycle decision, {mode} mode (median / max, hard worlds)",
-                f"{figures[f'decision_{mode}_median_ms']:.2f} / "
-                f"{figures[f'decision_{mode}_max_ms']:.2f} ms",
-                "≤ 1 / ≤ 5 ms",
-            )
-    table.add_row(
-        f"hard worlds reached ({figures['hard_worlds']})",
-        f"{figures['hard_reached']:.0%}",
-        "≥ 97 %",
-    )
-    table.add_row("load average (other users)", str(figures["load_average_1min"]), "")
-    table.add_row("slowdown vs a quiet machine (4-obstacle decision)",
-                  f"{figures['slowdown_vs_quiet']}×", "1×")  # fmt: skip
+        for stat, target in (("median", "≤ 1 ms"), ("max", "≤ 5 ms")):
+            if f"decision_{mode}_{stat}_ms" in figures:
+                count = figures.get(f"decision_{mode}_count", 0)
+                label = f"plan-cycle decision, {mode} mode, {stat} ({count}, hard worlds)"
+                table.add_row(label, *_pair(figures, f"decision_{mode}", stat), target)
+    previous = float(figures.get("hard_reached_previous", float("nan")))
+    table.add_row(f"hard worlds reached ({figures['hard_worlds']})",
+                  f"{figures['hard_reached']:.0%}", f"{previous:.0%}", "≥ 97 %")  # fmt: skip
     table.add_row(
         f"random worlds reached ({figures['worlds']})",
         f"navigator {figures['navigator_success_rate']:.0%}"
-        f" / paper's optimiser {figures['faithful_success_rate']:.0%}",
-        "≥ 90 %",
-    )
+        f" / paper's optimiser {figures['faithful_success_rate']:.0%}", "", "≥ 90 %",
+    )  # fmt: skip
     table.add_row(
         "d_min violations",
         f"navigator {figures['navigator_dmin_violations']}"
-        f" / paper's optimiser {figures['faithful_dmin_violations']}",
-        "0",
-    )
+        f" / paper's optimiser {figures['faithful_dmin_violations']}", "", "0",
+    )  # fmt: skip
+    table.add_row("load average (other users)", str(figures["load_average_1min"]), "", "")
+    table.add_row("slowdown vs a quiet machine (4-obstacle decision)",
+                  f"{figures['slowdown_vs_quiet']}×", "", "1×")  # fmt: skip
+    table.add_row("this run", f"{figures['run_s']} s", "", "")
     Console().print(table)
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "planner.json").write_text(json.dumps(figures, indent=2) + "\n")

@@ -18,9 +18,20 @@ def robot_circle_offsets(
     config: PlannerConfig, yaw: float
 ) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
     """Envelope circle centres relative to the robot (map frame, as complex x + iy) and radii."""
-    local = np.array([c.x + 1j * c.y for c in config.robot_circles], dtype=np.complex128)
-    radii = np.array([c.r for c in config.robot_circles], dtype=np.float64)
-    return local * np.exp(1j * yaw), radii
+    known = _CIRCLES.get(id(config))
+    if known is None or known[0] is not config:
+        local = np.array([c.x + 1j * c.y for c in config.robot_circles], dtype=np.complex128)
+        radii = np.array([c.r for c in config.robot_circles], dtype=np.float64)
+        radii.flags.writeable = False
+        # Asked several times per plan cycle: read the (frozen) config once. The config is
+        # kept with its arrays, so its id cannot be reused while it is cached.
+        if len(_CIRCLES) >= 64:  # configs made on the fly (tests, sweeps): keep it small
+            _CIRCLES.clear()
+        known = _CIRCLES[id(config)] = (config, local, radii)
+    return known[1] * np.exp(1j * yaw), known[2]
+
+
+_CIRCLES: dict[int, tuple[PlannerConfig, NDArray[np.complex128], NDArray[np.float64]]] = {}
 
 
 def circle_distance(
@@ -47,3 +58,30 @@ def min_clearance(
     if len(obstacles) == 0:
         return float("inf")
     return float(circle_distance(robot_xy, yaw, obstacles, config).min())
+
+
+def body_reach(config: PlannerConfig) -> float:
+    """The footprint's reach from the robot's centre (m)."""
+    return max(float(np.hypot(c.x, c.y) + c.r) for c in config.robot_circles)
+
+
+def min_gap(
+    walks: NDArray[np.float64],
+    times: NDArray[np.float64] | None,
+    obstacles: NDArray[np.float64],
+    config: PlannerConfig,
+    yaw: float,
+) -> NDArray[np.float64]:
+    """Smallest eq. (1) distance of each walk `(K, S, 2)` to the obstacles (moved to `times`)."""
+    if len(obstacles) == 0:
+        return np.full(len(walks), np.inf)
+    offsets, radii = robot_circle_offsets(config, yaw)
+    centres = (walks[..., 0] + 1j * walks[..., 1])[:, :, None] + offsets[None, None, :]
+    obs = obstacles[:, 0] + 1j * obstacles[:, 1]
+    if times is not None:
+        obs = obs[None, :] + (obstacles[:, 3] + 1j * obstacles[:, 4])[None, :] * times[:, None]
+        diff = centres[:, :, :, None] - obs[None, :, None, :]
+    else:
+        diff = centres[:, :, :, None] - obs[None, None, None, :]
+    d = np.abs(diff) - radii[None, None, :, None] - obstacles[None, None, None, :, 2]
+    return np.asarray(d.min(axis=(1, 2, 3)))

@@ -17,15 +17,22 @@ off (whichever keeps it clear), and such cycles do not count as lack of progress
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planning.angles import heading_to_paper_deg
 from planning.config import PlannerConfig
-from planning.direction import Decision, choose_direction, walking_capability
-from planning.geometry import as_circles, min_clearance, robot_circle_offsets
+from planning.direction import (
+    Decision,
+    choose_direction,
+    direction_term,
+    penalty,
+    walking_capability,
+)
+from planning.geometry import as_circles, body_reach, min_clearance, min_gap, robot_circle_offsets
+from planning.movers import evade, mover_gap, safe_choice, split_movers
 from planning.route import RouteField, point_along, resample, route_field
 
 WALKING = "walking"
@@ -37,8 +44,6 @@ TERMINAL = (REACHED, BLOCKED, CIRCLING, MAX_CYCLES)
 
 # When no full-length candidate is feasible, shorter cycles are tried before giving up.
 _REACH_SCALES = (1.0, 0.5, 0.25)
-# Slower than this (m/s) an obstacle counts as static: the route goes around it.
-_STATIC_MPS = 0.02
 # Sub-goals are tried every this many metres along the route.
 _SUBGOAL_SPACING_M = 0.1
 # The route keeps this much more than d_min (m): the grid's tolerance for straight walks.
@@ -47,14 +52,6 @@ ROUTE_SPARE_M = 0.01
 _COARSE_M = 0.2
 # A robot within this distance of its last route keeps the route (m).
 _ON_ROUTE_M = 0.3
-
-
-def split_movers(obstacles: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(static, moving) obstacles of a `(Q, 3)` or `(Q, 5)` array."""
-    if obstacles.shape[1] < 5 or len(obstacles) == 0:
-        return obstacles, obstacles[:0]
-    moving = np.hypot(obstacles[:, 3], obstacles[:, 4]) > _STATIC_MPS
-    return obstacles[~moving], obstacles[moving]
 
 
 @dataclass(frozen=True)
@@ -177,11 +174,14 @@ class Navigator:
             raise RuntimeError("no decision was made")  # unreachable: every branch decides
         waiting = dodged = False
         if len(movers) and decision.status == "ok":
-            safe = self._safe_choice(position, yaw, decision, movers)
+            safe = safe_choice(position, yaw, decision, movers, self.config)
             if safe is None:
                 # Nothing walked toward the goal keeps clear of the movers: wait, or sidestep
                 # or back off (whatever keeps the most room), keeping d_min from the rest.
-                decision, waiting = self._evade(position, yaw, goal, static, movers)
+                decision, waiting = evade(
+                    position, yaw, goal, static, movers, self.config, self._full_circle(),
+                    lambda: self._decide(position, yaw, goal, static, self._full_circle()),
+                )  # fmt: skip
                 dodged = True
             else:
                 dodged = safe.index != decision.index
@@ -367,95 +367,32 @@ class Navigator:
         walks = position[None, None, :] + steps[None, :, None] * delta[:, None, :]  # (K, n_t, 2)
         near = static[
             np.hypot(static[:, 0] - position[0], static[:, 1] - position[1]) - static[:, 2]
-            < reach_max * 1.5 + _body(cfg) + cfg.d_max
+            < reach_max * 1.5 + body_reach(cfg) + cfg.d_max
         ]
-        clear = _min_gap(walks, None, near, cfg, yaw) > cfg.d_min
+        # Eq. (1) over every walk, time-step, robot circle and obstacle at once: the smallest
+        # distance (eq. 4) and the penalty sum (eq. 5) — the paper's optimiser with u_T as its
+        # only candidate, for every sub-goal in one pass instead of one call each.
+        offsets, radii = robot_circle_offsets(cfg, yaw)
+        if len(near):
+            centres = (walks[..., 0] + 1j * walks[..., 1])[:, :, None, None] + offsets[:, None]
+            d = np.abs(centres - (near[:, 0] + 1j * near[:, 1])) - radii[:, None] - near[:, 2]
+            gap = d.min(axis=(1, 2, 3))
+            pen = penalty(d, cfg.d_min, cfg.d_max, cfg.penalty).sum(axis=(1, 2, 3))
+        else:
+            gap, pen = np.full(len(points), np.inf), np.zeros(len(points))
+        clear = gap > cfg.d_min
         if len(movers):
-            clear &= self._mover_gap(walks, movers, yaw) > cfg.d_min
-        for k in np.nonzero(clear)[0][::-1]:  # farthest first
-            decision = choose_direction(
-                position,
-                yaw,
-                points[k],
-                static,
-                cfg,
-                grid_deg=np.zeros(0),
-                include_goal=True,
-                reach_scale=float(distance[k] / reach[k]),
-            )
-            if decision.status == "ok":
-                return points[k], decision
+            clear &= mover_gap(walks, movers, yaw, cfg) > cfg.d_min
+        if clear.any():
+            k = int(np.nonzero(clear)[0][-1])  # the farthest
+            toward = direction_term(np.ones(1), distance[k : k + 1], cfg.direction_term)
+            decision = Decision(
+                "ok", 0, heading_to_paper_deg(headings[k : k + 1], yaw), headings[k : k + 1],
+                distance[k : k + 1], toward + pen[k], np.ones(1, dtype=bool), gap[k : k + 1],
+                np.ones(1, dtype=bool),
+            )  # fmt: skip
+            return points[k], decision
         return point_along(route, cfg.navigator.lookahead_m), None
-
-    def _mover_gap(
-        self, walks: NDArray[np.float64], movers: NDArray[np.float64], yaw: float
-    ) -> NDArray[np.float64]:
-        """Smallest eq. (1) distance to the movers of each walk `(K, n_t, 2)`, then standing.
-
-        Movers go on at constant velocity; the robot walks this cycle, then stands at its end
-        for another (what it can count on before it decides again, however it decides).
-        """
-        cfg = self.config
-        dt = cfg.cycle_s / cfg.n_t
-        stand = np.repeat(walks[:, -1:, :], cfg.n_t, axis=1)
-        both = np.concatenate([walks, stand], axis=1)  # (K, 2 n_t, 2)
-        times = dt * np.arange(1, 2 * cfg.n_t + 1, dtype=np.float64)
-        return _min_gap(both, times, movers, cfg, yaw)
-
-    def _safe_choice(
-        self,
-        position: NDArray[np.float64],
-        yaw: float,
-        decision: Decision,
-        movers: NDArray[np.float64],
-    ) -> Decision | None:
-        """The best-scoring feasible candidate of `decision` that keeps d_min from the movers."""
-        walks = _candidate_walks(position, decision, self.config)
-        gap = self._mover_gap(walks, movers, yaw)
-        usable = decision.feasible & (gap > self.config.d_min)
-        if not usable.any():
-            return None
-        index = int(np.argmin(np.where(usable, decision.scores, np.inf)))
-        return replace(decision, index=index, status="ok")
-
-    def _evade(
-        self,
-        position: NDArray[np.float64],
-        yaw: float,
-        goal: NDArray[np.float64],
-        static: NDArray[np.float64],
-        movers: NDArray[np.float64],
-    ) -> tuple[Decision, bool]:
-        """Wait, sidestep or back off: whichever keeps the most room from the movers.
-
-        Every direction of the full circle at full and half reach (d_min kept from the static
-        obstacles) and standing still are compared by their smallest distance to the movers
-        over this cycle and the next; the second value is True for standing still.
-        """
-        cfg = self.config
-        best: tuple[float, Decision, bool] | None = None
-        stand = np.repeat(position[None, None, :], cfg.n_t, axis=1)
-        standing_gap = float(self._mover_gap(stand, movers, yaw)[0])
-        for scale in (1.0, 0.5):
-            decision = choose_direction(
-                position, yaw, goal, static, cfg, grid_deg=self._full_circle(), reach_scale=scale
-            )
-            if decision.status != "ok":
-                continue
-            gap = self._mover_gap(_candidate_walks(position, decision, cfg), movers, yaw)
-            gap = np.where(decision.feasible, gap, -np.inf)
-            k = int(np.argmax(gap))
-            if best is None or gap[k] > best[0]:
-                best = (float(gap[k]), replace(decision, index=k), False)
-        if best is None or standing_gap >= min(best[0], cfg.d_max):
-            # Standing is as good as moving (or nothing else keeps d_min): wait.
-            fallback = (
-                best[1]
-                if best is not None
-                else self._decide(position, yaw, goal, static, self._full_circle())
-            )
-            return fallback, True
-        return best[1], False
 
 
 def _rest_of_route(
@@ -493,53 +430,11 @@ def _line_blocked(
     n = max(2, int(np.ceil(np.hypot(*delta) / _SUBGOAL_SPACING_M)) + 1)
     line = position[None, :] + np.linspace(0.0, 1.0, n)[:, None] * delta[None, :]
     # Only obstacles near the segment's box can touch it.
-    pad = _body(config) + config.d_min + static[:, 2]
+    pad = body_reach(config) + config.d_min + static[:, 2]
     lo, hi = np.minimum(position, target), np.maximum(position, target)
     near = static[np.all((static[:, :2] > lo - pad[:, None]) & (static[:, :2] < hi + pad[:, None]),
                          axis=1)]  # fmt: skip
-    return bool(_min_gap(line[None, 1:], None, near, config, yaw)[0] <= config.d_min)
-
-
-def _body(config: PlannerConfig) -> float:
-    """The footprint's reach from the robot's centre (m)."""
-    return max(float(np.hypot(c.x, c.y) + c.r) for c in config.robot_circles)
-
-
-def _candidate_walks(
-    position: NDArray[np.float64], decision: Decision, config: PlannerConfig
-) -> NDArray[np.float64]:
-    """Every candidate's time-step positions over one cycle `(K, n_t, 2)`."""
-    steps = np.arange(1, config.n_t + 1, dtype=np.float64) / config.n_t
-    reach = decision.reach_m[:, None] * steps[None, :]
-    return np.stack(
-        [
-            position[0] + reach * np.cos(decision.headings)[:, None],
-            position[1] + reach * np.sin(decision.headings)[:, None],
-        ],
-        axis=-1,
-    )
-
-
-def _min_gap(
-    walks: NDArray[np.float64],
-    times: NDArray[np.float64] | None,
-    obstacles: NDArray[np.float64],
-    config: PlannerConfig,
-    yaw: float,
-) -> NDArray[np.float64]:
-    """Smallest eq. (1) distance of each walk `(K, S, 2)` to the obstacles (moved to `times`)."""
-    if len(obstacles) == 0:
-        return np.full(len(walks), np.inf)
-    offsets, radii = robot_circle_offsets(config, yaw)
-    centres = (walks[..., 0] + 1j * walks[..., 1])[:, :, None] + offsets[None, None, :]
-    obs = obstacles[:, 0] + 1j * obstacles[:, 1]
-    if times is not None:
-        obs = obs[None, :] + (obstacles[:, 3] + 1j * obstacles[:, 4])[None, :] * times[:, None]
-        diff = centres[:, :, :, None] - obs[None, :, None, :]
-    else:
-        diff = centres[:, :, :, None] - obs[None, None, None, :]
-    d = np.abs(diff) - radii[None, None, :, None] - obstacles[None, None, None, :, 2]
-    return d.min(axis=(1, 2, 3))
+    return bool(min_gap(line[None, 1:], None, near, config, yaw)[0] <= config.d_min)
 
 
 __all__ = [

@@ -1,0 +1,107 @@
+"""Moving obstacles: predicted over this cycle and the next; wait, sidestep or back off for them."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planning.config import PlannerConfig
+from planning.direction import Decision, choose_direction
+from planning.geometry import min_gap
+
+# Slower than this (m/s) an obstacle counts as static: the route goes around it.
+STATIC_MPS = 0.02
+
+
+def split_movers(obstacles: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(static, moving) obstacles of a `(Q, 3)` or `(Q, 5)` array."""
+    if obstacles.shape[1] < 5 or len(obstacles) == 0:
+        return obstacles, obstacles[:0]
+    moving = np.hypot(obstacles[:, 3], obstacles[:, 4]) > STATIC_MPS
+    return obstacles[~moving], obstacles[moving]
+
+
+def mover_gap(
+    walks: NDArray[np.float64], movers: NDArray[np.float64], yaw: float, config: PlannerConfig
+) -> NDArray[np.float64]:
+    """Smallest eq. (1) distance to the movers of each walk `(K, n_t, 2)`, then standing.
+
+    Movers go on at constant velocity; the robot walks this cycle, then stands at its end
+    for another (what it can count on before it decides again, however it decides).
+    """
+    dt = config.cycle_s / config.n_t
+    stand = np.repeat(walks[:, -1:, :], config.n_t, axis=1)
+    both = np.concatenate([walks, stand], axis=1)  # (K, 2 n_t, 2)
+    times = dt * np.arange(1, 2 * config.n_t + 1, dtype=np.float64)
+    return min_gap(both, times, movers, config, yaw)
+
+
+def candidate_walks(
+    position: NDArray[np.float64], decision: Decision, config: PlannerConfig
+) -> NDArray[np.float64]:
+    """Every candidate's time-step positions over one cycle `(K, n_t, 2)`."""
+    steps = np.arange(1, config.n_t + 1, dtype=np.float64) / config.n_t
+    reach = decision.reach_m[:, None] * steps[None, :]
+    return np.stack(
+        [
+            position[0] + reach * np.cos(decision.headings)[:, None],
+            position[1] + reach * np.sin(decision.headings)[:, None],
+        ],
+        axis=-1,
+    )
+
+
+def safe_choice(
+    position: NDArray[np.float64],
+    yaw: float,
+    decision: Decision,
+    movers: NDArray[np.float64],
+    config: PlannerConfig,
+) -> Decision | None:
+    """The best-scoring feasible candidate of `decision` that keeps d_min from the movers."""
+    gap = mover_gap(candidate_walks(position, decision, config), movers, yaw, config)
+    usable = decision.feasible & (gap > config.d_min)
+    if not usable.any():
+        return None
+    index = int(np.argmin(np.where(usable, decision.scores, np.inf)))
+    return replace(decision, index=index, status="ok")
+
+
+def evade(
+    position: NDArray[np.float64],
+    yaw: float,
+    goal: NDArray[np.float64],
+    static: NDArray[np.float64],
+    movers: NDArray[np.float64],
+    config: PlannerConfig,
+    full_circle: NDArray[np.float64],
+    fallback: Callable[[], Decision],
+) -> tuple[Decision, bool]:
+    """Wait, sidestep or back off: whichever keeps the most room from the movers.
+
+    Every direction of `full_circle` at full and half reach (d_min kept from the static
+    obstacles) and standing still are compared by their smallest distance to the movers
+    over this cycle and the next; the second value is True for standing still (then the
+    decision is only what `fallback` gives when nothing else keeps d_min).
+    """
+    best: tuple[float, Decision, bool] | None = None
+    stand = np.repeat(position[None, None, :], config.n_t, axis=1)
+    standing_gap = float(mover_gap(stand, movers, yaw, config)[0])
+    for scale in (1.0, 0.5):
+        decision = choose_direction(
+            position, yaw, goal, static, config, grid_deg=full_circle, reach_scale=scale
+        )
+        if decision.status != "ok":
+            continue
+        gap = mover_gap(candidate_walks(position, decision, config), movers, yaw, config)
+        gap = np.where(decision.feasible, gap, -np.inf)
+        k = int(np.argmax(gap))
+        if best is None or gap[k] > best[0]:
+            best = (float(gap[k]), replace(decision, index=k), False)
+    if best is None or standing_gap >= min(best[0], config.d_max):
+        # Standing is as good as moving (or nothing else keeps d_min): wait.
+        return (best[1] if best is not None else fallback()), True
+    return best[1], False
