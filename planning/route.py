@@ -16,78 +16,17 @@ from dataclasses import field as dc_field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import label, maximum_filter
+from scipy.ndimage import label
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from planning.blocks import block_chain
+from planning.freespace import free_spaces
 from planning.gates import blocked_discs, find_gates, free_links
 
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 _STEP_COST = np.hypot(_NEIGHBOURS[:, 0], _NEIGHBOURS[:, 1])
 _AROUND = np.array([(dr, dc) for dr in range(-2, 3) for dc in range(-2, 3)])  # a 5 × 5 window
-
-
-def free_space(
-    xs: NDArray[np.float64],
-    ys: NDArray[np.float64],
-    obstacles: NDArray[np.float64],
-    offsets: NDArray[np.complex128],
-    radii: NDArray[np.float64],
-    clearance: float,
-) -> NDArray[np.bool_]:
-    """`(ny, nx)` mask of robot positions keeping `clearance` (eq. 1) from all obstacles.
-
-    `xs`, `ys` are evenly spaced cell centres. Each robot circle and obstacle blocks a disc of
-    positions; all discs are rasterised at once, each over a window of the largest disc's size.
-    """
-    return free_spaces(xs, ys, obstacles, offsets, radii, (clearance,))[0]
-
-
-def free_spaces(
-    xs: NDArray[np.float64],
-    ys: NDArray[np.float64],
-    obstacles: NDArray[np.float64],
-    offsets: NDArray[np.complex128],
-    radii: NDArray[np.float64],
-    clearances: tuple[float, ...],
-) -> list[NDArray[np.bool_]]:
-    """`free_space` for several clearances from one pass over the discs.
-
-    Each disc blocks, on every grid row it crosses, one run of cells; the runs are marked in
-    a difference array (+1 at a run's first cell, −1 past its last) whose running sum along
-    the row is the number of discs covering a cell: a few values per disc and row instead of
-    a test per cell of its window.
-    """
-    ny, nx = len(ys), len(xs)
-    masks = [np.ones((ny, nx), dtype=bool) for _ in clearances]
-    if nx == 0 or ny == 0 or len(obstacles) == 0:
-        return masks
-    step_x = float(xs[1] - xs[0]) if nx > 1 else 1.0
-    step_y = float(ys[1] - ys[0]) if ny > 1 else 1.0
-    # The robot at p puts circle k at p + offset_k: it is blocked within `reach` of o - offset_k.
-    cx = (obstacles[None, :, 0] - offsets.real[:, None]).ravel()
-    cy = (obstacles[None, :, 1] - offsets.imag[:, None]).ravel()
-    base = (obstacles[None, :, 2] + radii[:, None]).ravel()
-    widest = base + max(clearances)
-    j0 = np.floor((cy - widest - ys[0]) / step_y).astype(np.int64)
-    wy = int(np.ceil(2.0 * widest.max() / step_y)) + 2
-    jj = j0[:, None] + np.arange(wy)[None, :]  # (D, wy): every row a disc may cross
-    dy2 = (ys[0] + jj * step_y - cy[:, None]) ** 2
-    row_ok = (jj >= 0) & (jj < ny)
-    for mask, clearance in zip(masks, clearances, strict=True):
-        reach2 = ((base + clearance) ** 2)[:, None]
-        half = np.sqrt(np.maximum(reach2 - dy2, 0.0))  # half the run's width on each row
-        first = np.maximum(np.ceil((cx[:, None] - half - xs[0]) / step_x), 0.0)
-        last = np.minimum(np.floor((cx[:, None] + half - xs[0]) / step_x), nx - 1.0)
-        run = row_ok & (dy2 <= reach2) & (first <= last)
-        rows = jj[run]
-        starts = rows * (nx + 1) + first[run].astype(np.int64)
-        ends = rows * (nx + 1) + last[run].astype(np.int64) + 1
-        size = ny * (nx + 1)
-        diff = np.bincount(starts, minlength=size) - np.bincount(ends, minlength=size)
-        covered = np.cumsum(diff.reshape(ny, nx + 1), axis=1)[:, :nx]
-        mask &= covered == 0
-    return masks
 
 
 @dataclass(frozen=True)
@@ -336,9 +275,10 @@ def _route_in_area(
     Coarse to fine: the `coarse` grid first (exact: every cell keeps `clearance`); where it
     has no path, an optimistic coarse grid (a cell counts free if any point within half a
     diagonal of its centre may be) — no path even there means none at any resolution: stop.
-    Otherwise the finer levels, each first as a graph of blocks (`_block_chain`: a coarse-size
-    graph with the fine grid's exact connectivity), then Dijkstra on the fine cells of the
-    blocks along its chain. A fine search over the whole box is never made.
+    Otherwise the coarse grid with gates (`planning.gates`) in the gaps too narrow for it; then
+    the finer levels, each first as a graph of blocks (`planning.blocks.block_chain`: coarse
+    size, the fine grid's exact connectivity), then Dijkstra on the fine cells of the blocks
+    along its chain. A fine search over the whole box is never made.
     """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
     floor = float((hi - lo).max()) / max_cells
@@ -366,7 +306,7 @@ def _route_in_area(
     for level in levels:
         grid = _Grid.make(start, goal, obstacles, offsets, radii, clearance, level, lo, hi,
                           prefer)  # fmt: skip
-        band = _block_chain(grid.free, grid.s, grid.g, max(2, int(round(coarse / level))))
+        band = block_chain(grid.free, grid.s, grid.g, max(2, int(round(coarse / level))))
         if band is not None:
             return replace(grid, free=grid.free & band).field(goal)
     return None
@@ -502,65 +442,6 @@ class _Grid:
         # Gates are narrow: their links count as crowded (the route keeps room where it can).
         w = np.abs(q - p)[ok] / h * (1.0 if self.roomy is None else _CROWDED_COST)
         return (n, a, b, w), np.column_stack([at.imag, at.real])
-
-
-def _block_chain(
-    free: NDArray[np.bool_], s: tuple[int, int], g: tuple[int, int], b: int
-) -> NDArray[np.bool_] | None:
-    """The cells of the blocks (b × b cells) along a path from cell s to cell g, or None.
-
-    A graph with one node per connected piece of free cells inside each block (labelled at
-    once: blocks apart by a blocked separator row and column), an edge where two pieces of
-    neighbouring blocks touch: the fine grid's connectivity exactly, with about as many nodes
-    as a coarse grid has cells. Its shortest path (between the pieces' centroids) marks the
-    blocks, and the blocks around them, that the fine search needs.
-    """
-    ny, nx = free.shape
-    by, bx = -(-ny // b), -(-nx // b)
-    apart = np.zeros((by, b + 1, bx, b + 1), dtype=bool)
-    padded = np.zeros((by * b, bx * b), dtype=bool)
-    padded[:ny, :nx] = free
-    apart[:, :b, :, :b] = padded.reshape(by, b, bx, b)
-    labels4, k = label(apart.reshape(by * (b + 1), bx * (b + 1)), structure=_EIGHT)
-    pieces = labels4.reshape(by, b + 1, bx, b + 1)[:, :b, :, :b].reshape(by * b, bx * b)
-    ps, pg = int(pieces[s]) - 1, int(pieces[g]) - 1
-    # Pieces of neighbouring blocks that touch (pieces of one block never do).
-    a_parts, b_parts = [], []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        one = pieces[: by * b - dr, max(0, -dc) : bx * b - max(0, dc)]
-        two = pieces[dr:, max(0, dc) : bx * b - max(0, -dc) or None]
-        touch = (one > 0) & (two > 0) & (one != two)
-        a_parts.append(one[touch])
-        b_parts.append(two[touch])
-    pa = np.concatenate(a_parts) - 1
-    pb = np.concatenate(b_parts) - 1
-    # Centroids of the pieces (cells), for the edge lengths.
-    rows, cols = np.nonzero(pieces)
-    which = pieces[rows, cols] - 1
-    count = np.bincount(which, minlength=k)
-    cy = np.bincount(which, rows, minlength=k) / np.maximum(count, 1)
-    cx = np.bincount(which, cols, minlength=k) / np.maximum(count, 1)
-    # COO → CSR sums duplicate pairs (a counting sort, no comparison sort); the lengths are
-    # set on the merged pairs.
-    touching = csr_matrix((np.ones(len(pa)), (pa, pb)), shape=(k, k))
-    touching = (touching + touching.T).tocsr()
-    i = np.repeat(np.arange(k), np.diff(touching.indptr))
-    touching.data = np.hypot(cy[i] - cy[touching.indices], cx[i] - cx[touching.indices]) + 1e-9
-    dist, pred = dijkstra(touching, indices=pg, return_predecessors=True)
-    if not np.isfinite(dist[ps]):
-        return None
-    chain = [ps]
-    while chain[-1] != pg:
-        chain.append(int(pred[chain[-1]]))
-    # The chain's blocks and their neighbours, as cells.
-    block_of = (rows // b) * bx + cols // b
-    home = np.zeros(k, dtype=np.int64)
-    home[which] = block_of
-    near = np.zeros((by, bx), dtype=bool)
-    near.flat[home[chain]] = True
-    near = maximum_filter(near, size=3)
-    cells: NDArray[np.bool_] = np.repeat(np.repeat(near, b, axis=0), b, axis=1)[:ny, :nx]
-    return cells
 
 
 def point_along(route: NDArray[np.float64], distance: float) -> NDArray[np.float64]:

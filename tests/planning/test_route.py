@@ -7,8 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from octonav.config import load_robot
+from planning.freespace import free_space
 from planning.geometry import robot_circle_offsets
-from planning.route import free_space, plan_route, point_along
+from planning.route import plan_route, point_along
 
 CFG = load_robot().planner
 
