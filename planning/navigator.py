@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from planning.angles import heading_to_paper_deg
 from planning.config import PlannerConfig
@@ -50,6 +51,8 @@ _SUBGOAL_SPACING_M = 0.1
 ROUTE_SPARE_M = 0.01
 # The route's coarse grid (m); the fine one is `route_resolution_m`.
 _COARSE_M = 0.2
+# Circles moved by no more than this (m) are the same map: the route field is kept.
+_MAP_NOISE_M = 0.02
 # A robot within this distance of its last route keeps the route (m).
 _ON_ROUTE_M = 0.3
 
@@ -88,7 +91,7 @@ class Navigator:
     mode: str = "direct"
     history: list[float] = field(default_factory=list)  # distance to target at each cycle start
     route: NDArray[np.float64] | None = None
-    _route_key: tuple[float, bytes] | None = None
+    _route_key: tuple[float, NDArray[np.float64]] | None = None  # what the field was made for
     _field: RouteField | None = None
 
     def __post_init__(self) -> None:
@@ -129,7 +132,7 @@ class Navigator:
         goal = self.target
         if self.mode == "direct" and nav.enabled and nav.detour_ratio > 0.0:
             # Known obstacles: the field answers at once; new ones: only a blocked line asks.
-            known = self._route_key == _key(yaw, static)
+            known = _same_map(self._route_key, yaw, static)
             if known or _line_blocked(position, self.target, yaw, static, self.config):
                 field = self._route_field(position, yaw, static)
                 if field is None:
@@ -309,14 +312,14 @@ class Navigator:
     def _route_field(
         self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
     ) -> RouteField | None:
-        """The route field of these static obstacles (searched once while they stay)."""
-        key = _key(yaw, static)
-        if self._route_key == key:
+        """The route field of these static obstacles (searched once while they stay, or move
+        by no more than perception noise: `_MAP_NOISE_M`)."""
+        if _same_map(self._route_key, yaw, static):
             if self._field is None or np.isfinite(self._field.length_from(position)):
                 return self._field
         nav = self.config.navigator
         offsets, radii = robot_circle_offsets(self.config, yaw)
-        self._route_key = key
+        self._route_key = (round(yaw, 9), static[:, :3].copy())
         self.route = None
         # d_min kept (and ROUTE_SPARE: a straight walk between grid cells that keep exactly
         # d_min may dip below it by millimetres); the margin beyond kept where that costs little.
@@ -411,9 +414,24 @@ def _rest_of_route(
     return np.vstack([position[None, :], route[k + 1 :]])
 
 
-def _key(yaw: float, static: NDArray[np.float64]) -> tuple[float, bytes]:
-    """What a route field depends on: the heading and the static circles."""
-    return round(yaw, 9), static[:, :3].tobytes()
+def _same_map(
+    known: tuple[float, NDArray[np.float64]] | None, yaw: float, static: NDArray[np.float64]
+) -> bool:
+    """Whether a route field made for `known` (heading, circles) serves these static circles:
+    the same heading, as many circles, each within `_MAP_NOISE_M` (centre and radius) of its
+    own known one. Walks are checked exactly against the circles of each cycle all the same;
+    this only spares a new search for a map that hardly changed."""
+    if known is None or known[0] != round(yaw, 9) or len(known[1]) != len(static):
+        return False
+    circles = static[:, :3]
+    if len(circles) == 0 or np.array_equal(known[1], circles):
+        return True
+    gap, match = cKDTree(known[1][:, :2]).query(circles[:, :2])
+    return bool(
+        np.all(gap <= _MAP_NOISE_M)
+        and np.all(np.abs(known[1][match, 2] - circles[:, 2]) <= _MAP_NOISE_M)
+        and len(np.unique(match)) == len(match)
+    )
 
 
 def _line_blocked(

@@ -85,3 +85,26 @@ def test_start_inside_an_obstacle_is_blocked_with_a_reason() -> None:
     plan = nav.step(np.zeros(2), np.pi / 2, np.array([[0.2, 0.1, 0.3]]))
     assert plan.status == "blocked"
     assert "already stands" in plan.reason
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), jitter=st.floats(0.0, 0.02))
+def test_route_field_is_kept_while_the_map_hardly_changes(seed: int, jitter: float) -> None:
+    rng = np.random.default_rng(seed)
+    wall = np.array([[x, 3.0, 0.2] for x in np.arange(-2.0, 2.01, 0.3)])  # the line is blocked
+    nav = Navigator(ROBOT.planner, np.array([0.0, 6.0]))
+    nav.step(np.zeros(2), np.pi / 2, wall)
+    field = nav._field
+    assert field is not None
+    # Perception noise (every circle within 2 cm, the order shuffled): the same field.
+    noisy = wall + rng.uniform(-jitter, jitter, wall.shape) / np.sqrt(2.0)
+    assert nav._route_field(np.zeros(2), np.pi / 2, noisy[rng.permutation(len(wall))]) is field
+    # A circle 10 cm off, or one more circle: a new search.
+    moved = wall.copy()
+    moved[3, 0] += 0.1
+    assert nav._route_field(np.zeros(2), np.pi / 2, moved) is not field
+    again = Navigator(ROBOT.planner, np.array([0.0, 6.0]))
+    again.step(np.zeros(2), np.pi / 2, wall)
+    first = again._field
+    more = np.vstack([wall, [[5.0, 5.0, 0.2]]])
+    assert first is not None and again._route_field(np.zeros(2), np.pi / 2, more) is not first
