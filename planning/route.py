@@ -50,8 +50,9 @@ class RouteField:
     extra: NDArray[np.float64] = dc_field(default_factory=lambda: np.zeros((0, 2)))
 
     def _start(self, p: NDArray[np.float64]) -> tuple[int, float]:
-        """The reachable node nearest p (its own cell or one up to two cells away: a robot
-        that stepped aside for a mover may stand where the route would not go), and its cost."""
+        """The reachable node nearest p (its own cell or one up to two cells away, or a gate as
+        near: a robot that stepped aside for a mover, or walks a narrow gap, may stand where
+        the route's cells do not go), and its cost."""
         ny, nx = self.shape
         r0 = int(round((p[1] - self.lo[1]) / self.resolution))
         c0 = int(round((p[0] - self.lo[0]) / self.resolution))
@@ -60,10 +61,15 @@ class RouteField:
         ok = (r >= 0) & (r < ny) & (c >= 0) & (c < nx)
         node = np.where(ok, self.number[np.where(ok, r * nx + c, 0)], -1)
         ok &= node >= 0
-        if not ok.any():
-            return -1, np.inf
         node, r, c = node[ok], r[ok], c[ok]
         centre = self.lo[None, :] + self.resolution * np.column_stack([c, r])
+        if len(self.extra):
+            at = self.lo[None, :] + self.resolution * self.extra[:, ::-1]
+            near = np.nonzero(np.abs(at - p[None, :2]).max(axis=1) <= 2.0 * self.resolution)[0]
+            node = np.concatenate([node, len(self.nodes) + near])
+            centre = np.vstack([centre, at[near]])
+        if len(node) == 0:
+            return -1, np.inf
         cost = self.dist[node] + np.hypot(*(centre - p[None, :2]).T)
         k = int(np.argmin(cost))
         return (int(node[k]), float(cost[k])) if np.isfinite(cost[k]) else (-1, np.inf)
@@ -175,18 +181,18 @@ def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArra
     turns = np.nonzero(np.any(step[1:] != step[:-1], axis=1))[0] + 1
     cells = cells[np.concatenate([[0], turns, [len(cells) - 1]])]
     n = len(cells)
-    # Sight between every pair of corners at once: (n, n) samples along each line.
-    span = cells[None, :, :] - cells[:, None, :]
-    u = np.linspace(0.0, 1.0, int(np.ceil(3.0 * np.abs(span).max())) + 1)
-    r = np.rint(cells[:, None, None, 0] + u * span[:, :, None, 0]).astype(np.int64)
-    c = np.rint(cells[:, None, None, 1] + u * span[:, :, None, 1]).astype(np.int64)
-    sight: NDArray[np.bool_] = np.asarray(free[r, c].all(axis=2))
-    sight[np.arange(n - 1), np.arange(1, n)] = True  # neighbours along the grid path
     out = [0]
     i = 0
     while i < n - 1:
-        # The farthest corner of the first unbroken run of sight (the grid path's own order).
-        blocked = np.nonzero(~sight[i, i + 1 :])[0]
+        # Sight from corner i to every later one at once (samples along each line); the
+        # farthest corner of the first unbroken run of sight (the grid path's own order).
+        span = cells[i + 1 :] - cells[i]
+        u = np.linspace(0.0, 1.0, int(np.ceil(3.0 * np.abs(span).max())) + 1)
+        r = np.rint(cells[i, 0] + u[None, :] * span[:, None, 0]).astype(np.int64)
+        c = np.rint(cells[i, 1] + u[None, :] * span[:, None, 1]).astype(np.int64)
+        sight = free[r, c].all(axis=1)
+        sight[0] = True  # the next corner along the grid path
+        blocked = np.nonzero(~sight)[0]
         i = i + (int(blocked[0]) if len(blocked) else n - 1 - i)
         out.append(i)
     return cells[out]
@@ -302,7 +308,10 @@ def _route_in_area(
     field = grid.field(goal, blocked_discs(obstacles, offsets, radii, clearance), hint.free)
     if field is not None:
         return field
-    levels = [r for r in (fine, fine / 2.0) if floor <= r < coarse]
+    # The block graph's cost grows with its fine cells but its search does not: it may go
+    # twice as fine as `max_cells` lets a grid searched cell by cell (the 5 cm of `octonav eval
+    # planner`'s shortest-path reference over a 20 m area).
+    levels = [r for r in (fine, fine / 2.0) if floor / 2.0 <= r < coarse]
     for level in levels:
         grid = _Grid.make(start, goal, obstacles, offsets, radii, clearance, level, lo, hi,
                           prefer)  # fmt: skip

@@ -21,7 +21,7 @@ def _clearance_along(route: np.ndarray, obstacles: np.ndarray, yaw: float) -> fl
     offsets, radii = robot_circle_offsets(CFG, yaw)
     seg = np.hypot(*np.diff(route, axis=0).T)
     run = np.concatenate([[0.0], np.cumsum(seg)])
-    at = np.arange(0.0, run[-1], 0.001)
+    at = np.linspace(0.0, run[-1], int(np.ceil(run[-1] / 0.001)) + 1)  # both ends too
     xy = np.column_stack([np.interp(at, run, route[:, 0]), np.interp(at, run, route[:, 1])])
     centres = (xy[:, 0] + 1j * xy[:, 1])[:, None] + offsets[None, :]
     obs = obstacles[:, 0] + 1j * obstacles[:, 1]
