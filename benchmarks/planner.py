@@ -141,7 +141,8 @@ def route_times(quick: bool, prev: ModuleType | None) -> dict[str, float]:
                         load_scenario("experiment1").circles_at(0.0)[:, :3]),
         "200_obstacles": (np.array([0.0, -1.5]), np.array([0.0, 13.5]), clutter),
     }  # fmt: skip
-    hard = make_worlds(8 if quick else 40, seed=5, robot=robot, kinds=("hard",))
+    # Seed 7: the eval's worlds (seed 5 never returns: door_world's clutter finds no place).
+    hard = make_worlds(8 if quick else 40, seed=7, robot=robot, kinds=("hard",))
     repeat = 3 if quick else 5
     yaw = np.pi / 2
 
