@@ -13,13 +13,12 @@ from octonav.runs.odometry import Odometry, PoseEstimate, pose_record
 from octonav.runs.safety import navigator_stop, perception_failure
 from octonav.sources import Frame
 from perception.errors import PerceptionError
-from perception.memory import observe, view_of
-from perception.tracking import Tracker
 
 if TYPE_CHECKING:  # types only: the stages are imported when a pipeline needs them
     from locomotion import CycleMotion, GaitState, RobotModel
     from octonav.config import RobotConfig
     from perception import Detection, PerceptionConfig
+    from perception.memory import ObstacleMemory
     from planning import CyclePlan, Navigator
 
 
@@ -85,8 +84,8 @@ def detection_record(frame: Frame, detection: Detection) -> dict[str, Any]:
         "status": detection.status,
         "message": detection.message,
         "obstacles": [
-            {"x": round(float(x), 4), "y": round(float(y), 4), "r": round(float(r), 4)}
-            for x, y, r in np.asarray(detection.circles)[:, :3]
+            {"x": round(x, 4), "y": round(y, 4), "r": round(r, 4)}
+            for x, y, r in np.asarray(detection.circles)[:, :3].tolist()  # floats, not scalars
         ],
         "ground": None
         if ground is None
@@ -130,8 +129,9 @@ class Pipeline:
         self.model: RobotModel | None = None
         self.gait: GaitState | None = None
         self.next_plan: float | None = None
-        # Tracks give ids and velocities across frames; the memory keeps what left the view.
-        self.tracker = Tracker() if memory else None
+        # Tracks give ids and velocities across frames; the memory keeps what left the view,
+        # wall chains in a static layer (not tracked one circle at a time).
+        self.tracker = self._new_memory() if memory else None
         self.odometry = odometry  # None: the frame's pose as the source gave it
         self.last_pose = start
         self.last_stamp: float | None = None  # of the previous frame: a frame older is stale
@@ -146,6 +146,12 @@ class Pipeline:
             self.model = RobotModel.from_config(LocomotionConfig.model_validate(robot.locomotion))
             self.gait = initial_state(self.model)
 
+    def _new_memory(self) -> ObstacleMemory:
+        # imported here: `detect` and memory-less runs need no tracker (scipy; start-up)
+        from perception.memory import ObstacleMemory, static_config_for
+
+        return ObstacleMemory(static=static_config_for(self.config))
+
     def pose_of(self, frame: Frame) -> tuple[float, float, float]:
         """Robot x, y, yaw in the plan frame."""
         if frame.pose is None:
@@ -158,6 +164,8 @@ class Pipeline:
         """This frame's circles folded into the map-frame memory: `(K, 5)` x, y, r, vx, vy."""
         if self.tracker is None:
             return np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
+        from perception.memory import observe, view_of
+
         extrinsic = self.config.extrinsic if frame.extrinsic is None else frame.extrinsic
         intrinsics = frame.intrinsics if frame.depth is not None else None
         view = view_of(self.config, extrinsic, intrinsics=intrinsics)
@@ -168,7 +176,7 @@ class Pipeline:
         try:
             return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
         except PerceptionError:  # time went back (a looped or re-stamped source): start afresh
-            self.tracker = Tracker(self.tracker.config)
+            self.tracker = self._new_memory()
             return observe(self.tracker, view, obstacles[:, :3], sensor_xy, yaw, frame.stamp)
 
     def process(self, frame: Frame) -> FrameResult:
@@ -274,8 +282,8 @@ class Pipeline:
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],
             "distance_m": plan.distance_m,
             "goal": [float(v) for v in plan.goal],
-            "path": [[round(float(x), 4), round(float(y), 4)] for x, y in plan.steps],
-            "obstacles": [[round(float(v), 4) for v in c] for c in _planned_obstacles(result)],
+            "path": [[round(x, 4), round(y, 4)] for x, y in np.asarray(plan.steps).tolist()],
+            "obstacles": [[round(v, 4) for v in c] for c in _planned_obstacles(result).tolist()],
             "gait_steps": None if result.motion is None else result.motion.gait_steps,
             "locomotion_error": result.locomotion_error or None,
         }

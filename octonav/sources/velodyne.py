@@ -171,6 +171,8 @@ class ScanDecoding:
             packets, stamps = packets[keep], stamps[keep]
         if self._decoder is None:
             self._decoder = vd.ScanDecoder(self.settings.config(self.model))
+        # The binding copies each packet byte by byte from a Python sequence (~10 ns a byte,
+        # ~3× the decoder's own C++ time); bytes, int lists and decode_message cost the same.
         blob = packets.tobytes()  # each packet a slice of it: no per-packet numpy
         vector = vd.PacketVector([
             vd.VelodynePacket(t, blob[k : k + PACKET_BYTES])
