@@ -364,6 +364,7 @@ class Navigator:
         reach = walking_capability(heading_to_paper_deg(headings, yaw), cfg)
         ok = (distance > 1e-6) & (distance <= reach)
         points, delta, distance, reach = points[ok], delta[ok], distance[ok], reach[ok]
+        headings = headings[ok]
         if len(points) == 0:
             return point_along(route, cfg.navigator.lookahead_m), None
         steps = np.arange(1, cfg.n_t + 1, dtype=np.float64) / cfg.n_t
