@@ -56,6 +56,9 @@ def random_field(
     )
 
 
+_STREW_DRAWS_PER_CIRCLE = 2000  # far above what a box with room needs (tens)
+
+
 def _strew(
     rng: np.random.Generator,
     robot: RobotConfig,
@@ -67,10 +70,16 @@ def _strew(
     avoid_y: tuple[float, ...] = (),
 ) -> list[Cylinder]:
     """`count` circles in the box xr × yr, each farther than d_max from the robot at both ends
-    (and, with `avoid_y`, more than 2 m from those lines: walls whose doors stay open)."""
+    (and, with `avoid_y`, more than 2 m from those lines: walls whose doors stay open).
+
+    Fewer when the box has no such room: the draws are bounded, so a world whose walls leave
+    no spot for clutter comes out with less of it instead of never coming out.
+    """
     start, yaw = np.zeros(2), np.pi / 2
     circles: list[Cylinder] = []
-    while len(circles) < count:
+    for _ in range(_STREW_DRAWS_PER_CIRCLE * count):
+        if len(circles) == count:
+            break
         x, y, r = rng.uniform(*xr), rng.uniform(*yr), rng.uniform(*radius)
         c = np.array([[x, y, r]])
         ends = min(min_clearance(start, yaw, c, robot.planner),

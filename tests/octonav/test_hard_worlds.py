@@ -166,3 +166,16 @@ def test_vectorised_truth_clearance_equals_the_sample_loop(seed: int) -> None:
         for p, t in zip(positions, times, strict=True)
     )
     assert np.isclose(truth_clearance(positions, times, yaw, scenario, ROBOT), loop)
+
+
+def test_door_worlds_with_no_room_for_clutter_still_come_out() -> None:
+    """Seed 5 once drew two walls that left no spot for clutter: `make_worlds` never returned."""
+    from octonav.sim.random_worlds import _strew
+
+    rng = np.random.default_rng(0)
+    # Walls at y 2.5 and 6.0 keep clutter 2 m away: nothing in y 1–8 is left.
+    none = _strew(rng, ROBOT, 3, (-3.0, 3.0), (1.0, 8.0), (0.1, 0.3), np.array([0.0, 8.0]),
+                  avoid_y=(2.5, 6.0))  # fmt: skip
+    assert none == []
+    worlds = make_worlds(8, seed=5, robot=ROBOT, kinds=("hard",))
+    assert len(worlds) == 8 and {k for k, _ in worlds} == set(GROUPS["hard"])
