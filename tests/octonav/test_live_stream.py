@@ -57,7 +57,9 @@ def test_real_recording_looped(real_bag: str, tmp_path: Path) -> None:
     Without odometry: this is the stream's accounting and latency; the KISS-ICP worker's share of
     a 2-core machine is measured by `benchmarks/live.py --odometry lidar` (docs/LIVE.md).
     """
-    stream = streaming(tmp_path, lambda: packets_of(real_bag), duration_s=3.0, odometry="none")
+    timed = SlowPipeline(0.0)  # the real pipeline, each process() call timed
+    stream = streaming(tmp_path, lambda: packets_of(real_bag), duration_s=3.0, odometry="none",
+                       pipeline=timed)  # fmt: skip
     with stream as (live, sender):
         summary = live.finish()
         sent = sender.stop()
@@ -72,7 +74,9 @@ def test_real_recording_looped(real_bag: str, tmp_path: Path) -> None:
     # A bench recording without floor in view (tests/perception/test_real_data.py): no_ground,
     # its clutter measured from the mount's floor.
     assert first["status"] == "no_ground" and len(first["obstacles"]) > 10
-    assert outputs[SUMMARY]["latency_ms"]["p99"] < 100.0
+    # No queue: a scan waits at most for the one in hand, then its own processing (measured
+    # here: an absolute figure is the benchmark's, docs/PERFORMANCE.md).
+    assert outputs[SUMMARY]["latency_ms"]["p99"] < 2 * max(timed.seconds) * 1e3 + 10.0
 
 
 def test_simulated_recording_at_its_pace(simulated: Path, tmp_path: Path) -> None:
@@ -195,8 +199,13 @@ def test_three_times_real_rate_skips_newest_wins(real_bag: str, tmp_path: Path) 
 
 
 def test_three_times_real_rate_full_pipeline(real_bag: str, tmp_path: Path) -> None:
-    """At 3× the rate with the real pipeline: accounting holds and latency stays bounded."""
-    with streaming(tmp_path, lambda: packets_of(real_bag), rate=3.0, duration_s=2.5) as (live, _):
+    """At 3× the rate with the real pipeline: accounting holds and latency stays bounded.
+
+    The receiver runs in its own process: a receiving thread shares the pipeline's GIL and at 3×
+    falls behind (README, Live: 1.2 s at 3×), which is what `--receiver process` is for.
+    """
+    with streaming(tmp_path, lambda: packets_of(real_bag), rate=3.0, duration_s=2.5,
+                   receiver="process") as (live, _):  # fmt: skip
         summary = live.finish()
     outputs = read_outputs(tmp_path)
     check_accounting(summary, outputs)
