@@ -8,6 +8,7 @@ import struct
 import sys
 import threading
 import time
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -58,7 +59,7 @@ def malformation(data: bytes, model: str | None = None) -> str | None:
     return packet_problem(data, model)
 
 
-class RejectCounter:
+class RejectCounter(ABC):
     """What the Velodyne and Ouster assemblers share: a datagram's content never ends the stream.
 
     Subclasses implement `_feed` (one datagram, may raise on content) and `_restart` (drop the
@@ -78,11 +79,13 @@ class RejectCounter:
             self._restart()
             return None
 
+    @abstractmethod
     def _feed(self, data: bytes, wall: float, now: float) -> Scan | None:
-        raise NotImplementedError
+        """One datagram; may raise on its content (`feed` counts that as malformed)."""
 
+    @abstractmethod
     def _restart(self) -> None:
-        raise NotImplementedError
+        """Drop the partial scan."""
 
     def _reject(self, reason: str) -> None:
         self.malformed += 1
