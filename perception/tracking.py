@@ -18,6 +18,20 @@ from perception.errors import PerceptionError
 _GATED_OUT = 1e6  # cost of a pair beyond the gate (m): never preferred to a real pair
 Visibility = Callable[[NDArray[np.float64]], NDArray[np.bool_]]  # (K, 3) x y r → (K,) in view
 
+# The track table's columns: one float row per track, so that dropping, adding and gathering
+# tracks is one array operation each, not one per field. x, y, r, vx, vy first: they are the
+# output (`tracked()`) and the visibility test's circles as they stand. Counts and flags are
+# exact in float64.
+X, Y, RADIUS, VX, VY = 0, 1, 2, 3, 4
+# The x and y axes are filtered alike (the same start, dt, noise and an isotropic σ per
+# detection), so the 4 × 4 covariance is the 2 × 2 (position, velocity) one of either axis on
+# both: three numbers per track, P_pp, P_pv, P_vv, and plain vector algebra.
+PP, PV, VV = 5, 6, 7
+LAST_SEEN, RADIUS_WEIGHT, CLIPPED_SIGMA, HITS, MISSES, WHOLE = 8, 9, 10, 11, 12, 13
+_COLUMNS = 14
+_NO_ROWS = np.zeros(0, dtype=np.intp)
+_DENSE_PAIRS = 4096  # a × b pairs up to which `gate_pairs` measures them all
+
 
 @dataclass(frozen=True)
 class TrackerConfig:
@@ -48,10 +62,17 @@ def gate_pairs(
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
     """Every pair (row of `a`, row of `b`, distance) of centres at most `gate` apart.
 
-    A sweep along x: `b` sorted once, each centre of `a` takes the run of `b` within ±gate in x,
+    Few pairs in all (`_DENSE_PAIRS`): every one measured, the fewest array passes. Else a
+    sweep along x: `b` sorted once, each centre of `a` takes the run of `b` within ±gate in x,
     and only those candidates are measured. A handful of array passes, no K × M matrix and no
     tree to build (which cost more than the whole update with a few hundred tracks).
     """
+    if len(a) * len(b) <= _DENSE_PAIRS:
+        dx = a[:, 0, None] - b[:, 0]
+        dy = a[:, 1, None] - b[:, 1]
+        squared = dx * dx + dy * dy
+        rows, cols = np.nonzero(squared <= gate * gate)
+        return rows, cols, np.sqrt(squared[rows, cols])
     ax, ay = np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1])
     bx, by = np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1])
     order = np.argsort(bx, kind="stable")
@@ -78,25 +99,40 @@ def associate(
     once (every optimum holds that pair); only the ambiguous rest goes to the assignment, so
     clutter that is spread out costs no assignment problem at all.
     """
-    if len(predicted) == 0 or len(detected) == 0:
-        return np.zeros((0, 2), dtype=np.int64)
+    rows, cols = _associate(predicted, detected, gate)
+    return np.column_stack([rows, cols]).astype(np.int64)
+
+
+def _associate(
+    predicted: NDArray[np.float64], detected: NDArray[np.float64], gate: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    # `associate` as (track rows, detection rows).
+    k, m = len(predicted), len(detected)
+    if k == 0 or m == 0:
+        return _NO_ROWS, _NO_ROWS
     rows, cols, distance = gate_pairs(predicted, detected, gate)
-    per_row = np.bincount(rows, minlength=len(predicted))
-    per_col = np.bincount(cols, minlength=len(detected))
-    alone = (per_row[rows] == 1) & (per_col[cols] == 1)
+    if len(rows) == 0:
+        return rows, cols
+    alone = (np.bincount(rows, minlength=k)[rows] == 1) & (np.bincount(cols, minlength=m)[cols] == 1)
     if alone.all():
-        return np.column_stack([rows, cols])
-    pairs = [np.column_stack([rows[alone], cols[alone]])]
-    # The ambiguous rest: one assignment over its rows and columns, pairs beyond the gate
-    # priced out (as `match_centres` does, from the distances the trees already gave).
-    rest_rows, row_at = np.unique(rows[~alone], return_inverse=True)
-    rest_cols, col_at = np.unique(cols[~alone], return_inverse=True)
-    cost = np.full((len(rest_rows), len(rest_cols)), _GATED_OUT)
-    cost[row_at, col_at] = distance[~alone]
-    sub_rows, sub_cols = linear_sum_assignment(cost)
-    real = cost[sub_rows, sub_cols] < _GATED_OUT
-    pairs.append(np.column_stack([rest_rows[sub_rows[real]], rest_cols[sub_cols[real]]]))
-    return np.vstack(pairs).astype(np.int64)
+        return rows, cols
+    rest = ~alone
+    rest_r, rest_c = rows[rest], cols[rest]
+    # The ambiguous rows and columns in order, from masks: `np.unique` sorts, and cost more
+    # than the rest of a small update. Pairs beyond the gate priced out (as `match_centres`
+    # does, from the distances the sweep already gave).
+    in_rest = np.zeros(k, dtype=bool)
+    in_rest[rest_r] = True
+    sub_rows = np.flatnonzero(in_rest)
+    in_rest = np.zeros(m, dtype=bool)
+    in_rest[rest_c] = True
+    sub_cols = np.flatnonzero(in_rest)
+    cost = np.full((len(sub_rows), len(sub_cols)), _GATED_OUT)
+    cost[np.searchsorted(sub_rows, rest_r), np.searchsorted(sub_cols, rest_c)] = distance[rest]
+    pick_r, pick_c = linear_sum_assignment(cost)
+    real = cost[pick_r, pick_c] < _GATED_OUT
+    return (np.concatenate([rows[alone], sub_rows[pick_r[real]]]),
+            np.concatenate([cols[alone], sub_cols[pick_c[real]]]))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -116,39 +152,84 @@ class Track:
     clipped_sigma: float  # σ (m) of the clipped view that places a never-whole track
 
 
-_FIELDS = ("id", "state", "axis_cov", "radius", "t", "hits", "misses", "last_seen",
-           "radius_weight", "whole", "clipped_sigma")  # fmt: skip
-
-
 class Tracker:
-    """Associates map-frame circles across frames; remembers obstacles out of the sensor's view."""
+    """Associates map-frame circles across frames; remembers obstacles out of the sensor's view.
+
+    The tracks are rows of one table (see the column constants); every track's state is at the
+    time of the last update, so one predict step (a scalar dt) serves them all.
+    """
 
     def __init__(self, config: TrackerConfig | None = None) -> None:
         self.config = config or TrackerConfig()
         self._next_id = 0
         self._t: float | None = None
+        self._table = np.zeros((0, _COLUMNS))
         self.id = np.zeros(0, dtype=np.int64)
-        self.state = np.zeros((0, 4))
-        # The x and y axes are filtered alike (the same start, dt, noise and an isotropic σ per
-        # detection), so the 4 × 4 covariance is the 2 × 2 (position, velocity) one of either
-        # axis on both: three numbers per track, [P_pp, P_pv, P_vv], and plain vector algebra.
-        self.axis_cov = np.zeros((0, 3))
-        self.radius = np.zeros(0)
-        self.t = np.zeros(0)
-        self.hits = np.zeros(0, dtype=np.int64)
-        self.misses = np.zeros(0, dtype=np.int64)
-        self.last_seen = np.zeros(0)
-        self.radius_weight = np.zeros(0)
-        self.whole = np.zeros(0, dtype=bool)
-        self.clipped_sigma = np.zeros(0)
+        cfg = self.config
+        # A new track's row before its detection is written in: at rest, never clipped-placed.
+        self._new_row = np.zeros(_COLUMNS)
+        self._new_row[[VV, CLIPPED_SIGMA, HITS]] = cfg.initial_speed_sigma_mps**2, np.inf, 1.0
+        self._min_speed2 = cfg.min_speed_mps**2
+        self._sigmas2 = cfg.speed_sigmas**2
 
     def __len__(self) -> int:
         return len(self.id)
 
+    # Read-only views of the table's columns (for inspection and tests).
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """`(K, 4)` x, y, vx, vy (map frame)."""
+        return self._table[:, [X, Y, VX, VY]]
+
+    @property
+    def axis_cov(self) -> NDArray[np.float64]:
+        """`(K, 3)` per-axis covariance P_pp, P_pv, P_vv."""
+        return self._table[:, PP : VV + 1].copy()
+
+    @property
+    def radius(self) -> NDArray[np.float64]:
+        """`(K,)` radius (m)."""
+        return self._table[:, RADIUS].copy()
+
+    @property
+    def t(self) -> NDArray[np.float64]:
+        """`(K,)` time of each state (s): the last update's, for every track."""
+        return np.full(len(self), np.nan if self._t is None else self._t)
+
+    @property
+    def hits(self) -> NDArray[np.int64]:
+        """`(K,)` whole views folded in."""
+        return self._table[:, HITS].astype(np.int64)
+
+    @property
+    def misses(self) -> NDArray[np.int64]:
+        """`(K,)` consecutive frames in view yet undetected."""
+        return self._table[:, MISSES].astype(np.int64)
+
+    @property
+    def last_seen(self) -> NDArray[np.float64]:
+        """`(K,)` time of the last detection (s)."""
+        return self._table[:, LAST_SEEN].copy()
+
+    @property
+    def radius_weight(self) -> NDArray[np.float64]:
+        """`(K,)` Σ 1/σ² of the whole views averaged into `radius`."""
+        return self._table[:, RADIUS_WEIGHT].copy()
+
+    @property
+    def whole(self) -> NDArray[np.bool_]:
+        """`(K,)` has had a measurement of the whole obstacle (not clipped by the view)."""
+        return self._table[:, WHOLE] > 0.0
+
+    @property
+    def clipped_sigma(self) -> NDArray[np.float64]:
+        """`(K,)` σ (m) of the clipped view that places a never-whole track."""
+        return self._table[:, CLIPPED_SIGMA].copy()
+
     @property
     def covariance(self) -> NDArray[np.float64]:
         """`(K, 4, 4)` covariance of [x, y, vx, vy] (built from the per-axis one)."""
-        pp, pv, vv = self.axis_cov.T
+        pp, pv, vv = self._table[:, PP], self._table[:, PV], self._table[:, VV]
         out = np.zeros((len(self), 4, 4))
         for axis in (0, 1):
             out[:, axis, axis], out[:, axis + 2, axis + 2] = pp, vv
@@ -157,23 +238,24 @@ class Tracker:
 
     @property
     def tracks(self) -> list[Track]:
-        """The tracks as read-only rows (for inspection; the tracker keeps arrays)."""
+        """The tracks as read-only rows (for inspection; the tracker keeps a table)."""
+        state, covariance, t = self.state, self.covariance, self.t
         return [
-            Track(int(self.id[k]), self.state[k].copy(), self.covariance[k].copy(),
-                  float(self.radius[k]), float(self.t[k]), int(self.hits[k]),
-                  int(self.misses[k]), float(self.last_seen[k]), float(self.radius_weight[k]),
-                  bool(self.whole[k]), float(self.clipped_sigma[k]))
-            for k in range(len(self))
+            Track(int(self.id[k]), state[k], covariance[k], float(row[RADIUS]), float(t[k]),
+                  int(row[HITS]), int(row[MISSES]), float(row[LAST_SEEN]),
+                  float(row[RADIUS_WEIGHT]), bool(row[WHOLE]), float(row[CLIPPED_SIGMA]))
+            for k, row in enumerate(self._table)
         ]  # fmt: skip
 
     def moving(self) -> NDArray[np.bool_]:
         """Per track: faster than `min_speed_mps` and than `speed_sigmas` × the velocity's σ."""
-        cfg = self.config
-        v = self.state[:, 2:]
-        # Squared: speed ≥ max(min_speed, k·σ) ⇔ speed² ≥ max(min_speed², k²·var), var ≥ 0.
-        var = self.axis_cov[:, 2]  # of each velocity component (the mean of vx's and vy's)
-        floor = np.maximum(cfg.min_speed_mps**2, cfg.speed_sigmas**2 * var)
-        return np.einsum("ij,ij->i", v, v) >= floor
+        return self._moving(self._table)
+
+    def _moving(self, table: NDArray[np.float64]) -> NDArray[np.bool_]:
+        # Squared: speed ≥ max(min_speed, k·σ) ⇔ speed² ≥ max(min_speed², k²·var), var ≥ 0
+        # (var: of each velocity component, the mean of vx's and vy's).
+        vx, vy = table[:, VX], table[:, VY]
+        return vx * vx + vy * vy >= np.maximum(self._min_speed2, self._sigmas2 * table[:, VV])
 
     def update(
         self,
@@ -197,154 +279,152 @@ class Tracker:
         circles = np.asarray(circles, dtype=np.float64)
         if circles.size == 0:
             circles = np.zeros((0, 3))
-        if circles.ndim != 2 or circles.shape[1] < 3 or not np.isfinite(circles[:, :3]).all():
+        # One sum is finite exactly when every value is (short of an overflow, checked fully).
+        if circles.ndim != 2 or circles.shape[1] < 3 or not (
+            np.isfinite(circles[:, :3].sum()) or np.isfinite(circles[:, :3]).all()
+        ):
             raise PerceptionError(f"tracker: circles must be finite (M, 3+), got {circles.shape}")
         if self._t is not None and t < self._t:
             raise PerceptionError(f"tracker: time went back from {self._t} s to {t} s")
-        self._t = t
         cfg = self.config
         m = len(circles)
-        clipped = np.zeros(m, dtype=bool) if partial is None else np.asarray(partial, dtype=bool)
-        if clipped.shape != (m,):
+        clipped = None if partial is None else np.asarray(partial, dtype=bool)
+        if clipped is not None and clipped.shape != (m,):
             raise PerceptionError(f"tracker: partial mask {clipped.shape} for {m} circles")
+        if clipped is not None and not clipped.any():
+            clipped = None  # no clipped view: the plain path
         sig = np.full(m, cfg.measurement_sigma_m) if sigma is None else np.asarray(sigma, float)
-        if sig.shape != (m,) or not (sig > 0.0).all():
+        if sig.shape != (m,) or (m and not sig.min() > 0.0):
             raise PerceptionError(f"tracker: sigma must be (M,) > 0, got {sig.shape}")
-        if len(self):
-            self._predict(t)
-        pairs = associate(self.state[:, :2], circles[:, :2], cfg.gate_m)
-        rows, cols = pairs[:, 0], pairs[:, 1]
+        table = self._table
+        if len(table) and self._t is not None and t > self._t:
+            self._predict(table, t - self._t)
+        self._t = t
+        rows, cols = _associate(table, circles, cfg.gate_m)
         if len(rows):
-            self._correct(rows, circles[cols, :3], t, clipped[cols], sig[cols])
-        matched = np.zeros(len(self), dtype=bool)
+            self._correct(table, rows, circles[cols], t,
+                          None if clipped is None else clipped[cols], sig[cols])  # fmt: skip
+        k = len(table)
+        matched = np.zeros(k, dtype=bool)
         matched[rows] = True
-        unmatched = np.flatnonzero(~matched)
-        if unmatched.size and visible is not None:
-            seen = np.asarray(visible(self._circles(unmatched)), dtype=bool)
-            self.misses[unmatched[seen]] += 1
-        moving = self.moving()
-        coasting = moving & (t - self.last_seen > cfg.max_coast_s)
-        keep = matched | ((self.misses <= cfg.max_misses) & ~coasting)
+        if len(rows) < k and visible is not None:
+            unmatched = np.flatnonzero(~matched)
+            seen = np.asarray(visible(table[unmatched, : RADIUS + 1]), dtype=bool)
+            table[unmatched[seen], MISSES] += 1.0
+        moving = self._moving(table)
+        keep = matched | (table[:, MISSES] <= cfg.max_misses)
+        # A moving track unseen too long is forgotten (a static one is kept).
+        keep &= matched | ~moving | (t - table[:, LAST_SEEN] <= cfg.max_coast_s)
         if not keep.all():
-            self._take(keep)
-            moving = moving[keep]
-        new = np.ones(m, dtype=bool)
-        new[cols] = False
-        if new.any():
-            self._add(circles[new, :3], t, clipped[new], sig[new])
+            table, moving = table[keep], moving[keep]
+            self.id = self.id[keep]
+        if len(cols) < m:
+            new = np.ones(m, dtype=bool)
+            new[cols] = False
+            table = self._add(table, circles[new], t, None if clipped is None else clipped[new],
+                              sig[new])  # fmt: skip
             # A new track has no velocity: never moving (its speed is 0, its σ > 0).
-            moving = np.concatenate([moving, np.zeros(int(new.sum()), dtype=bool)])
+            moving = np.concatenate([moving, np.zeros(m - len(cols), dtype=bool)])
+        self._table = table
         return self._tracked(moving)
 
-    def _predict(self, t: float) -> None:
-        dt = t - self.t
-        go = dt > 0.0
-        if not go.any():
-            return
-        dt = np.where(go, dt, 0.0)
-        moving = self.moving()
-        # P ← F P Fᵀ + Q per axis, F = [[1, dt], [0, 1]], Q = σₐ² g gᵀ with g = [dt²/2, dt].
-        pp, pv, vv = self.axis_cov[:, 0], self.axis_cov[:, 1], self.axis_cov[:, 2]
+    def _predict(self, table: NDArray[np.float64], dt: float) -> None:
+        # In place. P ← F P Fᵀ + Q per axis, F = [[1, dt], [0, 1]], Q = σₐ² g gᵀ with
+        # g = [dt²/2, dt].
+        moving = self._moving(table)
+        pp, pv, vv = table[:, PP], table[:, PV], table[:, VV]
         q = self.config.accel_sigma_mps2**2 * dt * dt
-        self.axis_cov = np.column_stack(
-            [
-                pp + dt * (2.0 * pv + dt * vv) + q * dt * dt / 4.0,
-                pv + dt * vv + q * dt / 2.0,
-                vv + q,
-            ]
-        )
+        table[:, PP] = pp + dt * (2.0 * pv + dt * vv) + q * dt * dt / 4.0
+        table[:, PV] = pv + dt * vv + q * dt / 2.0
+        table[:, VV] = vv + q
         # A static obstacle does not creep with the velocity noise: its position stays.
-        self.state[:, :2] += self.state[:, 2:] * np.where(moving, dt, 0.0)[:, None]
-        self.t = np.where(go, t, self.t)
+        table[:, X : Y + 1] += table[:, VX : VY + 1] * (moving * dt)[:, None]
 
     def _correct(
-        self, rows: NDArray[np.int64], circle: NDArray[np.float64], t: float,
-        clipped: NDArray[np.bool_], sigma: NDArray[np.float64],
+        self, table: NDArray[np.float64], rows: NDArray[np.int64], circle: NDArray[np.float64],
+        t: float, clipped: NDArray[np.bool_] | None, sigma: NDArray[np.float64],
     ) -> None:  # fmt: skip
+        # In place, on the matched rows gathered whole and scattered back whole: NumPy is slow
+        # at mixing an index array with slices (`a[r, :2]`), fast at whole rows (`a[r]`).
         cfg = self.config
-        self.misses[rows] = 0
-        whole = self.whole[rows]
-        # A clipped arc fits off-centre and its bias drifts as the view changes: it places a
-        # track never seen whole (the least clipped view, ageing at the coast speed), but gives
-        # no velocity.
-        if clipped.any():
-            aged = self.clipped_sigma[rows] + cfg.clipped_ageing_mps * (t - self.last_seen[rows])
-            place = clipped & ~whole & (sigma <= aged)
-            r = rows[place]
-            self.state[r, :2] = circle[place, :2]
-            self.radius[r] = circle[place, 2]
-            self.clipped_sigma[r] = sigma[place]
-        self.last_seen[rows] = t
-        # First whole view: restart position and radius, keep the velocity.
-        first = ~clipped & ~whole
+        got = table[rows]
+        whole = got[:, WHOLE] > 0.0
+        s2 = sigma * sigma
+        if clipped is not None:
+            # A clipped arc fits off-centre and its bias drifts as the view changes: it places
+            # a track never seen whole (the least clipped view, ageing at the coast speed), but
+            # gives no velocity.
+            aged = got[:, CLIPPED_SIGMA] + cfg.clipped_ageing_mps * (t - got[:, LAST_SEEN])
+            place = np.flatnonzero(clipped & ~whole & (sigma <= aged))
+            got[place, X : RADIUS + 1] = circle[place, :3]
+            got[place, CLIPPED_SIGMA] = sigma[place]
+            kalman = ~clipped & whole
+            first = ~clipped & ~whole
+        else:
+            kalman, first = whole, ~whole
+        got[:, MISSES] = 0.0
+        got[:, LAST_SEEN] = t
         if first.any():
-            r, s2 = rows[first], sigma[first] ** 2
-            self.whole[r] = True
-            self.hits[r] += 1
-            self.state[r, :2] = circle[first, :2]
-            cov = self.axis_cov[r]
-            cov[:, 0], cov[:, 1] = s2, 0.0  # the position restarts; the velocity's σ stays
-            self.axis_cov[r] = cov
-            self.radius[r], self.radius_weight[r] = circle[first, 2], 1.0 / s2
-        # Later whole views: a Kalman update of the position (H picks x, y).
-        kalman = ~clipped & whole
-        r, z, s2 = rows[kalman], circle[kalman], sigma[kalman] ** 2
-        if r.size == 0:
-            return
-        self.hits[r] += 1
-        # Rows are gathered whole and scattered back whole: NumPy is slow at mixing an index
-        # array with slices (`a[r, :2]`), fast at whole rows (`a[r]`).
-        cov, state = self.axis_cov[r], self.state[r]
-        pp, pv, vv = cov[:, 0], cov[:, 1], cov[:, 2]
-        # Per axis: S = P_pp + σ², gain = [P_pp, P_pv] / S; the same for x and y.
-        gain_p, gain_v = pp / (pp + s2), pv / (pp + s2)
-        innovation = z[:, :2] - state[:, :2]
-        state[:, :2] += gain_p[:, None] * innovation
-        state[:, 2:] += gain_v[:, None] * innovation
-        self.state[r] = state
-        self.axis_cov[r] = np.column_stack([pp - gain_p * pp, pv - gain_p * pv, vv - gain_v * pv])
-        weight = 1.0 / s2
-        total = self.radius_weight[r] + weight
-        self.radius[r] = (self.radius[r] * self.radius_weight[r] + z[:, 2] * weight) / total
-        self.radius_weight[r] = total
+            # First whole view: restart position and radius, keep the velocity.
+            f = np.flatnonzero(first)
+            got[f, X : RADIUS + 1] = circle[f, :3]
+            got[f, PP], got[f, PV] = s2[f], 0.0  # the position restarts; the velocity's σ stays
+            got[f, RADIUS_WEIGHT] = 1.0 / s2[f]
+            got[f, WHOLE] = 1.0
+            got[f, HITS] += 1.0
+        if kalman.all():
+            self._kalman(got, circle, s2)
+        elif kalman.any():
+            r = np.flatnonzero(kalman)
+            sub = got[r]
+            self._kalman(sub, circle[r], s2[r])
+            got[r] = sub
+        table[rows] = got
 
-    def _take(self, keep: NDArray[np.bool_]) -> None:
-        for name in _FIELDS:
-            setattr(self, name, getattr(self, name)[keep])
+    @staticmethod
+    def _kalman(got: NDArray[np.float64], z: NDArray[np.float64], s2: NDArray[np.float64]) -> None:
+        # Later whole views, in place: a Kalman update of the position (H picks x, y). Per axis:
+        # S = P_pp + σ², gain = [P_pp, P_pv] / S; the same for x and y.
+        got[:, HITS] += 1.0
+        pp, pv, vv = got[:, PP], got[:, PV], got[:, VV]
+        gain_p, gain_v = pp / (pp + s2), pv / (pp + s2)
+        innovation = z[:, :2] - got[:, X : Y + 1]
+        got[:, X : Y + 1] += gain_p[:, None] * innovation
+        got[:, VX : VY + 1] += gain_v[:, None] * innovation
+        # vv before pv, pv before pp: each reads the others' prior values.
+        got[:, VV] = vv - gain_v * pv
+        got[:, PV] = pv - gain_p * pv
+        got[:, PP] = pp - gain_p * pp
+        weight = 1.0 / s2
+        total = got[:, RADIUS_WEIGHT] + weight
+        got[:, RADIUS] = (got[:, RADIUS] * got[:, RADIUS_WEIGHT] + z[:, 2] * weight) / total
+        got[:, RADIUS_WEIGHT] = total
 
     def _add(
-        self, circles: NDArray[np.float64], t: float, clipped: NDArray[np.bool_],
-        sigma: NDArray[np.float64],
-    ) -> None:  # fmt: skip
+        self, table: NDArray[np.float64], circles: NDArray[np.float64], t: float,
+        clipped: NDArray[np.bool_] | None, sigma: NDArray[np.float64],
+    ) -> NDArray[np.float64]:  # fmt: skip
         n = len(circles)
-        if n == 0:
-            return
-        cov = np.column_stack(
-            [sigma**2, np.zeros(n), np.full(n, self.config.initial_speed_sigma_mps**2)]
-        )
-        rows = {
-            "id": np.arange(self._next_id, self._next_id + n, dtype=np.int64),
-            "state": np.column_stack([circles[:, :2], np.zeros((n, 2))]),
-            "axis_cov": cov, "radius": circles[:, 2].copy(), "t": np.full(n, t),
-            "hits": np.ones(n, dtype=np.int64), "misses": np.zeros(n, dtype=np.int64),
-            "last_seen": np.full(n, t), "radius_weight": np.where(clipped, 0.0, sigma**-2.0),
-            "whole": ~clipped, "clipped_sigma": np.full(n, np.inf),
-        }  # fmt: skip
+        rows = np.tile(self._new_row, (n, 1))
+        rows[:, X : RADIUS + 1] = circles[:, :3]
+        rows[:, PP] = sigma**2
+        rows[:, LAST_SEEN] = t
+        rows[:, RADIUS_WEIGHT] = sigma**-2.0
+        rows[:, WHOLE] = 1.0
+        if clipped is not None:
+            rows[clipped, RADIUS_WEIGHT] = 0.0
+            rows[clipped, WHOLE] = 0.0
+        self.id = np.concatenate([self.id, np.arange(self._next_id, self._next_id + n)])
         self._next_id += n
-        for name in _FIELDS:
-            setattr(self, name, np.concatenate([getattr(self, name), rows[name]]))
-
-    def _circles(self, index: NDArray[np.int64]) -> NDArray[np.float64]:
-        return np.column_stack([self.state[index, :2], self.radius[index]])
+        return np.concatenate([table, rows])
 
     def tracked(self) -> NDArray[np.float64]:
         """Every remembered obstacle `(K, 5)`: x, y, r, vx, vy (map frame); slow ones at v = 0."""
         return self._tracked(self.moving())
 
     def _tracked(self, moving: NDArray[np.bool_]) -> NDArray[np.float64]:
-        out = np.empty((len(self), 5))
-        out[:, :2], out[:, 2], out[:, 3:] = self.state[:, :2], self.radius, self.state[:, 2:]
-        out[~moving, 3:] = 0.0
+        out = self._table[:, : VY + 1].copy()
+        np.copyto(out[:, VX:], 0.0, where=~moving[:, None])
         return out
 
     def ids(self) -> NDArray[np.int64]:
@@ -352,4 +432,4 @@ class Tracker:
         return self.id.copy()
 
 
-__all__ = ["Track", "Tracker", "TrackerConfig", "Visibility", "associate"]
+__all__ = ["Track", "Tracker", "TrackerConfig", "Visibility", "associate", "gate_pairs"]
