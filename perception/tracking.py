@@ -168,9 +168,11 @@ class Tracker:
         cfg = self.config
         # A new track's row before its detection is written in: at rest, never clipped-placed.
         self._new_row = np.zeros(_COLUMNS)
-        self._new_row[[VV, CLIPPED_SIGMA, HITS]] = cfg.initial_speed_sigma_mps**2, np.inf, 1.0
+        self._new_row[[VV, CLIPPED_SIGMA, HITS, WHOLE]] = cfg.initial_speed_sigma_mps**2, np.inf, 1, 1
         self._min_speed2 = cfg.min_speed_mps**2
         self._sigmas2 = cfg.speed_sigmas**2
+        self._accel2 = cfg.accel_sigma_mps2**2
+        self._moving_now = np.zeros(0, dtype=bool)  # `moving()` as of the last update
 
     def __len__(self) -> int:
         return len(self.id)
@@ -297,27 +299,32 @@ class Tracker:
         if sig.shape != (m,) or (m and not sig.min() > 0.0):
             raise PerceptionError(f"tracker: sigma must be (M,) > 0, got {sig.shape}")
         table = self._table
-        if len(table) and self._t is not None and t > self._t:
+        k = len(table)
+        if k and self._t is not None and t > self._t:
             self._predict(table, t - self._t)
         self._t = t
         rows, cols = _associate(table, circles, cfg.gate_m)
         if len(rows):
             self._correct(table, rows, circles[cols], t,
                           None if clipped is None else clipped[cols], sig[cols])  # fmt: skip
-        k = len(table)
-        matched = np.zeros(k, dtype=bool)
-        matched[rows] = True
-        if len(rows) < k and visible is not None:
-            unmatched = np.flatnonzero(~matched)
-            seen = np.asarray(visible(table[unmatched, : RADIUS + 1]), dtype=bool)
-            table[unmatched[seen], MISSES] += 1.0
         moving = self._moving(table)
-        keep = matched | (table[:, MISSES] <= cfg.max_misses)
-        # A moving track unseen too long is forgotten (a static one is kept).
-        keep &= matched | ~moving | (t - table[:, LAST_SEEN] <= cfg.max_coast_s)
-        if not keep.all():
-            table, moving = table[keep], moving[keep]
-            self.id = self.id[keep]
+        if len(rows) < k:
+            matched = np.zeros(k, dtype=bool)
+            matched[rows] = True
+            lost = np.flatnonzero(~matched)
+            gone = table[lost]
+            if visible is not None:
+                gone[:, MISSES] += np.asarray(visible(gone[:, : RADIUS + 1]), dtype=bool)
+                table[lost, MISSES] = gone[:, MISSES]
+            # Missed too often in view, or a moving track unseen too long (a static one is kept).
+            drop = (gone[:, MISSES] > cfg.max_misses) | (
+                moving[lost] & (t - gone[:, LAST_SEEN] > cfg.max_coast_s)
+            )
+            if drop.any():
+                keep = np.ones(k, dtype=bool)
+                keep[lost[drop]] = False
+                table, moving = table[keep], moving[keep]
+                self.id = self.id[keep]
         if len(cols) < m:
             new = np.ones(m, dtype=bool)
             new[cols] = False
@@ -325,20 +332,19 @@ class Tracker:
                               sig[new])  # fmt: skip
             # A new track has no velocity: never moving (its speed is 0, its σ > 0).
             moving = np.concatenate([moving, np.zeros(m - len(cols), dtype=bool)])
-        self._table = table
+        self._table, self._moving_now = table, moving
         return self._tracked(moving)
 
     def _predict(self, table: NDArray[np.float64], dt: float) -> None:
         # In place. P ← F P Fᵀ + Q per axis, F = [[1, dt], [0, 1]], Q = σₐ² g gᵀ with
-        # g = [dt²/2, dt].
-        moving = self._moving(table)
-        pp, pv, vv = table[:, PP], table[:, PV], table[:, VV]
-        q = self.config.accel_sigma_mps2**2 * dt * dt
-        table[:, PP] = pp + dt * (2.0 * pv + dt * vv) + q * dt * dt / 4.0
-        table[:, PV] = pv + dt * vv + q * dt / 2.0
-        table[:, VV] = vv + q
-        # A static obstacle does not creep with the velocity noise: its position stays.
-        table[:, X : Y + 1] += table[:, VX : VY + 1] * (moving * dt)[:, None]
+        # g = [dt²/2, dt]: on the rows [P_pp, P_pv, P_vv], one product and one sum.
+        q = self._accel2 * dt * dt
+        step = np.array([[1.0, 0.0, 0.0], [2.0 * dt, 1.0, 0.0], [dt * dt, dt, 1.0]])
+        cov = table[:, PP : VV + 1]
+        table[:, PP : VV + 1] = cov @ step + np.array([q * dt * dt / 4.0, q * dt / 2.0, q])
+        # A static obstacle does not creep with the velocity noise: its position stays. The
+        # moving flags are the last update's, on this very state.
+        table[:, X : Y + 1] += table[:, VX : VY + 1] * (self._moving_now * dt)[:, None]
 
     def _correct(
         self, table: NDArray[np.float64], rows: NDArray[np.int64], circle: NDArray[np.float64],
@@ -405,12 +411,12 @@ class Tracker:
         clipped: NDArray[np.bool_] | None, sigma: NDArray[np.float64],
     ) -> NDArray[np.float64]:  # fmt: skip
         n = len(circles)
-        rows = np.tile(self._new_row, (n, 1))
+        rows = np.empty((n, _COLUMNS))
+        rows[:] = self._new_row
         rows[:, X : RADIUS + 1] = circles[:, :3]
-        rows[:, PP] = sigma**2
+        rows[:, PP] = sigma * sigma
         rows[:, LAST_SEEN] = t
         rows[:, RADIUS_WEIGHT] = sigma**-2.0
-        rows[:, WHOLE] = 1.0
         if clipped is not None:
             rows[clipped, RADIUS_WEIGHT] = 0.0
             rows[clipped, WHOLE] = 0.0
