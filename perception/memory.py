@@ -14,6 +14,7 @@ the memory's cost, and a Kalman update has nothing to add to a wall.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -24,6 +25,9 @@ from perception.config import PerceptionConfig
 from perception.errors import PerceptionError
 from perception.results import Intrinsics
 from perception.tracking import Tracker, TrackerConfig, gate_pairs
+
+_TAU = 2.0 * np.pi
+_DENSE_PAIRS = 4096  # circle × detection pairs up to which the shadow test tries them all
 
 Polar = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 
@@ -71,7 +75,7 @@ def in_view(
     distance, bearing, half = _polar(circles, sensor_xy, yaw)
     radius = circles[:, 2]
     out = (distance - radius >= view.near_edge_m) & (distance + radius <= view.far_edge_m)
-    out &= np.abs(bearing) + half <= np.radians(view.half_fov_deg)
+    out &= np.abs(bearing) + half <= math.radians(view.half_fov_deg)
     if not out.any():
         return out
     seen_d, seen_b, seen_half = _polar(seen, sensor_xy, yaw) if seen_polar is None else seen_polar
@@ -95,15 +99,19 @@ def _shadowed(
     """
     if len(seen_d) == 0 or len(d) == 0:
         return np.zeros(len(d), dtype=bool)
+    if len(d) * len(seen_d) <= _DENSE_PAIRS:  # few pairs: every one tested, fewer array passes
+        apart = np.abs((b[:, None] - seen_b + np.pi) % _TAU - np.pi)
+        return ((d[:, None] > seen_d) & (apart < seen_h + h[:, None])).any(axis=1)  # type: ignore[no-any-return]
     order = np.argsort(seen_b, kind="stable")
-    ring = np.concatenate([seen_b[order] - 2.0 * np.pi, seen_b[order], seen_b[order] + 2.0 * np.pi])
+    by_bearing = seen_b[order]
+    ring = np.concatenate([by_bearing - _TAU, by_bearing, by_bearing + _TAU])
     reach = h + seen_h.max()
     lo = np.searchsorted(ring, b - reach, side="left")
     count = np.searchsorted(ring, b + reach, side="right") - lo
     rows = np.repeat(np.arange(len(d)), count)
     before = np.cumsum(count) - count
     cols = order[(np.arange(len(rows)) - np.repeat(before - lo, count)) % len(order)]
-    apart = np.abs((b[rows] - seen_b[cols] + np.pi) % (2.0 * np.pi) - np.pi)
+    apart = np.abs((b[rows] - seen_b[cols] + np.pi) % _TAU - np.pi)
     hit = (d[rows] > seen_d[cols]) & (apart < seen_h[cols] + h[rows])
     return np.bincount(rows[hit], minlength=len(d)) > 0
 

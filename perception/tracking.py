@@ -67,7 +67,7 @@ def gate_pairs(
     and only those candidates are measured. A handful of array passes, no K × M matrix and no
     tree to build (which cost more than the whole update with a few hundred tracks).
     """
-    if len(a) * len(b) <= _DENSE_PAIRS:
+    if len(a) * len(b) <= _DENSE_PAIRS or len(a) == 0 or len(b) == 0:
         dx = a[:, 0, None] - b[:, 0]
         dy = a[:, 1, None] - b[:, 1]
         squared = dx * dx + dy * dy

@@ -126,13 +126,24 @@ def test_the_split_keeps_every_circle_once(seed: int, walls: int, poles: int, re
     np.testing.assert_allclose(memory.tracked(), out)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(0, 40), m=st.integers(0, 40),
-       side=st.floats(0.5, 8.0))  # fmt: skip
-def test_gate_pairs_are_every_pair_inside_the_gate(seed: int, n: int, m: int, side: float) -> None:
+       side=st.floats(0.5, 8.0), offset=st.floats(-500.0, 500.0), dense=st.booleans())  # fmt: skip
+def test_gate_pairs_are_every_pair_inside_the_gate(
+    seed: int, n: int, m: int, side: float, offset: float, dense: bool
+) -> None:
+    """Both ways (all pairs measured, or the x sweep), anywhere in the plane."""
+    from unittest import mock
+
+    from perception import tracking
+
     rng = np.random.default_rng(seed)
-    a, b = rng.uniform(0, side, (n, 2)), rng.uniform(0, side, (m, 2))
-    rows, cols, distance = gate_pairs(a, b, 0.6)
+    a, b = rng.uniform(0, side, (n, 2)) + offset, rng.uniform(0, side, (m, 2)) - offset / 3
+    if rng.random() < 0.3 and n and m:  # pairs exactly on the gate and on band edges
+        b[: min(n, m)] = a[: min(n, m)] + [0.6, 0.0]
+        a[0, 1] = 0.6 * np.floor(a[0, 1] / 0.6)
+    with mock.patch.object(tracking, "_DENSE_PAIRS", 10**9 if dense else -1):
+        rows, cols, distance = gate_pairs(a, b, 0.6)
     full = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
     want = set(zip(*np.nonzero(full <= 0.6), strict=True))
     assert set(zip(rows.tolist(), cols.tolist(), strict=True)) == want
