@@ -99,3 +99,40 @@ def test_association_equals_the_full_assignment(seed: int, n: int, m: int) -> No
     cost = np.hypot(*(a[fast[:, 0]] - b[fast[:, 1]]).T).sum()
     assert cost == pytest.approx(full.distance_m.sum(), abs=1e-9)
     assert (np.hypot(*(a[fast[:, 0]] - b[fast[:, 1]]).T) <= 0.6).all()
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 60), frames=st.integers(2, 15),
+       narrow=st.booleans(), dt=st.sampled_from([0.0, 0.05, 0.1, 0.5, 3.0]))  # fmt: skip
+def test_observed_scenes_match_the_per_track_loop(
+    seed: int, n: int, frames: int, narrow: bool, dt: float
+) -> None:
+    """Through `memory.observe` (the view test, clipping and σ from range) on random scenes —
+    clutter dense enough for ambiguous pairs, movers, misses, a sensor that walks and turns,
+    repeated stamps, walks past `max_coast_s` — the tracker keeps the same matches, ids, births and deaths, positions,
+    radii and velocities as the per-track loop it replaced."""
+    from perception.memory import ViewLimits, observe
+    from tests.perception.reference_tracker import Tracker as Loop
+
+    rng = np.random.default_rng(seed)
+    view = ViewLimits(near_edge_m=0.5, far_edge_m=6.0 if narrow else 12.0,
+                      half_fov_deg=35.0 if narrow else 180.0, sigma_m=0.03,
+                      sigma_per_m2=0.01)  # fmt: skip
+    side = max(2.0, np.sqrt(n))  # ~1 obstacle per m²: some within one gate of each other
+    truth = np.c_[rng.uniform(-side, side, (n, 2)), rng.uniform(0.1, 0.4, n)]
+    speed = np.where(rng.random((n, 1)) < 0.3, rng.normal(0, 0.5, (n, 2)), 0.0)
+    fast, slow = Tracker(), Loop()
+    for k in range(frames):
+        t = dt * k
+        seen = rng.random(n) > 0.15
+        circles = truth[seen] + np.c_[speed[seen] * t + rng.normal(0, 0.03, (seen.sum(), 2)),
+                                      np.zeros(seen.sum())]  # fmt: skip
+        sensor, yaw = rng.normal(0.0, 0.5, 2), float(rng.uniform(-np.pi, np.pi))
+        a = observe(fast, view, circles, sensor, yaw, t)
+        b = observe(slow, view, circles, sensor, yaw, t)
+        assert fast.ids().tolist() == slow.ids().tolist()  # matches, births and deaths
+        np.testing.assert_allclose(a, b, atol=1e-9)  # x, y, r, vx, vy
+        np.testing.assert_allclose(fast.state, np.reshape([tr.state for tr in slow.tracks], (-1, 4)),
+                                   atol=1e-9)  # fmt: skip
+        got = [(tr.hits, tr.misses, tr.whole) for tr in fast.tracks]
+        assert got == [(tr.hits, tr.misses, tr.whole) for tr in slow.tracks]
