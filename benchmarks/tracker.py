@@ -36,7 +36,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("OCTONAV_SHARED_DATA", REPO.parent / "shared" / "data"))
 REAL_BAG = SHARED / "velodyne_vlp16_rosbag2" / "1673400471837873222"
-BEFORE = "99a8bfa"  # the commit this round started from: the tracker and memory "before"
+BEFORE = "913dcd3"  # the commit this round started from: the tracker and memory "before"
 
 
 def before_modules() -> tuple[Any, Any] | None:
@@ -171,6 +171,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="Fewer frames (a smoke run).")
     args = parser.parse_args()
     frames = 60 if args.quick else 200
+    load_before = os.getloadavg()
     # The per-track loop it replaced (kept as the tests' oracle), timed alongside: the ratio
     # holds on a busy machine where the absolute figures do not.
     from octonav.config import load_sensor
@@ -187,6 +188,7 @@ def main() -> None:
         row: dict[str, Any] = {"obstacles": n, **got["now"]}
         if "before" in got:
             row["before_median_ms"] = got["before"]["median_ms"]
+            row["speedup_vs_before"] = round(got["before"]["median_ms"] / got["now"]["median_ms"], 2)
         row["loop_median_ms"] = got["loop"]["median_ms"]
         rows.append(row)
     circles = real_frames()
@@ -196,12 +198,15 @@ def main() -> None:
                    "tracks_only_now": (Tracker, observe)}  # fmt: skip
     if before is not None:
         memory_ways["tracks_only_before"] = ways["before"]
+        old_static = before[1].static_config_for(load_sensor("vlp16"))
+        memory_ways["memory_before"] = (lambda: before[1].ObstacleMemory(static=old_static),
+                                        before[1].observe)  # fmt: skip
     real: dict[str, Any] = {"circles_per_frame": [len(c) for c in circles],
                             **memory_ms(circles, updates, memory_ways)}  # fmt: skip
     icp = kiss_icp_ms(10 if args.quick else 40)
     table = Table(title="Tracker.update via memory.observe (ms)")
     columns = ("obstacles", "tracks", "median_ms", "p95_ms", "cpu_median_ms", "before_median_ms",
-               "loop_median_ms")  # fmt: skip
+               "speedup_vs_before", "loop_median_ms")  # fmt: skip
     for col in columns:
         table.add_column(col, justify="right")
     for row in rows:
@@ -210,9 +215,11 @@ def main() -> None:
     console.print(table)
     console.print(f"Memory per real VLP-16 frame ({real['circles_per_frame']} circles): {real}")
     console.print(f"KISS-ICP per VLP-16 scan: {icp}")
+    console.print(f"load average before {load_before}, after {os.getloadavg()}")
     report = {"tracker": rows, "real_vlp16_memory": real, "kiss_icp_vlp16": icp, "frames": frames,
               "before": BEFORE,
-              "load_average": os.getloadavg(), "cpus": os.cpu_count(),
+              "load_average_before": load_before, "load_average": os.getloadavg(),
+              "cpus": os.cpu_count(),
               "python": platform.python_version(),
               "note": "shared 2-core machine, other jobs running: figures are noisy"}  # fmt: skip
     if not args.quick:
