@@ -188,7 +188,8 @@ def main() -> None:
         row: dict[str, Any] = {"obstacles": n, **got["now"]}
         if "before" in got:
             row["before_median_ms"] = got["before"]["median_ms"]
-            row["speedup_vs_before"] = round(got["before"]["median_ms"] / got["now"]["median_ms"], 2)
+            ratio = got["before"]["median_ms"] / got["now"]["median_ms"]
+            row["speedup_vs_before"] = round(ratio, 2)
         row["loop_median_ms"] = got["loop"]["median_ms"]
         rows.append(row)
     circles = real_frames()

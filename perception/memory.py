@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +29,7 @@ from perception.tracking import Tracker, TrackerConfig, gate_pairs
 
 _TAU = 2.0 * np.pi
 _DENSE_PAIRS = 4096  # circle × detection pairs up to which the shadow test tries them all
+_WIDEST = 16  # the widest seen circles the shadow test tries against every circle
 
 Polar = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 
@@ -95,13 +97,39 @@ def _shadowed(
 
     A sweep in bearing, as `gate_pairs` in x: the seen circles sorted by bearing (repeated at
     ±2π for the wrap), each circle takes those within its half-width plus the widest seen one,
-    and only those pairs are tested — not every circle against every detection.
+    and only those pairs are tested — not every circle against every detection. The few widest
+    seen circles (near ones: 28° where the rest are under 5° in a real scan) would widen every
+    window, so they are tested against every circle instead.
     """
     if len(seen_d) == 0 or len(d) == 0:
         return np.zeros(len(d), dtype=bool)
     if len(d) * len(seen_d) <= _DENSE_PAIRS:  # few pairs: every one tested, fewer array passes
-        apart = np.abs((b[:, None] - seen_b + np.pi) % _TAU - np.pi)
-        return ((d[:, None] > seen_d) & (apart < seen_h + h[:, None])).any(axis=1)  # type: ignore[no-any-return]
+        return _shadowed_by_all(d, b, h, seen_d, seen_b, seen_h)
+    if len(seen_h) <= _WIDEST:
+        return _swept(d, b, h, seen_d, seen_b, seen_h)
+    wide = seen_h >= np.partition(seen_h, -_WIDEST)[-_WIDEST]
+    out = _shadowed_by_all(d, b, h, seen_d[wide], seen_b[wide], seen_h[wide])
+    narrow = ~wide
+    if narrow.any():
+        out |= _swept(d, b, h, seen_d[narrow], seen_b[narrow], seen_h[narrow])
+    return out
+
+
+def _shadowed_by_all(
+    d: NDArray[np.float64], b: NDArray[np.float64], h: NDArray[np.float64],
+    seen_d: NDArray[np.float64], seen_b: NDArray[np.float64], seen_h: NDArray[np.float64],
+) -> NDArray[np.bool_]:  # fmt: skip
+    # `_shadowed` with every (circle, seen) pair tested: (K, S) arrays.
+    apart = np.abs((b[:, None] - seen_b + np.pi) % _TAU - np.pi)
+    hit = (d[:, None] > seen_d) & (apart < seen_h + h[:, None])
+    return cast(NDArray[np.bool_], hit.any(axis=1))
+
+
+def _swept(
+    d: NDArray[np.float64], b: NDArray[np.float64], h: NDArray[np.float64],
+    seen_d: NDArray[np.float64], seen_b: NDArray[np.float64], seen_h: NDArray[np.float64],
+) -> NDArray[np.bool_]:  # fmt: skip
+    # `_shadowed` by the sweep in bearing.
     order = np.argsort(seen_b, kind="stable")
     by_bearing = seen_b[order]
     ring = np.concatenate([by_bearing - _TAU, by_bearing, by_bearing + _TAU])
@@ -142,9 +170,20 @@ def wall_links(circles: NDArray[np.float64], config: StaticConfig) -> NDArray[np
     if len(index) < 2:
         return out
     xy = circles[index, :2]
-    rows, cols, _ = gate_pairs(xy, xy, config.neighbour_m)
-    # Each circle pairs with itself: a link has at least one other.
-    out[index] = np.bincount(rows[rows != cols], minlength=len(index)) > 0
+    # Chains come out of the detector in order along the wall: most links are within reach of
+    # the next or the previous small circle, and only the rest are looked for among them all.
+    step = xy[1:] - xy[:-1]
+    reach = config.neighbour_m * config.neighbour_m
+    near = step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1] <= reach
+    link = np.zeros(len(index), dtype=bool)
+    link[:-1] = near
+    link[1:] |= near
+    rest = np.flatnonzero(~link)
+    if len(rest):
+        rows, cols, _ = gate_pairs(xy[rest], xy, config.neighbour_m)
+        # Each circle pairs with itself: a link has at least one other.
+        link[rest] = np.bincount(rows[rest[rows] != cols], minlength=len(rest)) > 0
+    out[index] = link
     return out
 
 

@@ -113,7 +113,8 @@ def _associate(
     rows, cols, distance = gate_pairs(predicted, detected, gate)
     if len(rows) == 0:
         return rows, cols
-    alone = (np.bincount(rows, minlength=k)[rows] == 1) & (np.bincount(cols, minlength=m)[cols] == 1)
+    per_row, per_col = np.bincount(rows, minlength=k), np.bincount(cols, minlength=m)
+    alone = (per_row[rows] == 1) & (per_col[cols] == 1)
     if alone.all():
         return rows, cols
     rest = ~alone
@@ -168,7 +169,8 @@ class Tracker:
         cfg = self.config
         # A new track's row before its detection is written in: at rest, never clipped-placed.
         self._new_row = np.zeros(_COLUMNS)
-        self._new_row[[VV, CLIPPED_SIGMA, HITS, WHOLE]] = cfg.initial_speed_sigma_mps**2, np.inf, 1, 1
+        self._new_row[[VV, CLIPPED_SIGMA]] = cfg.initial_speed_sigma_mps**2, np.inf
+        self._new_row[[HITS, WHOLE]] = 1.0  # one view, whole unless clipped
         self._min_speed2 = cfg.min_speed_mps**2
         self._sigmas2 = cfg.speed_sigmas**2
         self._accel2 = cfg.accel_sigma_mps2**2
@@ -282,8 +284,10 @@ class Tracker:
         if circles.size == 0:
             circles = np.zeros((0, 3))
         # One sum is finite exactly when every value is (short of an overflow, checked fully).
-        if circles.ndim != 2 or circles.shape[1] < 3 or not (
-            np.isfinite(circles[:, :3].sum()) or np.isfinite(circles[:, :3]).all()
+        if (
+            circles.ndim != 2
+            or circles.shape[1] < 3
+            or not (np.isfinite(circles[:, :3].sum()) or np.isfinite(circles[:, :3]).all())
         ):
             raise PerceptionError(f"tracker: circles must be finite (M, 3+), got {circles.shape}")
         if self._t is not None and t < self._t:

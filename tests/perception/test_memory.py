@@ -40,6 +40,29 @@ def test_wall_links_are_small_circles_next_to_each_other() -> None:
     assert links[: len(chain)].all() and not links[len(chain) :].any()
 
 
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), walls=st.integers(0, 4), loose=st.integers(0, 30),
+       shuffled=st.booleans())  # fmt: skip
+def test_wall_links_are_every_small_circle_with_a_small_neighbour(
+    seed: int, walls: int, loose: int, shuffled: bool
+) -> None:
+    """In chain order or shuffled: exactly the small circles with another small one within
+    `neighbour_m` (every pair tested)."""
+    rng = np.random.default_rng(seed)
+    parts = [wall(*rng.uniform(-5, 5, 4), step=rng.uniform(0.1, 0.4)) for _ in range(walls)]
+    parts.append(np.column_stack([rng.uniform(-5, 5, (loose, 2)), rng.uniform(0.02, 0.3, loose)]))
+    circles = np.vstack(parts)
+    if shuffled:
+        circles = circles[rng.permutation(len(circles))]
+    config = StaticConfig()
+    small = circles[:, 2] <= config.link_radius_m + 1e-6
+    gap = circles[:, None, :2] - circles[None, :, :2]
+    close = gap[..., 0] ** 2 + gap[..., 1] ** 2 <= config.neighbour_m**2
+    close &= ~np.eye(len(circles), dtype=bool)
+    want = small & (close & small[None, :]).any(axis=1)
+    np.testing.assert_array_equal(wall_links(circles, config), want)
+
+
 def test_walls_stay_out_of_view_are_replaced_in_view_and_dropped_when_gone() -> None:
     memory = ObstacleMemory()
     chain = wall(3.0, -1.0, 3.0, 1.0)

@@ -109,8 +109,8 @@ def test_observed_scenes_match_the_per_track_loop(
 ) -> None:
     """Through `memory.observe` (the view test, clipping and σ from range) on random scenes —
     clutter dense enough for ambiguous pairs, movers, misses, a sensor that walks and turns,
-    repeated stamps, walks past `max_coast_s` — the tracker keeps the same matches, ids, births and deaths, positions,
-    radii and velocities as the per-track loop it replaced."""
+    repeated stamps, walks past `max_coast_s` — the tracker keeps the same matches, ids,
+    births and deaths, positions, radii and velocities as the per-track loop it replaced."""
     from perception.memory import ViewLimits, observe
     from tests.perception.reference_tracker import Tracker as Loop
 
@@ -132,7 +132,7 @@ def test_observed_scenes_match_the_per_track_loop(
         b = observe(slow, view, circles, sensor, yaw, t)
         assert fast.ids().tolist() == slow.ids().tolist()  # matches, births and deaths
         np.testing.assert_allclose(a, b, atol=1e-9)  # x, y, r, vx, vy
-        np.testing.assert_allclose(fast.state, np.reshape([tr.state for tr in slow.tracks], (-1, 4)),
-                                   atol=1e-9)  # fmt: skip
+        want = np.reshape([tr.state for tr in slow.tracks], (-1, 4))
+        np.testing.assert_allclose(fast.state, want, atol=1e-9)
         got = [(tr.hits, tr.misses, tr.whole) for tr in fast.tracks]
         assert got == [(tr.hits, tr.misses, tr.whole) for tr in slow.tracks]
