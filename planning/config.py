@@ -34,6 +34,9 @@ class NavigatorConfig(_Frozen):
     # this many times the distance, the greedy optimiser is walking into a trap: route at once
     # (0 = only when stuck).
     detour_ratio: float = Field(default=1.25, ge=0.0)
+    # Cycles the robot must be able to stand after a walk with every mover kept beyond d_min
+    # (constant velocity): 1 lets a mover faster than its sidestep corner it along its lane.
+    mover_stand_cycles: int = Field(default=2, ge=1)
 
 
 class PlannerConfig(_Frozen):

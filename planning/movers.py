@@ -1,4 +1,4 @@
-"""Moving obstacles: predicted over this cycle and the next; wait, sidestep or back off for them."""
+"""Moving obstacles: predicted over this cycle and the stand after it; wait, sidestep or back off."""
 
 from __future__ import annotations
 
@@ -30,12 +30,16 @@ def mover_gap(
     """Smallest eq. (1) distance to the movers of each walk `(K, n_t, 2)`, then standing.
 
     Movers go on at constant velocity; the robot walks this cycle, then stands at its end
-    for another (what it can count on before it decides again, however it decides).
+    for `navigator.mover_stand_cycles` more. One cycle is what it can count on before it
+    decides again; more is the time it needs to get out of a mover's way: a mover faster than
+    the robot's sidestep (0.08 m/s) that comes up along its lane cannot be escaped within one
+    cycle of seeing it.
     """
     dt = config.cycle_s / config.n_t
-    stand = np.repeat(walks[:, -1:, :], config.n_t, axis=1)
-    both = np.concatenate([walks, stand], axis=1)  # (K, 2 n_t, 2)
-    times = dt * np.arange(1, 2 * config.n_t + 1, dtype=np.float64)
+    standing = config.navigator.mover_stand_cycles * config.n_t
+    stand = np.repeat(walks[:, -1:, :], standing, axis=1)
+    both = np.concatenate([walks, stand], axis=1)  # (K, n_t + standing, 2)
+    times = dt * np.arange(1, config.n_t + standing + 1, dtype=np.float64)
     return min_gap(both, times, movers, config, yaw)
 
 
@@ -84,7 +88,7 @@ def evade(
 
     Every direction of `full_circle` at full and half reach (d_min kept from the static
     obstacles) and standing still are compared by their smallest distance to the movers
-    over this cycle and the next; the second value is True for standing still (then the
+    over this cycle and the stand after it; the second value is True for standing still (then the
     decision is only what `fallback` gives when nothing else keeps d_min).
     """
     best: tuple[float, Decision, bool] | None = None

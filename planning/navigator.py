@@ -348,8 +348,8 @@ class Navigator:
 
         The cycle walks straight at it (u_T pointed at the sub-goal, its length cut to the
         sub-goal's distance); eq. (4) is checked over every time-step of that walk against the
-        static obstacles, and the movers over this cycle and the next. All route points within
-        reach are checked at once.
+        static obstacles, and the movers over this cycle and the stand after it. All route
+        points within reach are checked at once.
         """
         if route is None:
             return self.target, None

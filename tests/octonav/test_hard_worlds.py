@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -179,3 +180,27 @@ def test_door_worlds_with_no_room_for_clutter_still_come_out() -> None:
     assert none == []
     worlds = make_worlds(8, seed=5, robot=ROBOT, kinds=("hard",))
     assert len(worlds) == 8 and {k for k, _ in worlds} == set(GROUPS["hard"])
+
+
+@pytest.mark.parametrize(
+    ("wall_y", "door", "mover"),
+    [
+        # A door up and to the left; the mover comes from the left along the robot's lane.
+        (4.07, (-1.92, -0.40), Cylinder(x=-4.16, y=2.87, r=0.25, vx=0.142, vy=0.0)),
+        # A door ahead; the mover comes from the right, slower.
+        (4.41, (-0.60, 0.80), Cylinder(x=3.10, y=3.21, r=0.25, vx=-0.117, vy=0.0)),
+    ],
+)
+def test_a_mover_along_the_lane_before_a_door_never_corners_the_robot(
+    wall_y: float, door: tuple[float, float], mover: Cylinder
+) -> None:
+    # Faster than the robot's 0.08 m/s sidestep: seen one cycle ahead only, it cornered the
+    # robot against the wall (clearance -0.055 and -0.166 m with `mover_stand_cycles: 1`).
+    walls = [Wall(shape="wall", start=(-5.0, wall_y), end=(door[0], wall_y), thickness=0.15),
+             Wall(shape="wall", start=(door[1], wall_y), end=(5.0, wall_y), thickness=0.15)]  # fmt: skip
+    scenario = Scenario(name="lane-mover", target=(0.0, 8.0), obstacles=[*walls, mover],
+                        max_cycles=80)  # fmt: skip
+    result = run_closed_loop(scenario, ROBOT)
+    assert result.status == "reached"
+    assert not result.collided
+    assert result.min_clearance_m > D_MIN

@@ -35,6 +35,7 @@ planner:
     route_margin_m: 0.10 # clearance kept by the route beyond d_min
     lookahead_m: 1.5     # how far along the route the sub-goal is placed
     route_candidates_deg: 15   # candidate spacing over the full circle when routing
+    mover_stand_cycles: 2      # after a walk it must be able to stand this long clear of every mover
 
 # Locomotion, paper sections 2 and 4 (issue 4, docs/LOCOMOTION.md).
 # ESTIMATES: the paper gives only the robot's size (240 kg, about 1 m high, feet spanning
