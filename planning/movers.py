@@ -1,4 +1,4 @@
-"""Moving obstacles: predicted over this cycle and the stand after it; wait, sidestep or back off."""
+"""Moving obstacles: predicted over this cycle and a stand after it; wait, sidestep or back off."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from planning.config import PlannerConfig
 from planning.direction import Decision, choose_direction
-from planning.geometry import min_gap
+from planning.geometry import min_gap, robot_circle_offsets
 
 # Slower than this (m/s) an obstacle counts as static: the route goes around it.
 STATIC_MPS = 0.02
@@ -44,10 +44,10 @@ def mover_gap(
 
 
 def candidate_walks(
-    position: NDArray[np.float64], decision: Decision, config: PlannerConfig
+    position: NDArray[np.float64], decision: Decision, config: PlannerConfig, cycles: int = 1
 ) -> NDArray[np.float64]:
-    """Every candidate's time-step positions over one cycle `(K, n_t, 2)`."""
-    steps = np.arange(1, config.n_t + 1, dtype=np.float64) / config.n_t
+    """Every candidate's time-step positions over `cycles` cycles `(K, cycles n_t, 2)`."""
+    steps = np.arange(1, cycles * config.n_t + 1, dtype=np.float64) / config.n_t
     reach = decision.reach_m[:, None] * steps[None, :]
     return np.stack(
         [
@@ -84,12 +84,15 @@ def evade(
     full_circle: NDArray[np.float64],
     fallback: Callable[[], Decision],
 ) -> tuple[Decision, bool]:
-    """Wait, sidestep or back off: whichever keeps the most room from the movers.
+    """Wait, sidestep or back off: the best-scoring way that keeps d_min from the movers.
 
     Every direction of `full_circle` at full and half reach (d_min kept from the static
-    obstacles) and standing still are compared by their smallest distance to the movers
-    over this cycle and the stand after it; the second value is True for standing still (then the
-    decision is only what `fallback` gives when nothing else keeps d_min).
+    obstacles) is given its smallest distance to the movers over this cycle and the stand
+    after it, or, when better, over walking on the same way (backing out of a mover's lane
+    can take more than a cycle). Of those that keep d_min the objective's best is taken,
+    else the one with the most room; standing still wins when it keeps as much room. The
+    second value is True for standing still (then the decision is only what `fallback`
+    gives when nothing else keeps d_min).
     """
     best: tuple[float, Decision, bool] | None = None
     stand = np.repeat(position[None, None, :], config.n_t, axis=1)
@@ -101,11 +104,52 @@ def evade(
         if decision.status != "ok":
             continue
         gap = mover_gap(candidate_walks(position, decision, config), movers, yaw, config)
+        gap = np.maximum(gap, _keep_walking_gap(position, yaw, decision, static, movers, config))
         gap = np.where(decision.feasible, gap, -np.inf)
-        k = int(np.argmax(gap))
-        if best is None or gap[k] > best[0]:
+        safe = gap > config.d_min
+        # Among the ways that keep d_min, the one the objective likes best; else the most room.
+        k = int(np.argmin(np.where(safe, decision.scores, np.inf) if safe.any() else -gap))
+        if best is None or _roomier(float(gap[k]), best[0], config.d_min):
             best = (float(gap[k]), replace(decision, index=k), False)
     if best is None or standing_gap >= min(best[0], config.d_max):
         # Standing is as good as moving (or nothing else keeps d_min): wait.
         return (best[1] if best is not None else fallback()), True
     return best[1], False
+
+
+def _roomier(gap: float, than: float, d_min: float) -> bool:
+    """A way that keeps d_min beats one that does not; between two alike, more room wins."""
+    return (gap > d_min, gap) > (than > d_min, than)
+
+
+def _keep_walking_gap(
+    position: NDArray[np.float64],
+    yaw: float,
+    decision: Decision,
+    static: NDArray[np.float64],
+    movers: NDArray[np.float64],
+    config: PlannerConfig,
+) -> NDArray[np.float64]:
+    """Each candidate's smallest distance to the movers when it is walked on and on.
+
+    Over the horizon (this cycle and the stand cycles) time-step by time-step; after it, the
+    closest approach of the two straight-line motions. A mover that gains on the robot along
+    its way closes in after the horizon: that is a race the robot loses, not an escape.
+    -inf where the horizon's walk comes within d_min of a static obstacle.
+    """
+    cycles = 1 + config.navigator.mover_stand_cycles
+    walks = candidate_walks(position, decision, config, cycles)
+    times = config.cycle_s / config.n_t * np.arange(1, walks.shape[1] + 1, dtype=np.float64)
+    gap = min_gap(walks, times, movers, config, yaw)
+    # Closest approach after the horizon: relative position p and velocity w per (walk,
+    # robot circle, mover); tau = -p.w / |w|^2 clipped at 0 (complex numbers as 2-vectors).
+    offsets, radii = robot_circle_offsets(config, yaw)
+    end = (walks[:, -1, 0] + 1j * walks[:, -1, 1])[:, None, None] + offsets[None, :, None]
+    moved = movers[:, 0] + 1j * movers[:, 1] + (movers[:, 3] + 1j * movers[:, 4]) * times[-1]
+    p = end - moved[None, None, :]
+    robot_v = decision.reach_m / config.cycle_s * np.exp(1j * decision.headings)  # m/s
+    w = robot_v[:, None, None] - (movers[:, 3] + 1j * movers[:, 4])[None, None, :]
+    tau = np.clip(-(p * np.conj(w)).real / np.maximum(np.abs(w) ** 2, 1e-12), 0.0, None)
+    approach = np.abs(p + w * tau) - radii[None, :, None] - movers[None, None, :, 2]
+    gap = np.minimum(gap, approach.min(axis=(1, 2)))
+    return np.where(min_gap(walks, None, static, config, yaw) > config.d_min, gap, -np.inf)

@@ -217,7 +217,8 @@ def planner(
         "random",
         "--kinds",
         help="World kinds, cycled: sparse, medium, dense, corridor, dead_end, door, trap, slalom,"
-        " clutter, movers, or the groups random (the first five), hard (the last five), all.",
+        " clutter, movers, door_movers, or the groups random (the first five), hard (the last"
+        " six), all.",
     ),
     robot: str = typer.Option("octopus3", "--robot", help="Robot config name or YAML path."),
     json_out: Path | None = JSON,

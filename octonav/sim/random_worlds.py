@@ -2,9 +2,10 @@
 
 Random kinds: circle fields of three densities, corridors with pillars, dead ends. Hard kinds:
 doors 1.15–1.5 m wide in walls across the way, U-traps open toward the robot, slaloms of
-baffles, dense walled-in clutter, and clutter with crossing movers. Every world from
-`make_worlds` is checked solvable for the robot's footprint at its fixed heading with d_min
-kept (against the static obstacles) and carries its shortest such path as `reference_path`.
+baffles, dense walled-in clutter, clutter with crossing movers, and doors with movers along
+the wall before them. Every world from `make_worlds` is checked solvable for the robot's
+footprint at its fixed heading with d_min kept (against the static obstacles) and carries its
+shortest such path as `reference_path`.
 """
 
 from __future__ import annotations
@@ -298,6 +299,29 @@ def movers_world(rng: np.random.Generator, robot: RobotConfig, name: str) -> Sce
     })  # fmt: skip
 
 
+def door_movers_world(rng: np.random.Generator, robot: RobotConfig, name: str) -> Scenario:
+    """A door world with one or two movers (0.05–0.2 m/s) walking along the wall before a door.
+
+    A mover 0.9–1.4 m before the first wall goes along it from 2.5–4.5 m to the side: it comes
+    up along the lane where the robot waits or sidesteps toward the door, faster than the
+    robot's 0.08 m/s sidestep when above that speed.
+    """
+    base = door_world(rng, robot, name)
+    wall_y = min(float(w.start[1]) for w in base.obstacles if isinstance(w, Wall))
+    movers = []
+    for _ in range(int(rng.integers(1, 3))):
+        speed = float(rng.uniform(0.05, 0.2))
+        direction = float(rng.choice([-1.0, 1.0]))
+        y = wall_y - float(rng.uniform(0.9, 1.4))
+        x0 = -direction * float(rng.uniform(2.5, 4.5))
+        movers.append(Cylinder(x=round(x0, 3), y=round(y, 3), r=0.25,
+                               vx=round(direction * speed, 3), vy=0.0))  # fmt: skip
+    return base.model_copy(update={
+        "obstacles": [*base.obstacles, *movers],
+        "description": f"{base.description}; {len(movers)} movers along the wall",
+    })  # fmt: skip
+
+
 WorldMaker = Callable[[np.random.Generator, RobotConfig, str], Scenario]
 KINDS: dict[str, WorldMaker] = {
     "sparse": lambda rng, robot, name: field_world(rng, robot, "sparse", name),
@@ -310,10 +334,11 @@ KINDS: dict[str, WorldMaker] = {
     "slalom": slalom_world,
     "clutter": clutter_world,
     "movers": movers_world,
+    "door_movers": door_movers_world,
 }
 GROUPS: dict[str, tuple[str, ...]] = {
     "random": ("sparse", "medium", "dense", "corridor", "dead_end"),
-    "hard": ("door", "trap", "slalom", "clutter", "movers"),
+    "hard": ("door", "trap", "slalom", "clutter", "movers", "door_movers"),
 }
 GROUPS["all"] = GROUPS["random"] + GROUPS["hard"]
 

@@ -42,7 +42,7 @@ def _clearance_along(path: np.ndarray, circles: np.ndarray, yaw: float) -> float
 
 
 def test_every_hard_kind_is_solvable_and_carries_its_shortest_path() -> None:
-    worlds = make_worlds(5, seed=3, robot=ROBOT, kinds=("hard",))
+    worlds = make_worlds(len(GROUPS["hard"]), seed=3, robot=ROBOT, kinds=("hard",))
     assert [k for k, _ in worlds] == list(GROUPS["hard"])
     for kind, s in worlds:
         ref = np.array(s.reference_path)
@@ -52,10 +52,16 @@ def test_every_hard_kind_is_solvable_and_carries_its_shortest_path() -> None:
         # Nothing walks a shorter way than straight, and the reference is a real detour
         # where the kind forces one.
         assert path_length(ref) >= np.hypot(*np.subtract(s.target, s.start)) - 1e-9
-    movers = next(s for k, s in worlds if k == "movers")
-    speeds = [np.hypot(o.vx, o.vy) for o in movers.obstacles if isinstance(o, Cylinder)]
-    assert 1 <= sum(v > 0 for v in speeds) <= 2
-    assert all(0.05 <= v <= 0.2 for v in speeds if v > 0)
+    for kind in ("movers", "door_movers"):
+        movers = next(s for k, s in worlds if k == kind)
+        speeds = [np.hypot(o.vx, o.vy) for o in movers.obstacles if isinstance(o, Cylinder)]
+        assert 1 <= sum(v > 0 for v in speeds) <= 2, kind
+        assert all(0.05 <= v <= 0.2 for v in speeds if v > 0), kind
+    # The door movers walk along the first wall, before it.
+    doors = next(s for k, s in worlds if k == "door_movers")
+    wall_y = min(w.start[1] for w in doors.obstacles if isinstance(w, Wall))
+    lanes = [o.y for o in doors.obstacles if isinstance(o, Cylinder) and o.vx != 0.0]
+    assert all(wall_y - 1.4 - 1e-9 <= y <= wall_y - 0.9 + 1e-9 for y in lanes)
 
 
 def test_doors_are_as_wide_as_asked() -> None:
@@ -84,7 +90,7 @@ def test_eval_planner_on_hard_worlds_reaches_all_with_short_paths(tmp_path: Path
     report = tmp_path / "hard.json"
     result = runner.invoke(
         app,
-        ["eval", "planner", "--random", "5", "--seed", "7", "--kinds", "hard",
+        ["eval", "planner", "--random", "6", "--seed", "7", "--kinds", "hard",
          "--planners", "paper,ftg", "--json", str(report)],
     )  # fmt: skip
     assert result.exit_code == 0, result.output
@@ -196,8 +202,10 @@ def test_a_mover_along_the_lane_before_a_door_never_corners_the_robot(
 ) -> None:
     # Faster than the robot's 0.08 m/s sidestep: seen one cycle ahead only, it cornered the
     # robot against the wall (clearance -0.055 and -0.166 m with `mover_stand_cycles: 1`).
-    walls = [Wall(shape="wall", start=(-5.0, wall_y), end=(door[0], wall_y), thickness=0.15),
-             Wall(shape="wall", start=(door[1], wall_y), end=(5.0, wall_y), thickness=0.15)]  # fmt: skip
+    walls = [
+        Wall(shape="wall", start=(-5.0, wall_y), end=(door[0], wall_y), thickness=0.15),
+        Wall(shape="wall", start=(door[1], wall_y), end=(5.0, wall_y), thickness=0.15),
+    ]
     scenario = Scenario(name="lane-mover", target=(0.0, 8.0), obstacles=[*walls, mover],
                         max_cycles=80)  # fmt: skip
     result = run_closed_loop(scenario, ROBOT)
