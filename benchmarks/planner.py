@@ -42,8 +42,8 @@ from octonav.sim.random_worlds import make_worlds, random_field, static_circles 
 from octonav.sim.scenario import load_scenario  # noqa: E402
 from planning import CyclePlan, Navigator, choose_direction  # noqa: E402
 
-# The planner before issue 17.3/18.4's round (main when it began), timed beside this one.
-PREVIOUS_COMMIT = "99a8bfa"
+# The planner before issue 18.4's decision-time round (main when it began), timed beside this one.
+PREVIOUS_COMMIT = "913dcd3"
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

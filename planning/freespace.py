@@ -29,8 +29,11 @@ def free_spaces(
     offsets: NDArray[np.complex128],
     radii: NDArray[np.float64],
     clearances: tuple[float, ...],
+    rows: tuple[int, int] | None = None,
 ) -> list[NDArray[np.bool_]]:
-    """`free_space` for several clearances from one pass over the discs.
+    """`free_space` for several clearances from one pass over the discs; with `rows` (first,
+    end), only those grid rows (the same cells as the whole grid's: a grid made a strip at a
+    time).
 
     Each disc blocks, on every grid row it crosses, one run of cells; the runs are marked in
     a difference array (+1 at a run's first cell, −1 past its last) whose running sum along
@@ -38,8 +41,9 @@ def free_spaces(
     a test per cell of its window.
     """
     ny, nx = len(ys), len(xs)
-    masks = [np.ones((ny, nx), dtype=bool) for _ in clearances]
-    if nx == 0 or ny == 0 or len(obstacles) == 0:
+    row0, row1 = (0, ny) if rows is None else rows
+    masks = [np.ones((row1 - row0, nx), dtype=bool) for _ in clearances]
+    if nx == 0 or row1 <= row0 or len(obstacles) == 0:
         return masks
     step_x = float(xs[1] - xs[0]) if nx > 1 else 1.0
     step_y = float(ys[1] - ys[0]) if ny > 1 else 1.0
@@ -50,20 +54,23 @@ def free_spaces(
     widest = base + max(clearances)
     j0 = np.floor((cy - widest - ys[0]) / step_y).astype(np.int64)
     wy = int(np.ceil(2.0 * widest.max() / step_y)) + 2
+    if rows is not None:  # only the discs that reach into the strip
+        touch = (j0 < row1) & (j0 + wy > row0)
+        cx, cy, base, j0 = cx[touch], cy[touch], base[touch], j0[touch]
     jj = j0[:, None] + np.arange(wy)[None, :]  # (D, wy): every row a disc may cross
     dy2 = (ys[0] + jj * step_y - cy[:, None]) ** 2
-    row_ok = (jj >= 0) & (jj < ny)
+    row_ok = (jj >= row0) & (jj < row1)
     for mask, clearance in zip(masks, clearances, strict=True):
         reach2 = ((base + clearance) ** 2)[:, None]
         half = np.sqrt(np.maximum(reach2 - dy2, 0.0))  # half the run's width on each row
         first = np.maximum(np.ceil((cx[:, None] - half - xs[0]) / step_x), 0.0)
         last = np.minimum(np.floor((cx[:, None] + half - xs[0]) / step_x), nx - 1.0)
         run = row_ok & (dy2 <= reach2) & (first <= last)
-        rows = jj[run]
-        starts = rows * (nx + 1) + first[run].astype(np.int64)
-        ends = rows * (nx + 1) + last[run].astype(np.int64) + 1
-        size = ny * (nx + 1)
+        at = jj[run] - row0
+        starts = at * (nx + 1) + first[run].astype(np.int64)
+        ends = at * (nx + 1) + last[run].astype(np.int64) + 1
+        size = (row1 - row0) * (nx + 1)
         diff = np.bincount(starts, minlength=size) - np.bincount(ends, minlength=size)
-        covered = np.cumsum(diff.reshape(ny, nx + 1), axis=1)[:, :nx]
+        covered = np.cumsum(diff.reshape(row1 - row0, nx + 1), axis=1)[:, :nx]
         mask &= covered == 0
     return masks

@@ -56,16 +56,43 @@ def find_gates(
     middles = centres[a] + (reach[a] + gap / 2.0) * span / d
     if maybe is not None:
         middles = middles[maybe(middles)]
-    return middles[free_points(middles, centres, reach)]
+    return middles[free_points(middles, centres, reach, tree)]
 
 
 def free_points(
-    points: NDArray[np.complex128], centres: NDArray[np.complex128], reach: NDArray[np.float64]
+    points: NDArray[np.complex128],
+    centres: NDArray[np.complex128],
+    reach: NDArray[np.float64],
+    tree: cKDTree | None = None,
 ) -> NDArray[np.bool_]:
-    """Whether each point lies outside every disc (exact)."""
+    """Whether each point lies outside every disc (exact).
+
+    With `tree` (a KD-tree of the centres), only the (point, disc) pairs it finds within the
+    largest reach (and a margin for its rounding) are tested, exactly, instead of all of them.
+    """
     if len(points) == 0 or len(centres) == 0:
         return np.ones(len(points), dtype=bool)
-    return np.all(np.abs(points[:, None] - centres[None, :]) > reach[None, :], axis=1)
+    if tree is None:
+        return np.all(np.abs(points[:, None] - centres[None, :]) > reach[None, :], axis=1)
+    # Most points lie inside one of their nearest discs: those are settled at once.
+    xy = np.column_stack([points.real, points.imag])
+    k = min(_NEAREST, len(centres))
+    _, nearest = tree.query(xy, k=k)
+    nearest = nearest.reshape(len(points), k)
+    free = ~(np.abs(points[:, None] - centres[nearest]) <= reach[nearest]).any(axis=1)
+    rest = np.nonzero(free)[0]
+    if len(rest) == 0:
+        return free
+    near = cKDTree(xy[rest]).sparse_distance_matrix(
+        tree, float(reach.max()) + 1e-6, output_type="ndarray"
+    )
+    i, j = near["i"], near["j"]
+    inside = np.abs(points[rest[i]] - centres[j]) <= reach[j]
+    free[rest] = np.bincount(i[inside], minlength=len(rest)) == 0
+    return free
+
+
+_NEAREST = 4  # discs tested first for each point in `free_points`
 
 
 def free_links(
@@ -74,30 +101,32 @@ def free_links(
     q: NDArray[np.complex128],
     centres: NDArray[np.complex128],
     reach: NDArray[np.float64],
-    k: int = 48,
 ) -> NDArray[np.bool_]:
     """Whether each straight segment gates[which[i]]–q[i] keeps outside every disc (exact).
 
     Only a disc within its reach plus the longest segment of a gate can touch that gate's
-    segments: each gate's `k` nearest discs are tested (all discs where more lie that near).
+    segments: each segment is tested against those discs of its gate alone (a flat list of
+    segment–disc pairs: no padding to the most crowded gate, no test against every disc).
     """
     if len(q) == 0 or len(centres) == 0:
         return np.ones(len(q), dtype=bool)
     p = gates[which]
-    bound = reach + float(np.abs(q - p).max())
-    gap = np.abs(gates[:, None] - centres[None, :]) - bound[None, :]  # (G, D)
-    k = min(k, len(centres))
-    near = np.argpartition(gap, k - 1, axis=1)[:, :k] if k < len(centres) else (
-        np.broadcast_to(np.arange(len(centres)), gap.shape))  # fmt: skip
-    ok: NDArray[np.bool_] = ~np.asarray(
-        _hits(p[:, None], q[:, None], centres[near[which]], reach[near[which]]).any(axis=1)
+    longest = np.zeros(len(gates))
+    np.maximum.at(longest, which, np.abs(q - p))
+    # (gate, disc) pairs that may touch: every point of a segment lies within `longest` of
+    # its gate, so a disc farther than reach + longest from the gate cannot come within reach.
+    gi, dj = np.nonzero(
+        np.abs(gates[:, None] - centres[None, :]) - reach[None, :] - longest[:, None] <= 0.0
     )
-    crowded = (gap < 0.0).sum(axis=1) > k  # more discs near this gate than were tested
-    if crowded.any():
-        many = crowded[which]
-        ok[many] = ~_hits(p[many, None], q[many, None], centres[None, :],
-                          reach[None, :]).any(axis=1)  # fmt: skip
-    return ok
+    count = np.bincount(gi, minlength=len(gates))
+    first = np.cumsum(count) - count  # each gate's first pair (gi is sorted)
+    per_segment = count[which]
+    segment = np.repeat(np.arange(len(q)), per_segment)
+    within = np.arange(len(segment)) - np.repeat(np.cumsum(per_segment) - per_segment,
+                                                   per_segment)  # fmt: skip
+    disc = dj[np.repeat(first[which], per_segment) + within]
+    hit = _hits(p[segment], q[segment], centres[disc], reach[disc])
+    return np.bincount(segment[hit], minlength=len(q)) == 0
 
 
 def _hits(

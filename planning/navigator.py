@@ -34,7 +34,7 @@ from planning.direction import (
 )
 from planning.geometry import as_circles, body_reach, min_clearance, min_gap, robot_circle_offsets
 from planning.movers import evade, mover_gap, safe_choice, split_movers
-from planning.route import RouteField, point_along, resample, route_field
+from planning.route import RouteField, Search, point_along, resample, route_search
 
 WALKING = "walking"
 REACHED = "reached"
@@ -55,6 +55,15 @@ _COARSE_M = 0.2
 _MAP_NOISE_M = 0.02
 # A robot within this distance of its last route keeps the route (m).
 _ON_ROUTE_M = 0.3
+# Route search work per plan cycle (`planning.route.Search` units, about a microsecond each on
+# a quiet machine): a search that needs more goes on over the next cycles, so that no plan
+# cycle's decision waits for a whole search (issue 18.4: ≤ 5 ms each).
+SEARCH_WORK_PER_CYCLE = 1500.0
+# A search that ends after more than this share of a cycle's budget hands its field over in
+# the next cycle (reading and following a route takes a few stages' time).
+_HAND_OVER = 0.5
+# What `_route_field` answers while a search is still going on.
+PENDING = "pending"
 
 
 @dataclass(frozen=True)
@@ -93,6 +102,16 @@ class Navigator:
     route: NDArray[np.float64] | None = None
     _route_key: tuple[float, NDArray[np.float64]] | None = None  # what the field was made for
     _field: RouteField | None = None
+    # A search spread over cycles: what it is for, its stages, the next stage's work.
+    _search: tuple[tuple[float, NDArray[np.float64]], Search] | None = None
+    _search_next: float | None = None
+    search_budget: float = SEARCH_WORK_PER_CYCLE  # inf: every search in one cycle
+    _length_memo: tuple[tuple[int, float, float], float] | None = None
+    _target_memo: tuple[tuple[float, bytes], float] | None = None
+    _constants: (
+        tuple[float, float, NDArray[np.float64], tuple[NDArray[np.float64], NDArray[np.float64]]]
+        | None
+    ) = None
 
     def __post_init__(self) -> None:
         self.target = np.asarray(self.target, dtype=np.float64)
@@ -123,7 +142,7 @@ class Navigator:
                 self.cycle, status, self.mode, decision, self.target, empty, dt, reason=reason
             )
 
-        if min_clearance(self.target, yaw, static, self.config) <= self.config.d_min:
+        if self._target_clearance(yaw, static) <= self.config.d_min:
             return stop(
                 BLOCKED, "the robot cannot stand at the target: an obstacle is within d_min of it"
             )
@@ -132,12 +151,15 @@ class Navigator:
         goal = self.target
         if self.mode == "direct" and nav.enabled and nav.detour_ratio > 0.0:
             # Known obstacles: the field answers at once; new ones: only a blocked line asks.
-            known = _same_map(self._route_key, yaw, static)
+            known = _same_map(self._route_key, yaw, static) or self._search is not None
             if known or _line_blocked(position, self.target, yaw, static, self.config):
-                field = self._route_field(position, yaw, static)
+                field = self._route_field(position, yaw, static, self.search_budget)
                 if field is None:
                     return stop(BLOCKED, self._no_route(position, yaw, static))
-                if field.length_from(position) > nav.detour_ratio * distance:
+                # While its search goes on, the paper's optimiser walks (as without the check).
+                if isinstance(field, RouteField) and (
+                    self._length_from(field, position) > nav.detour_ratio * distance
+                ):
                     self.mode = "route"  # the way round is long: greedy steps lead into a trap
                     self.history = []
         if self.mode == "direct":
@@ -154,7 +176,9 @@ class Navigator:
                     self.history = []
                     decision = None
         if self.mode == "route":
-            route, _ = self._route(position, yaw, static)
+            route, reason = self._route(position, yaw, static)
+            if route is None and reason == PENDING:
+                return self._hold(position, yaw, static, movers)
             if route is None:
                 return stop(BLOCKED, self._no_route(position, yaw, static))
             self.history.append(float(np.hypot(*np.diff(route, axis=0).T).sum()))
@@ -271,13 +295,26 @@ class Navigator:
         self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64] | None, str]:
         """A route to the target around the static obstacles, keeping d_min (plus a margin
-        where that costs little).
+        where that costs little), or (None, the reason); (None, PENDING) while a search goes on
+        and no last route is near.
 
         While the static obstacles stay the same, the rest of the last route is reused while
         the robot stands near it, and a new one is read off the same route field otherwise.
         """
-        field = self._route_field(position, yaw, static)
-        if field is None:
+        if self.route is not None and len(self.route) >= 2 and self._search is None:
+            if _same_map(self._route_key, yaw, static):
+                rest = _rest_of_route(self.route, position)
+                if rest is not None:  # the same map, the robot near its route: keep it
+                    self.route = rest
+                    return rest, ""
+        field = self._route_field(position, yaw, static, self.search_budget)
+        if field == PENDING:
+            # A new map is being searched: walk on along the last route while the robot is
+            # near it (each walk is checked against this cycle's circles all the same).
+            rest = None if self.route is None else _rest_of_route(self.route, position)
+            self.route = rest
+            return rest, PENDING if rest is None else ""
+        if not isinstance(field, RouteField):
             self.route = None
             return None, (
                 "no route to the target keeps d_min from the obstacles"
@@ -291,11 +328,44 @@ class Navigator:
         self.route = field.route_from(position)
         if self.route is None:  # the robot left the field's reach: search from here
             self._route_key = None
-            field = self._route_field(position, yaw, static)
-            self.route = None if field is None else field.route_from(position)
+            again = self._route_field(position, yaw, static, self.search_budget)
+            if again == PENDING:
+                return None, PENDING
+            self.route = again.route_from(position) if isinstance(again, RouteField) else None
         if self.route is None:
             return None, "no route to the target from here keeps d_min from the obstacles"
         return self.route, ""
+
+    def _hold(
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        static: NDArray[np.float64],
+        movers: NDArray[np.float64],
+    ) -> CyclePlan:
+        """A plan cycle spent standing while a route search goes on (it does not count as lack
+        of progress); a mover that would come within d_min of the standing robot is evaded."""
+        cfg = self.config
+        dt = cfg.cycle_s / cfg.n_t
+        heading = float(np.arctan2(*(self.target - position)[::-1]))
+        decision = stand_still = Decision(
+            "ok", 0, np.atleast_1d(heading_to_paper_deg(np.array([heading]), yaw)),
+            np.array([heading]), np.zeros(1), np.full(1, np.nan), np.ones(1, dtype=bool),
+            np.full(1, np.inf), np.ones(1, dtype=bool),
+        )  # fmt: skip
+        steps = np.zeros((0, 2))
+        if len(movers):
+            stand = np.repeat(position[None, None, :], cfg.n_t, axis=1)
+            if float(mover_gap(stand, movers, yaw, cfg)[0]) <= cfg.d_max:
+                decision, waiting = evade(
+                    position, yaw, self.target, static, movers, cfg, self._full_circle(),
+                    lambda: stand_still,
+                )  # fmt: skip
+                if not waiting:
+                    steps = self._walk(position, decision, self.target)
+        self.cycle += 1
+        return CyclePlan(self.cycle, WALKING, self.mode, decision, self.target, steps, dt,
+                         reason="searching for a route", full_steps=cfg.n_t)  # fmt: skip
 
     def _no_route(
         self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
@@ -310,31 +380,68 @@ class Navigator:
         return reason
 
     def _route_field(
-        self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
-    ) -> RouteField | None:
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        static: NDArray[np.float64],
+        budget: float = np.inf,
+    ) -> RouteField | None | str:
         """The route field of these static obstacles (searched once while they stay, or move
-        by no more than perception noise: `_MAP_NOISE_M`)."""
+        by no more than perception noise: `_MAP_NOISE_M`), or PENDING while its search, which
+        does at most about `budget` work per call (`planning.route.Search`), goes on."""
         if _same_map(self._route_key, yaw, static):
-            if self._field is None or np.isfinite(self._field.length_from(position)):
+            if self._field is None or np.isfinite(self._length_from(self._field, position)):
                 return self._field
-        nav = self.config.navigator
-        offsets, radii = robot_circle_offsets(self.config, yaw)
-        self._route_key = (round(yaw, 9), static[:, :3].copy())
+        if self._search is None or not _same_map(self._search.key, yaw, static):
+            nav = self.config.navigator
+            offsets, radii = robot_circle_offsets(self.config, yaw)
+            # d_min kept (and ROUTE_SPARE: a straight walk between grid cells that keep exactly
+            # d_min may dip below it by millimetres); the margin beyond kept where that costs
+            # little.
+            self._search = _PendingSearch(
+                (round(yaw, 9), static[:, :3].copy()),
+                (position.copy(), self.target, static[:, :3].copy(), offsets, radii),
+                {"clearance": self.config.d_min + ROUTE_SPARE_M,
+                 "resolution": nav.route_resolution_m, "coarse": _COARSE_M,
+                 "prefer": nav.route_margin_m},
+            )  # fmt: skip
+        done, field = self._search.advance(budget)
+        if not done:
+            return PENDING
+        self._route_key = self._search.key
+        self._search = None
         self.route = None
-        # d_min kept (and ROUTE_SPARE: a straight walk between grid cells that keep exactly
-        # d_min may dip below it by millimetres); the margin beyond kept where that costs little.
-        self._field = route_field(
-            position,
-            self.target,
-            static[:, :3],
-            offsets,
-            radii,
-            clearance=self.config.d_min + ROUTE_SPARE_M,
-            resolution=nav.route_resolution_m,
-            coarse=_COARSE_M,
-            prefer=nav.route_margin_m,
-        )
-        return self._field
+        self._field = field
+        return field
+
+    def _target_clearance(self, yaw: float, static: NDArray[np.float64]) -> float:
+        """`min_clearance` at the target, worked out once while the static circles stay."""
+        key = (yaw, static.tobytes())
+        if self._target_memo is None or self._target_memo[0] != key:
+            self._target_memo = (key, min_clearance(self.target, yaw, static, self.config))
+        return self._target_memo[1]
+
+    def _follow_constants(
+        self,
+    ) -> tuple[float, float, NDArray[np.float64], tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """What `_follow` reads off the config every cycle: the sub-goal horizon (m), the
+        radius within which obstacles matter (m), the time-step fractions, |w(θ)|'s table."""
+        if self._constants is None:
+            cfg = self.config
+            horizon = _reach_max(cfg) * 1.5
+            table = np.asarray(cfg.walking_capability, dtype=np.float64).T
+            self._constants = (
+                horizon, horizon + body_reach(cfg) + cfg.d_max,
+                np.arange(1, cfg.n_t + 1, dtype=np.float64) / cfg.n_t, (table[0], table[1]),
+            )  # fmt: skip
+        return self._constants
+
+    def _length_from(self, field: RouteField, position: NDArray[np.float64]) -> float:
+        """`field.length_from(position)`, asked for once per position."""
+        key = (id(field), float(position[0]), float(position[1]))
+        if self._length_memo is None or self._length_memo[0] != key:
+            self._length_memo = (key, field.length_from(position))
+        return self._length_memo[1]
 
     def _follow(
         self,
@@ -354,49 +461,127 @@ class Navigator:
         if route is None:
             return self.target, None
         cfg = self.config
-        points = resample(route, _SUBGOAL_SPACING_M)
-        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
-        reach_max = float(max(m for _, m in cfg.walking_capability))
-        points = points[(run <= reach_max * 1.5) & (run > 0.0)]
-        delta = points - position[None, :]
+        horizon, near_m, steps, table = self._follow_constants()
+        # Only the route's first `horizon` metres are resampled: its vertices up to the first
+        # one beyond (the same points as resampling the whole route, then cutting it).
+        x, y = route[:, 0], route[:, 1]
+        run_v = np.cumsum(np.hypot(x[1:] - x[:-1], y[1:] - y[:-1]))
+        last = int(run_v.searchsorted(horizon, side="right")) + 2
+        points = resample(route[:last], _SUBGOAL_SPACING_M)
+        x, y = points[:, 0], points[:, 1]
+        run = np.cumsum(np.hypot(x[1:] - x[:-1], y[1:] - y[:-1]))  # of points[1:]
+        points = points[1:][(run <= horizon) & (run > 0.0)]
+        delta = points - position
         distance = np.hypot(delta[:, 0], delta[:, 1])
         headings = np.arctan2(delta[:, 1], delta[:, 0])
-        reach = walking_capability(heading_to_paper_deg(headings, yaw), cfg)
+        # |w(θ)| of each heading (`walking_capability` of `heading_to_paper_deg`, inline).
+        paper = np.mod(np.degrees(headings - yaw) + 90.0, 360.0)
+        reach = np.interp(np.where(paper > 180.0, 360.0 - paper, paper), table[0], table[1])
         ok = (distance > 1e-6) & (distance <= reach)
-        points, delta, distance, reach = points[ok], delta[ok], distance[ok], reach[ok]
-        headings = headings[ok]
-        if len(points) == 0:
+        if not ok.any():
             return point_along(route, cfg.navigator.lookahead_m), None
-        steps = np.arange(1, cfg.n_t + 1, dtype=np.float64) / cfg.n_t
-        walks = position[None, None, :] + steps[None, :, None] * delta[:, None, :]  # (K, n_t, 2)
-        near = static[
-            np.hypot(static[:, 0] - position[0], static[:, 1] - position[1]) - static[:, 2]
-            < reach_max * 1.5 + body_reach(cfg) + cfg.d_max
-        ]
-        # Eq. (1) over every walk, time-step, robot circle and obstacle at once: the smallest
-        # distance (eq. 4) and the penalty sum (eq. 5) — the paper's optimiser with u_T as its
-        # only candidate, for every sub-goal in one pass instead of one call each.
+        points, delta, distance, headings = points[ok], delta[ok], distance[ok], headings[ok]
+        paper = paper[ok]
+        ahead = np.hypot(static[:, 0] - position[0], static[:, 1] - position[1]) - static[:, 2]
+        near = static[ahead < near_m]
         offsets, radii = robot_circle_offsets(cfg, yaw)
-        if len(near):
-            centres = (walks[..., 0] + 1j * walks[..., 1])[:, :, None, None] + offsets[:, None]
-            d = np.abs(centres - (near[:, 0] + 1j * near[:, 1])) - radii[:, None] - near[:, 2]
-            gap = d.min(axis=(1, 2, 3))
-            pen = penalty(d, cfg.d_min, cfg.d_max, cfg.penalty).sum(axis=(1, 2, 3))
-        else:
-            gap, pen = np.full(len(points), np.inf), np.zeros(len(points))
-        clear = gap > cfg.d_min
-        if len(movers):
-            clear &= mover_gap(walks, movers, yaw, cfg) > cfg.d_min
-        if clear.any():
-            k = int(np.nonzero(clear)[0][-1])  # the farthest
-            toward = direction_term(np.ones(1), distance[k : k + 1], cfg.direction_term)
-            decision = Decision(
-                "ok", 0, heading_to_paper_deg(headings[k : k + 1], yaw), headings[k : k + 1],
-                distance[k : k + 1], toward + pen[k], np.ones(1, dtype=bool), gap[k : k + 1],
-                np.ones(1, dtype=bool),
-            )  # fmt: skip
-            return points[k], decision
+        near_c = near[:, 0] + 1j * near[:, 1]
+        origin = complex(position[0], position[1])
+        # The farthest sub-goals first (a few at a time): the cycle walks the farthest one
+        # whose walk keeps d_min, so nearer ones are checked only when the far ones fail.
+        end = len(points)
+        while end > 0:
+            start = max(0, end - _SUBGOALS_AT_ONCE)
+            part = slice(start, end)
+            walks = origin + steps[None, :] * (delta[part, 0] + 1j * delta[part, 1])[:, None]
+            # Eq. (1) over every walk, time-step, robot circle and obstacle at once: the
+            # smallest distance (eq. 4) and the penalty sum (eq. 5) — the paper's optimiser
+            # with u_T as its only candidate, for several sub-goals in one pass.
+            if len(near):
+                centres = walks[:, :, None, None] + offsets[:, None]
+                d = np.abs(centres - near_c) - radii[:, None] - near[:, 2]
+                gap = d.min(axis=(1, 2, 3))
+            else:
+                d, gap = None, np.full(end - start, np.inf)
+            clear = gap > cfg.d_min
+            if len(movers) and clear.any():
+                xy = np.stack([walks.real, walks.imag], axis=-1)
+                clear &= mover_gap(xy, movers, yaw, cfg) > cfg.d_min
+            if clear.any():
+                j = int(np.nonzero(clear)[0][-1])  # the farthest
+                k = start + j
+                pen = 0.0 if d is None else float(
+                    penalty(d[j], cfg.d_min, cfg.d_max, cfg.penalty).sum())
+                toward = direction_term(np.ones(1), distance[k : k + 1], cfg.direction_term)
+                decision = Decision(
+                    "ok", 0, paper[k : k + 1], headings[k : k + 1],
+                    distance[k : k + 1], toward + pen, np.ones(1, dtype=bool), gap[j : j + 1],
+                    np.ones(1, dtype=bool),
+                )  # fmt: skip
+                return points[k], decision
+            end = start
         return point_along(route, cfg.navigator.lookahead_m), None
+
+
+_SUBGOALS_AT_ONCE = 4  # sub-goals checked in one pass of `_follow`
+
+
+def _reach_max(config: PlannerConfig) -> float:
+    """The longest walk of one plan cycle (m)."""
+    return float(max(m for _, m in config.walking_capability))
+
+
+@dataclass
+class _PendingSearch:
+    """A route search spread over plan cycles: `advance` runs its stages (`Search`) up to a
+    budget of work per call. A copy replays the stages already run (the benchmark times a
+    decision on copies of a navigator; a generator itself cannot be copied)."""
+
+    key: tuple[float, NDArray[np.float64]]  # (heading, circles) the search is for
+    args: tuple[NDArray[np.float64], ...]
+    options: dict[str, float]
+    calls: int = 0  # next() calls made so far
+    work: float | None = None  # the next stage's work, once announced
+    stages: Search | None = None
+    done: bool = False  # every stage has run
+    field: RouteField | None = None  # the search's answer, once done
+
+    def _stages(self) -> Search:
+        if self.stages is None:
+            self.stages = route_search(*self.args, **self.options)  # type: ignore[arg-type]
+        return self.stages
+
+    def advance(self, budget: float) -> tuple[bool, RouteField | None]:
+        """Run stages while they fit in `budget` (at least one): (finished, field)."""
+        if self.done:
+            return True, self.field  # finished in the last call, handed over in this one
+        stages = self._stages()
+        spent = 0.0
+        try:
+            if self.work is None:
+                self.calls += 1
+                self.work = next(stages)  # the preparation: no stage run yet
+            while spent == 0.0 or spent + self.work <= budget:
+                spent += self.work
+                self.calls += 1
+                self.work = next(stages)
+        except StopIteration as finished:
+            self.done, self.field = True, finished.value
+            # Reading a route off the field (and following it) is work too: after a large
+            # share of the budget, the field is handed over in the next call.
+            return (True, self.field) if spent <= budget * _HAND_OVER else (False, None)
+        return False, None
+
+    def __deepcopy__(self, memo: dict[int, object]) -> _PendingSearch:
+        twin = _PendingSearch(self.key, self.args, self.options, work=self.work)
+        if self.done:
+            twin.done, twin.field = True, self.field
+            return twin
+        stages = twin._stages()
+        for _ in range(self.calls):
+            next(stages)
+        twin.calls = self.calls
+        return twin
 
 
 def _rest_of_route(

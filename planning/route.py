@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from dataclasses import field as dc_field
+from typing import cast
+from collections.abc import Generator
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +22,7 @@ from scipy.ndimage import label
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from planning.blocks import block_chain
+from planning.blocks import block_chain_stages
 from planning.freespace import free_spaces
 from planning.gates import blocked_discs, find_gates, free_links
 
@@ -124,6 +126,29 @@ def grid_field(
     nodes numbered after the cells' and undirected edges a–b of length w (cells) between any
     nodes, cells given by their flat index (≥ 0) and extra nodes by −1 − their number.
     """
+    number, nodes, graph = grid_graph(free, roomy, links)
+    nx = free.shape[1]
+    return search_graph(number, nodes, graph, int(number[goal[0] * nx + goal[1]]))
+
+
+def search_graph(
+    number: NDArray[np.int32], nodes: NDArray[np.int64], graph: csr_matrix, source: int
+) -> tuple[NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.int32]]:
+    """Dijkstra over `grid_graph`'s graph from node `source` (no node: nothing reached)."""
+    if source < 0:
+        n = graph.shape[0]
+        return number, nodes, np.full(n, np.inf), np.full(n, -1, dtype=np.int32)
+    dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
+    return number, nodes, dist, pred.astype(np.int32)
+
+
+def grid_graph(
+    free: NDArray[np.bool_],
+    roomy: NDArray[np.bool_] | None = None,
+    links: tuple[int, NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]] | None = None,
+) -> tuple[NDArray[np.int32], NDArray[np.int64], csr_matrix]:
+    """The 8-connected graph of the free cells (and `links`) that `grid_field` searches:
+    (number, nodes, graph)."""
     ny, nx = free.shape
     nodes = np.flatnonzero(free)  # the graph has only the free cells: a band costs its size
     k = len(nodes)
@@ -159,12 +184,7 @@ def grid_field(
         # A few links, added as a second sparse matrix (a linear merge, no sort of the grid).
         graph = graph + csr_matrix((np.concatenate([w, w]), (np.concatenate([a, b]),
                                     np.concatenate([b, a]))), shape=graph.shape)  # fmt: skip
-    source = int(number[goal[0] * nx + goal[1]])
-    if source < 0:
-        n = graph.shape[0]
-        return number, nodes, np.full(n, np.inf), np.full(n, -1, dtype=np.int32)
-    dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
-    return number, nodes, dist, pred.astype(np.int32)
+    return number, nodes, graph
 
 
 def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -184,18 +204,32 @@ def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArra
     out = [0]
     i = 0
     while i < n - 1:
-        # Sight from corner i to every later one at once (samples along each line); the
-        # farthest corner of the first unbroken run of sight (the grid path's own order).
+        # Sight from corner i to the later ones (samples along each line, as many on each as
+        # the farthest needs); the farthest corner of the first unbroken run of sight (the grid
+        # path's own order). Checked a few corners at a time, more each time: the run usually
+        # breaks within the first few.
         span = cells[i + 1 :] - cells[i]
         u = np.linspace(0.0, 1.0, int(np.ceil(3.0 * np.abs(span).max())) + 1)
-        r = np.rint(cells[i, 0] + u[None, :] * span[:, None, 0]).astype(np.int64)
-        c = np.rint(cells[i, 1] + u[None, :] * span[:, None, 1]).astype(np.int64)
-        sight = free[r, c].all(axis=1)
-        sight[0] = True  # the next corner along the grid path
-        blocked = np.nonzero(~sight)[0]
-        i = i + (int(blocked[0]) if len(blocked) else n - 1 - i)
+        first, size, step = 0, len(span), _SIGHT_AT_ONCE
+        nxt = n - 1
+        while first < size:
+            part = span[first : first + step]
+            r = np.rint(cells[i, 0] + u[None, :] * part[:, None, 0]).astype(np.int64)
+            c = np.rint(cells[i, 1] + u[None, :] * part[:, None, 1]).astype(np.int64)
+            sight = free[r, c].all(axis=1)
+            if first == 0:
+                sight[0] = True  # the next corner along the grid path
+            blocked = np.nonzero(~sight)[0]
+            if len(blocked):
+                nxt = i + first + int(blocked[0])
+                break
+            first, step = first + step, 2 * step
+        i = nxt
         out.append(i)
     return cells[out]
+
+
+_SIGHT_AT_ONCE = 4  # corners first checked for sight in `pull_straight` (then twice as many)
 
 
 def route_field(
@@ -225,8 +259,47 @@ def route_field(
     must not cost a plan cycle). Each box is searched on
     a `coarse` grid, then (only where a route may exist that the coarse grid missed) on the
     `resolution` grid. Only obstacles reaching into the area count, and no grid has more than
-    `max_cells` cells along a side.
+    `max_cells` cells along a side. The whole search at once: `route_search` is the same search
+    in stages.
     """
+    return run_search(
+        route_search(start, goal, obstacles, offsets, radii, clearance=clearance,
+                     resolution=resolution, margin=margin, max_cells=max_cells, widen=widen,
+                     coarse=coarse, prefer=prefer)
+    )  # fmt: skip
+
+
+# A search in stages: before each stage it yields that stage's estimated work (`work units`,
+# about a microsecond of this code's own time each on a quiet machine); it returns the field.
+Search = Generator[float, None, "RouteField | None"]
+
+
+def run_search(search: Search) -> RouteField | None:
+    """Every stage of a search at once: its field (or None)."""
+    while True:
+        try:
+            next(search)
+        except StopIteration as done:
+            return cast("RouteField | None", done.value)
+
+
+def route_search(
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    offsets: NDArray[np.complex128],
+    radii: NDArray[np.float64],
+    *,
+    clearance: float,
+    resolution: float,
+    margin: float = 2.0,
+    max_cells: int = 400,
+    widen: bool = True,
+    coarse: float = 0.2,
+    prefer: float = 0.0,
+) -> Search:
+    """`route_field` as a generator of stages (see `Search`): a caller may spread the stages
+    over plan cycles, each cycle doing a bounded amount of work; the result is the same."""
     body = float(np.max(np.abs(offsets)) + np.max(radii))
     lo = np.minimum(start[:2], goal[:2]) - margin - body
     hi = np.maximum(start[:2], goal[:2]) + margin + body
@@ -239,7 +312,7 @@ def route_field(
         elif np.any(wide_lo < lo) or np.any(wide_hi > hi):
             areas.append((wide_lo, wide_hi))
     for n, (a_lo, a_hi) in enumerate(areas):
-        field = _route_in_area(
+        field = yield from _route_in_area(
             start, goal, obstacles, offsets, radii, clearance, max(coarse, resolution),
             resolution, max_cells if n == 0 else max_cells // 2, a_lo, a_hi, prefer=prefer,
         )  # fmt: skip
@@ -275,7 +348,7 @@ def _route_in_area(
     hi: NDArray[np.float64],
     *,
     prefer: float = 0.0,
-) -> RouteField | None:
+) -> Search:
     """The route field inside the box lo..hi (its edge counts as blocked), if start reaches it.
 
     Coarse to fine: the `coarse` grid first (exact: every cell keeps `clearance`); where it
@@ -284,7 +357,7 @@ def _route_in_area(
     Otherwise the coarse grid with gates (`planning.gates`) in the gaps too narrow for it; then
     the finer levels, each first as a graph of blocks (`planning.blocks.block_chain`: coarse
     size, the fine grid's exact connectivity), then Dijkstra on the fine cells of the blocks
-    along its chain. A fine search over the whole box is never made.
+    along its chain. A fine search over the whole box is never made. In stages (`Search`).
     """
     body = float(np.max(np.abs(offsets)) + np.max(radii))
     floor = float((hi - lo).max()) / max_cells
@@ -296,16 +369,25 @@ def _route_in_area(
             axis=1,
         )
         obstacles = obstacles[inside]
+    discs = 2 * len(obstacles)  # one per robot circle and obstacle (two robot circles)
 
-    grid = _Grid.make(start, goal, obstacles, offsets, radii, clearance, coarse, lo, hi, prefer)
+    def make(clear: float, level: float, room: float) -> Generator[float, None, _Grid]:
+        return (yield from _Grid.make_stages(start, goal, obstacles, offsets, radii, clear,
+                                             level, lo, hi, room))  # fmt: skip
+
+    grid = yield from make(clearance, coarse, prefer)
+    yield _LABEL_WORK * grid.free.size
     if grid.connected():
-        return grid.field(goal)
-    hint = _Grid.make(start, goal, obstacles, offsets, radii, clearance - coarse / np.sqrt(2.0),
-                      coarse, lo, hi, 0.0)  # fmt: skip
+        return (yield from grid.field_stages(goal))
+    hint = yield from make(clearance - coarse / np.sqrt(2.0), coarse, 0.0)
+    yield _LABEL_WORK * hint.free.size
     if not hint.connected():
         return None
     # Narrow gaps between blocked discs as gates of the coarse grid.
-    field = grid.field(goal, blocked_discs(obstacles, offsets, radii, clearance), hint.free)
+    links = yield from grid.gate_link_stages(
+        *blocked_discs(obstacles, offsets, radii, clearance), hint.free
+    )
+    field = yield from grid.field_stages(goal, links)
     if field is not None:
         return field
     # The block graph's cost grows with its fine cells but its search does not: it may go
@@ -313,12 +395,35 @@ def _route_in_area(
     # planner`'s shortest-path reference over a 20 m area).
     levels = [r for r in (fine, fine / 2.0) if floor / 2.0 <= r < coarse]
     for level in levels:
-        grid = _Grid.make(start, goal, obstacles, offsets, radii, clearance, level, lo, hi,
-                          prefer)  # fmt: skip
-        band = block_chain(grid.free, grid.s, grid.g, max(2, int(round(coarse / level))))
+        grid = yield from make(clearance, level, prefer)
+        band = yield from block_chain_stages(grid.free, grid.s, grid.g,
+                                             max(2, int(round(coarse / level))))  # fmt: skip
         if band is not None:
-            return replace(grid, free=grid.free & band).field(goal)
+            banded = replace(grid, free=grid.free & band)
+            return (yield from banded.field_stages(goal))
     return None
+
+
+# Work estimates of the stages (see `Search`), fitted to this code's timings.
+_MAKE_WORK = 0.1  # per cell and clearance
+_MAKE_DISC_WORK = 0.02  # per disc and grid row it spans, and clearance
+_LABEL_WORK = 0.05  # per cell
+_GRAPH_WORK = 0.25  # per free cell (the graph)
+_DIJKSTRA_WORK = 0.3  # per free cell
+_FIELD_LINK_WORK = 0.5  # per gate link
+_GATE_WORK = 4.0  # per disc (pairs, free points)
+_GATE_SETUP_WORK = 5.0  # per gate (its links)
+_LINK_WORK = 1.5  # per gate link tested
+_LINKS_AT_ONCE = 500  # gate links tested in one stage
+
+
+def _make_work(nx: int, ny: int, discs: int, clearances: int, level: float) -> float:
+    """Estimated work of one strip of `_Grid.make` (nx × ny cells)."""
+    rows = min(ny, 1.5 / level)  # rows a disc spans, about (its reach over the cell size)
+    return float(clearances * (_MAKE_WORK * nx * ny + _MAKE_DISC_WORK * discs * rows))
+
+
+_CELLS_AT_ONCE = 12000  # grid cells made in one stage
 
 
 _WIDE_ONLY = 2.5  # the wide area alone is searched when it is at most this many times larger
@@ -326,6 +431,8 @@ _CROWDED_COST = 1.5  # a step between cells without the preferred room counts th
 _EIGHT = np.ones((3, 3), dtype=bool)  # 8-connectivity for scipy.ndimage.label
 _GATE_CELLS = 1.5  # gaps narrower than this many cells get a gate
 _LINK_CELLS = 2  # a gate links to cells and gates up to this many cells away
+# Gate links for `grid_field`: (extra nodes, node a, node b, length in cells).
+_Links = tuple[int, NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]
 
 
 @dataclass(frozen=True)
@@ -352,10 +459,34 @@ class _Grid:
         hi: NDArray[np.float64],
         prefer: float,
     ) -> _Grid:
+        return cast(_Grid, run_search(_Grid.make_stages(  # type: ignore[arg-type]
+            start, goal, obstacles, offsets, radii, clearance, resolution, lo, hi, prefer)))
+
+    @staticmethod
+    def make_stages(
+        start: NDArray[np.float64],
+        goal: NDArray[np.float64],
+        obstacles: NDArray[np.float64],
+        offsets: NDArray[np.complex128],
+        radii: NDArray[np.float64],
+        clearance: float,
+        resolution: float,
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+        prefer: float,
+    ) -> Generator[float, None, _Grid]:
+        """`make` in stages (`Search`): its free space a strip of rows at a time."""
         xs = np.arange(lo[0], hi[0] + resolution, resolution)
         ys = np.arange(lo[1], hi[1] + resolution, resolution)
         clearances = (clearance, clearance + prefer) if prefer else (clearance,)
-        masks = free_spaces(xs, ys, obstacles, offsets, radii, clearances)
+        step = max(1, _CELLS_AT_ONCE // max(1, len(xs)))
+        strips = [(a, min(a + step, len(ys))) for a in range(0, len(ys), step)]
+        parts = []
+        for rows in strips:
+            yield _make_work(len(xs), rows[1] - rows[0], 2 * len(obstacles), len(clearances),
+                             resolution)  # fmt: skip
+            parts.append(free_spaces(xs, ys, obstacles, offsets, radii, clearances, rows))
+        masks = [np.vstack([p[i] for p in parts]) for i in range(len(clearances))]
         free = masks[0]
         free[0, :] = free[-1, :] = free[:, 0] = free[:, -1] = False  # the box edge is a wall
 
@@ -378,17 +509,28 @@ class _Grid:
     def field(
         self,
         goal: NDArray[np.float64],
-        discs: tuple[NDArray[np.complex128], NDArray[np.float64]] | None = None,
-        hint: NDArray[np.bool_] | None = None,
+        gates: tuple[_Links, NDArray[np.float64]] | None = None,
     ) -> RouteField | None:
-        """Dijkstra from the goal over the free cells (and, given the blocked `discs`, the
-        gates between them; `hint`: the optimistic grid's free cells, where gates may lie);
+        """Dijkstra from the goal over the free cells (and the `gates`, `gate_links`' answer);
         None when the start cannot reach it."""
+        return run_search(self.field_stages(goal, gates))
+
+    def field_stages(
+        self,
+        goal: NDArray[np.float64],
+        gates: tuple[_Links, NDArray[np.float64]] | None = None,
+    ) -> Search:
+        """`field` in two stages (`Search`): the graph, then Dijkstra."""
         ny, nx = self.free.shape
-        links, extra = None, np.zeros((0, 2))
-        if discs is not None:
-            links, extra = self._gate_links(*discs, hint)
-        number, nodes, dist, pred = grid_field(self.free, self.g, self.roomy, links)
+        links, extra = (None, np.zeros((0, 2))) if gates is None else gates
+        free = float(np.count_nonzero(self.free))
+        yield _GRAPH_WORK * free * (1.0 if self.roomy is None else 1.5) + (
+            0.0 if links is None else _FIELD_LINK_WORK * len(links[1]))  # fmt: skip
+        number, nodes, graph = grid_graph(self.free, self.roomy, links)
+        yield _DIJKSTRA_WORK * free
+        number, nodes, dist, pred = search_graph(
+            number, nodes, graph, int(number[self.g[0] * nx + self.g[1]])
+        )
         if not np.isfinite(dist[number[self.s[0] * nx + self.s[1]]]):
             return None
         # Pulled straight only across cells with the room where room was asked for.
@@ -397,16 +539,25 @@ class _Grid:
         return RouteField(self.lo, self.resolution, (ny, nx), number, nodes,
                           dist * self.resolution, pred, sight, end, extra)  # fmt: skip
 
-    def _gate_links(
+    def gate_links(
+        self,
+        discs: tuple[NDArray[np.complex128], NDArray[np.float64]],
+        hint: NDArray[np.bool_] | None = None,
+    ) -> tuple[_Links, NDArray[np.float64]]:
+        """The gates between the blocked `discs` (`hint`: the optimistic grid's free cells,
+        where gates may lie), for `field`."""
+        return cast("tuple[_Links, NDArray[np.float64]]",
+                    run_search(self.gate_link_stages(*discs, hint)))  # fmt: skip
+
+    def gate_link_stages(
         self,
         centres: NDArray[np.complex128],
         reach: NDArray[np.float64],
         hint: NDArray[np.bool_] | None,
-    ) -> tuple[
-        tuple[int, NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]], NDArray[np.float64]
-    ]:
+    ) -> Generator[float, None, tuple[_Links, NDArray[np.float64]]]:
         """The gates of gaps this grid cannot resolve, linked to the free cells and gates
-        within `_LINK_CELLS` by exactly free segments; and the gates as (row, col) in cells."""
+        within `_LINK_CELLS` by exactly free segments; and the gates as (row, col) in cells.
+        In stages (`Search`): the gates, then their links a share at a time."""
         ny, nx = self.free.shape
         h = self.resolution
         origin = complex(self.lo[0], self.lo[1])
@@ -420,6 +571,7 @@ class _Grid:
             c = np.clip(np.rint(cell.real).astype(np.int64), 0, nx - 1)
             return np.asarray(hint[r, c])
 
+        yield _GATE_WORK * len(centres)
         gates = find_gates(centres, reach, _GATE_CELLS * h, maybe)
         at = (gates - origin) / h  # in cells: x = col, y = row
         inside = (at.real > 1) & (at.real < nx - 2) & (at.imag > 1) & (at.imag < ny - 2)
@@ -427,6 +579,7 @@ class _Grid:
         n = len(gates)
         if n == 0:
             return (0, *(np.zeros(0, dtype=np.int64),) * 2, np.zeros(0)), np.zeros((0, 2))
+        yield _GATE_SETUP_WORK * n
         # Gate → cell: every free cell within the link radius.
         d = np.arange(-_LINK_CELLS, _LINK_CELLS + 1)
         r = np.rint(at.imag).astype(np.int64)[:, None, None] + d[None, :, None]
@@ -445,7 +598,12 @@ class _Grid:
         ga, gb = ga[close], gb[close]
         p = np.concatenate([gates[gi], gates[ga]])
         q = np.concatenate([cell_xy, gates[gb]])
-        ok = free_links(gates, np.concatenate([gi, ga]), q, centres, reach)
+        of = np.concatenate([gi, ga])
+        ok = np.zeros(len(q), dtype=bool)
+        for first in range(0, len(q), _LINKS_AT_ONCE):
+            part = slice(first, first + _LINKS_AT_ONCE)
+            yield _LINK_WORK * len(q[part])
+            ok[part] = free_links(gates, of[part], q[part], centres, reach)
         a = np.concatenate([-1 - gi, -1 - ga])[ok]
         b = np.concatenate([ci, -1 - gb])[ok]
         # Gates are narrow: their links count as crowded (the route keeps room where it can).
@@ -464,7 +622,12 @@ def point_along(route: NDArray[np.float64], distance: float) -> NDArray[np.float
 
 def resample(route: NDArray[np.float64], spacing: float) -> NDArray[np.float64]:
     """Points every `spacing` metres along a polyline, its vertices and its end included."""
-    seg = np.hypot(*np.diff(route, axis=0).T)
+    x, y = route[:, 0], route[:, 1]
+    seg = np.hypot(x[1:] - x[:-1], y[1:] - y[:-1])
     run = np.concatenate([[0.0], np.cumsum(seg)])
-    at = np.union1d(np.arange(0.0, run[-1], spacing), run)
+    # The sorted union of the even points and the vertices (np.union1d's answer, without its
+    # general machinery: this runs every plan cycle).
+    at = np.concatenate([np.arange(0.0, run[-1], spacing), run])
+    at.sort()
+    at = at[np.concatenate([[True], at[1:] != at[:-1]])]
     return np.column_stack([np.interp(at, run, route[:, 0]), np.interp(at, run, route[:, 1])])

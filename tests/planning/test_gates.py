@@ -48,7 +48,7 @@ def test_gates_and_their_links_are_exactly_free(seed: int, yaw: float) -> None:
     # Links judged free keep the clearance all along (checked by sampling); the others don't.
     which = rng.integers(0, len(gates), 60)
     q = gates[which] + rng.uniform(-0.4, 0.4, 60) + 1j * rng.uniform(-0.4, 0.4, 60)
-    ok = free_links(gates, which, q, centres, reach, k=4)  # few neighbours: the fallback too
+    ok = free_links(gates, which, q, centres, reach)
     for i in range(60):
         line = np.array([[gates[which[i]].real, gates[which[i]].imag], [q[i].real, q[i].imag]])
         sampled = _clearance_along(line, obstacles, yaw)  # 1 mm samples: ≤ 0.5 mm too high
