@@ -58,9 +58,12 @@ _ON_ROUTE_M = 0.3
 # Route search work per plan cycle (`planning.route.Search` units, about a microsecond each on
 # a quiet machine): a search that needs more goes on over the next cycles, so that no plan
 # cycle's decision waits for a whole search (issue 18.4: ≤ 5 ms each).
-SEARCH_WORK_PER_CYCLE = 1500.0
-# A search that ends after more than this share of a cycle's budget hands its field over in
-# the next cycle (reading and following a route takes a few stages' time).
+SEARCH_WORK_PER_CYCLE = 800.0
+# A search's first cycle may do more: a small world's (the paper's experiments') whole search,
+# so that the paper's optimiser walks from the first cycle on where the detour is short.
+SEARCH_WORK_FIRST_CYCLE = 2100.0
+# After a search that took more than this share of a cycle's budget, its route is read (and
+# followed) in the next cycle.
 _HAND_OVER = 0.5
 # What `_route_field` answers while a search is still going on.
 PENDING = "pending"
@@ -106,6 +109,8 @@ class Navigator:
     _search: tuple[tuple[float, NDArray[np.float64]], Search] | None = None
     _search_next: float | None = None
     search_budget: float = SEARCH_WORK_PER_CYCLE  # inf: every search in one cycle
+    first_search_budget: float = SEARCH_WORK_FIRST_CYCLE
+    _search_spent: float = 0.0  # search work done in this cycle
     _length_memo: tuple[tuple[int, float, float], float] | None = None
     _target_memo: tuple[tuple[float, bytes], float] | None = None
     _constants: (
@@ -154,9 +159,15 @@ class Navigator:
             known = _same_map(self._route_key, yaw, static) or self._search is not None
             if known or _line_blocked(position, self.target, yaw, static, self.config):
                 field = self._route_field(position, yaw, static, self.search_budget)
+                if field == PENDING and self._too_close(position, yaw, static):
+                    # The robot must not stand where it is: the whole search now.
+                    field = self._route_field(position, yaw, static)
                 if field is None:
                     return stop(BLOCKED, self._no_route(position, yaw, static))
-                # While its search goes on, the paper's optimiser walks (as without the check).
+                if field == PENDING:
+                    # The robot stands while the search goes on (a few cycles): walking the
+                    # greedy optimiser meanwhile could lead it into the trap the check is for.
+                    return self._hold(position, yaw, static, movers)
                 if isinstance(field, RouteField) and (
                     self._length_from(field, position) > nav.detour_ratio * distance
                 ):
@@ -177,6 +188,9 @@ class Navigator:
                     decision = None
         if self.mode == "route":
             route, reason = self._route(position, yaw, static)
+            if route is None and reason == PENDING and self._too_close(position, yaw, static):
+                self._route_field(position, yaw, static)  # must not stand here: search now
+                route, reason = self._route(position, yaw, static)
             if route is None and reason == PENDING:
                 return self._hold(position, yaw, static, movers)
             if route is None:
@@ -301,6 +315,7 @@ class Navigator:
         While the static obstacles stay the same, the rest of the last route is reused while
         the robot stands near it, and a new one is read off the same route field otherwise.
         """
+        self._search_spent = 0.0
         if self.route is not None and len(self.route) >= 2 and self._search is None:
             if _same_map(self._route_key, yaw, static):
                 rest = _rest_of_route(self.route, position)
@@ -320,6 +335,11 @@ class Navigator:
                 "no route to the target keeps d_min from the obstacles"
                 " for the robot's footprint at its heading"
             )
+        if self._search_spent > _HAND_OVER * self.search_budget:
+            # Reading a route off the field (and following it) is work too: after a search
+            # that took much of this cycle, it is read in the next one.
+            self._search_spent = 0.0
+            return None, PENDING
         if self.route is not None and len(self.route) >= 2:
             rest = _rest_of_route(self.route, position)
             if rest is not None:
@@ -405,7 +425,11 @@ class Navigator:
                  "resolution": nav.route_resolution_m, "coarse": _COARSE_M,
                  "prefer": nav.route_margin_m},
             )  # fmt: skip
-        done, field = self._search.advance(budget)
+        first = self._search.calls == 0
+        done, field = self._search.advance(
+            max(budget, self.first_search_budget) if first else budget
+        )
+        self._search_spent = self._search.spent
         if not done:
             return PENDING
         self._route_key = self._search.key
@@ -413,6 +437,12 @@ class Navigator:
         self.route = None
         self._field = field
         return field
+
+    def _too_close(
+        self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
+    ) -> bool:
+        """Whether the robot stands within d_min of a static obstacle."""
+        return min_clearance(position, yaw, static, self.config) <= self.config.d_min
 
     def _target_clearance(self, yaw: float, static: NDArray[np.float64]) -> float:
         """`min_clearance` at the target, worked out once while the static circles stay."""
@@ -543,8 +573,7 @@ class _PendingSearch:
     calls: int = 0  # next() calls made so far
     work: float | None = None  # the next stage's work, once announced
     stages: Search | None = None
-    done: bool = False  # every stage has run
-    field: RouteField | None = None  # the search's answer, once done
+    spent: float = 0.0  # work done in the last call
 
     def _stages(self) -> Search:
         if self.stages is None:
@@ -553,30 +582,24 @@ class _PendingSearch:
 
     def advance(self, budget: float) -> tuple[bool, RouteField | None]:
         """Run stages while they fit in `budget` (at least one): (finished, field)."""
-        if self.done:
-            return True, self.field  # finished in the last call, handed over in this one
         stages = self._stages()
         spent = 0.0
+        self.spent = 0.0
         try:
             if self.work is None:
                 self.calls += 1
                 self.work = next(stages)  # the preparation: no stage run yet
             while spent == 0.0 or spent + self.work <= budget:
                 spent += self.work
+                self.spent = spent
                 self.calls += 1
                 self.work = next(stages)
         except StopIteration as finished:
-            self.done, self.field = True, finished.value
-            # Reading a route off the field (and following it) is work too: after a large
-            # share of the budget, the field is handed over in the next call.
-            return (True, self.field) if spent <= budget * _HAND_OVER else (False, None)
+            return True, finished.value
         return False, None
 
     def __deepcopy__(self, memo: dict[int, object]) -> _PendingSearch:
         twin = _PendingSearch(self.key, self.args, self.options, work=self.work)
-        if self.done:
-            twin.done, twin.field = True, self.field
-            return twin
         stages = twin._stages()
         for _ in range(self.calls):
             next(stages)

@@ -11,6 +11,7 @@ from octonav.runs.closed_loop import run_closed_loop
 from octonav.sim.random_worlds import random_field
 from octonav.sim.scenario import Cylinder, Scenario
 from planning import Navigator, min_clearance
+from planning.route import RouteField
 
 ROBOT = load_robot()
 D_MIN = ROBOT.planner.d_min
@@ -93,9 +94,8 @@ def test_route_field_is_kept_while_the_map_hardly_changes(seed: int, jitter: flo
     rng = np.random.default_rng(seed)
     wall = np.array([[x, 3.0, 0.2] for x in np.arange(-2.0, 2.01, 0.3)])  # the line is blocked
     nav = Navigator(ROBOT.planner, np.array([0.0, 6.0]))
-    nav.step(np.zeros(2), np.pi / 2, wall)
-    field = nav._field
-    assert field is not None
+    field = nav._route_field(np.zeros(2), np.pi / 2, wall)  # the whole search at once
+    assert isinstance(field, RouteField)
     # Perception noise (every circle within 2 cm, the order shuffled): the same field.
     noisy = wall + rng.uniform(-jitter, jitter, wall.shape) / np.sqrt(2.0)
     assert nav._route_field(np.zeros(2), np.pi / 2, noisy[rng.permutation(len(wall))]) is field
@@ -104,7 +104,34 @@ def test_route_field_is_kept_while_the_map_hardly_changes(seed: int, jitter: flo
     moved[3, 0] += 0.1
     assert nav._route_field(np.zeros(2), np.pi / 2, moved) is not field
     again = Navigator(ROBOT.planner, np.array([0.0, 6.0]))
-    again.step(np.zeros(2), np.pi / 2, wall)
-    first = again._field
+    first = again._route_field(np.zeros(2), np.pi / 2, wall)
     more = np.vstack([wall, [[5.0, 5.0, 0.2]]])
     assert first is not None and again._route_field(np.zeros(2), np.pi / 2, more) is not first
+
+
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_a_search_spread_over_cycles_finds_the_same_route_while_the_robot_stands(seed: int) -> None:
+    # A wall with a door off the straight line: the search takes several cycles of bounded
+    # work; meanwhile the robot stands (the greedy optimiser could walk into a trap).
+    rng = np.random.default_rng(seed)
+    door = rng.choice([-1.0, 1.0]) * rng.uniform(2.0, 2.5)  # the way round is long
+    wall = np.array([[x, 2.0, 0.1] for x in np.arange(-6.0, 6.01, 0.2) if abs(x - door) > 0.8])
+    clutter = np.column_stack([rng.uniform(-3, 3, 6), rng.uniform(3.0, 6.0, 6), np.full(6, 0.15)])
+    target = np.array([0.0, 4.0])
+    obstacles = np.vstack([wall, clutter[np.hypot(*(clutter[:, :2] - target).T) > 1.2]])
+    at_once = Navigator(ROBOT.planner, target, search_budget=np.inf)
+    # A small budget of work per cycle: the search takes several cycles.
+    spread = Navigator(ROBOT.planner, target, search_budget=300.0, first_search_budget=300.0)
+    first = at_once.step(np.zeros(2), np.pi / 2, obstacles)
+    holds = 0
+    plan = spread.step(np.zeros(2), np.pi / 2, obstacles)
+    while plan.reason == "searching for a route":
+        assert len(plan.steps) == 0 and plan.status == "walking"
+        holds += 1
+        plan = spread.step(np.zeros(2), np.pi / 2, obstacles)
+    assert holds >= 3
+    assert plan.mode == first.mode == "route"
+    assert spread.route is not None and at_once.route is not None
+    np.testing.assert_array_equal(spread.route, at_once.route)
+    np.testing.assert_array_equal(plan.steps, first.steps)
