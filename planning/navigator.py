@@ -18,6 +18,7 @@ off (whichever keeps it clear), and such cycles do not count as lack of progress
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,7 +31,6 @@ from planning.direction import (
     choose_direction,
     direction_term,
     penalty,
-    walking_capability,
 )
 from planning.geometry import as_circles, body_reach, min_clearance, min_gap, robot_circle_offsets
 from planning.movers import evade, mover_gap, safe_choice, split_movers
@@ -58,7 +58,7 @@ _ON_ROUTE_M = 0.3
 # Route search work per plan cycle (`planning.route.Search` units, about a microsecond each on
 # a quiet machine): a search that needs more goes on over the next cycles, so that no plan
 # cycle's decision waits for a whole search (issue 18.4: ≤ 5 ms each).
-SEARCH_WORK_PER_CYCLE = 800.0
+SEARCH_WORK_PER_CYCLE = 500.0
 # A search's first cycle may do more: a small world's (the paper's experiments') whole search,
 # so that the paper's optimiser walks from the first cycle on where the detour is short.
 SEARCH_WORK_FIRST_CYCLE = 2100.0
@@ -106,11 +106,12 @@ class Navigator:
     _route_key: tuple[float, NDArray[np.float64]] | None = None  # what the field was made for
     _field: RouteField | None = None
     # A search spread over cycles: what it is for, its stages, the next stage's work.
-    _search: tuple[tuple[float, NDArray[np.float64]], Search] | None = None
+    _search: _PendingSearch | None = None
     _search_next: float | None = None
     search_budget: float = SEARCH_WORK_PER_CYCLE  # inf: every search in one cycle
     first_search_budget: float = SEARCH_WORK_FIRST_CYCLE
     _search_spent: float = 0.0  # search work done in this cycle
+    _read_now: bool = False  # this cycle's route was read off the field at this position
     _length_memo: tuple[tuple[int, float, float], float] | None = None
     _target_memo: tuple[tuple[float, bytes], float] | None = None
     _constants: (
@@ -133,6 +134,8 @@ class Navigator:
         """
         position = np.asarray(position, dtype=np.float64)
         obstacles = as_circles(obstacles)
+        self._search_spent = 0.0
+        self._read_now = False
         dt = self.config.cycle_s / self.config.n_t
         empty = np.zeros((0, 2))
         distance = float(np.hypot(*(self.target - position)))
@@ -202,7 +205,7 @@ class Navigator:
             )
         if self.mode == "route":
             goal, decision = self._follow(position, yaw, self.route, static, movers)
-            if decision is None and self._field is not None:
+            if decision is None and self._field is not None and not self._read_now:
                 # The reused route's first leg is not walkable from here: read a fresh one
                 # off the field (via the robot's own grid cell).
                 fresh = self._field.route_from(position)
@@ -315,7 +318,6 @@ class Navigator:
         While the static obstacles stay the same, the rest of the last route is reused while
         the robot stands near it, and a new one is read off the same route field otherwise.
         """
-        self._search_spent = 0.0
         if self.route is not None and len(self.route) >= 2 and self._search is None:
             if _same_map(self._route_key, yaw, static):
                 rest = _rest_of_route(self.route, position)
@@ -346,6 +348,7 @@ class Navigator:
                 self.route = rest
                 return self.route, ""
         self.route = field.route_from(position)
+        self._read_now = True  # read off the field from here: reading again gives the same
         if self.route is None:  # the robot left the field's reach: search from here
             self._route_key = None
             again = self._route_field(position, yaw, static, self.search_budget)
@@ -540,8 +543,11 @@ class Navigator:
             if clear.any():
                 j = int(np.nonzero(clear)[0][-1])  # the farthest
                 k = start + j
-                pen = 0.0 if d is None else float(
-                    penalty(d[j], cfg.d_min, cfg.d_max, cfg.penalty).sum())
+                pen = (
+                    0.0
+                    if d is None
+                    else float(penalty(d[j], cfg.d_min, cfg.d_max, cfg.penalty).sum())
+                )
                 toward = direction_term(np.ones(1), distance[k : k + 1], cfg.direction_term)
                 decision = Decision(
                     "ok", 0, paper[k : k + 1], headings[k : k + 1],
@@ -568,7 +574,7 @@ class _PendingSearch:
     decision on copies of a navigator; a generator itself cannot be copied)."""
 
     key: tuple[float, NDArray[np.float64]]  # (heading, circles) the search is for
-    args: tuple[NDArray[np.float64], ...]
+    args: tuple[Any, ...]  # route_search's: start, goal, circles, offsets, radii
     options: dict[str, float]
     calls: int = 0  # next() calls made so far
     work: float | None = None  # the next stage's work, once announced

@@ -11,10 +11,10 @@ corners the footprint allows.
 
 from __future__ import annotations
 
+from collections.abc import Generator
 from dataclasses import dataclass, replace
 from dataclasses import field as dc_field
-from typing import cast
-from collections.abc import Generator
+from typing import TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -210,10 +210,10 @@ def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArra
         # breaks within the first few.
         span = cells[i + 1 :] - cells[i]
         u = np.linspace(0.0, 1.0, int(np.ceil(3.0 * np.abs(span).max())) + 1)
-        first, size, step = 0, len(span), _SIGHT_AT_ONCE
-        nxt = n - 1
+        first, size, chunk = 0, len(span), _SIGHT_AT_ONCE
+        seen: int = n - 1
         while first < size:
-            part = span[first : first + step]
+            part = span[first : first + chunk]
             r = np.rint(cells[i, 0] + u[None, :] * part[:, None, 0]).astype(np.int64)
             c = np.rint(cells[i, 1] + u[None, :] * part[:, None, 1]).astype(np.int64)
             sight = free[r, c].all(axis=1)
@@ -221,10 +221,10 @@ def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArra
                 sight[0] = True  # the next corner along the grid path
             blocked = np.nonzero(~sight)[0]
             if len(blocked):
-                nxt = i + first + int(blocked[0])
+                seen = i + first + int(blocked[0])
                 break
-            first, step = first + step, 2 * step
-        i = nxt
+            first, chunk = first + chunk, 2 * chunk
+        i = seen
         out.append(i)
     return cells[out]
 
@@ -272,15 +272,16 @@ def route_field(
 # A search in stages: before each stage it yields that stage's estimated work (`work units`,
 # about a microsecond of this code's own time each on a quiet machine); it returns the field.
 Search = Generator[float, None, "RouteField | None"]
+_T = TypeVar("_T")
 
 
-def run_search(search: Search) -> RouteField | None:
-    """Every stage of a search at once: its field (or None)."""
+def run_search(search: Generator[float, None, _T]) -> _T:
+    """Every stage of a search at once: its answer (a search's: its field, or None)."""
     while True:
         try:
             next(search)
         except StopIteration as done:
-            return cast("RouteField | None", done.value)
+            return cast(_T, done.value)
 
 
 def route_search(
@@ -369,7 +370,6 @@ def _route_in_area(
             axis=1,
         )
         obstacles = obstacles[inside]
-    discs = 2 * len(obstacles)  # one per robot circle and obstacle (two robot circles)
 
     def make(clear: float, level: float, room: float) -> Generator[float, None, _Grid]:
         return (yield from _Grid.make_stages(start, goal, obstacles, offsets, radii, clear,
@@ -459,8 +459,14 @@ class _Grid:
         hi: NDArray[np.float64],
         prefer: float,
     ) -> _Grid:
-        return cast(_Grid, run_search(_Grid.make_stages(  # type: ignore[arg-type]
-            start, goal, obstacles, offsets, radii, clearance, resolution, lo, hi, prefer)))
+        return cast(
+            _Grid,
+            run_search(
+                _Grid.make_stages(  # type: ignore[arg-type]
+                    start, goal, obstacles, offsets, radii, clearance, resolution, lo, hi, prefer
+                )
+            ),
+        )
 
     @staticmethod
     def make_stages(
@@ -546,8 +552,7 @@ class _Grid:
     ) -> tuple[_Links, NDArray[np.float64]]:
         """The gates between the blocked `discs` (`hint`: the optimistic grid's free cells,
         where gates may lie), for `field`."""
-        return cast("tuple[_Links, NDArray[np.float64]]",
-                    run_search(self.gate_link_stages(*discs, hint)))  # fmt: skip
+        return run_search(self.gate_link_stages(*discs, hint))
 
     def gate_link_stages(
         self,
