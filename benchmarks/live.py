@@ -110,7 +110,7 @@ class Neighbour:
 def measure(
     recording: Path, target: tuple[float, float], *, seconds: float, rate: float = 1.0,
     sample_s: float | None = None, odometry: str = "lidar", busy: bool = False,
-    receiver: str = "thread",
+    receiver: str = "thread", priority: str = "auto",
 ) -> dict[str, Any]:  # fmt: skip
     """Run live for `seconds` against a replay process; optional samples every `sample_s`;
     `busy`: with a process spinning on one core meanwhile."""
@@ -118,26 +118,27 @@ def measure(
     share = None
     try:
         record = _measure(recording, target, seconds=seconds, rate=rate, sample_s=sample_s,
-                          odometry=odometry, receiver=receiver)  # fmt: skip
+                          odometry=odometry, receiver=receiver, priority=priority)  # fmt: skip
     finally:
         if neighbour is not None:
             share = neighbour.share()
             neighbour.stop()
     record["odometry_mode"] = odometry
     record["receiver"] = receiver
+    record["priority"] = priority
     record["busy_neighbour_cpu"] = share  # CPU seconds per second it got (1.0: a whole core)
     return record
 
 
 def _measure(
     recording: Path, target: tuple[float, float], *, seconds: float, rate: float,
-    sample_s: float | None, odometry: str, receiver: str,
+    sample_s: float | None, odometry: str, receiver: str, priority: str,
 ) -> dict[str, Any]:  # fmt: skip
     port = free_port()
     with tempfile.TemporaryDirectory() as out:
         run = LiveRun(LiveOptions(endpoint=Endpoint("127.0.0.1", port), target=target,
                                   out=Path(out), status=False, odometry=odometry,
-                                  receiver=receiver))  # fmt: skip
+                                  receiver=receiver, priority=priority))  # fmt: skip
         samples: list[dict[str, float | None]] = []
         done = threading.Event()
 
@@ -225,6 +226,11 @@ def main() -> None:
         "--receiver", default="thread,process",
         help="where live receives on the real stream, each in turn: thread, process",
     )  # fmt: skip
+    parser.add_argument(
+        "--priority", default="auto",
+        help="live's --priority on the real stream, each in turn: auto, realtime, high, normal "
+             "(rows of priorities other than the first are suffixed _priority_NAME)",
+    )  # fmt: skip
     parser.add_argument("--make-stream", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.make_stream is not None:
@@ -237,25 +243,38 @@ def main() -> None:
     receivers = [name.strip() for name in args.receiver.split(",") if name.strip()]
     if not receivers or set(receivers) - {"thread", "process"}:
         parser.error(f"--receiver: thread and/or process, not {args.receiver!r}")
+    priorities = [name.strip() for name in args.priority.split(",") if name.strip()]
+    if not priorities or set(priorities) - {"auto", "realtime", "high", "normal"}:
+        parser.error(f"--priority: auto, realtime, high and/or normal, not {args.priority!r}")
     figures: dict[str, Any] = {"machine": platform.processor() or platform.machine(),
                                "cpus": os.cpu_count(), "seconds_per_stream": seconds,
                                "odometry": modes, "busy_neighbour": args.busy_neighbour,
+                               "priority": priorities,
                                "load_average": os.getloadavg()}  # fmt: skip
     with tempfile.TemporaryDirectory() as folder:
         # In a child process: Open3D's raycasting threads stay out of the measured process.
         subprocess.run([sys.executable, __file__, "--make-stream", folder], check=True)
         simulated = Path(folder) / "revolution"
         first = modes[0]
+        # Priorities alternate innermost: each pair ran seconds apart (the same load).
         for busy in (False, True) if args.busy_neighbour else (False,):
             for mode in modes:
                 for receiver in receivers:
-                    name = (f"real_vlp16_dual_odometry_{mode}_{receiver}"
-                            + ("_busy" if busy else ""))  # fmt: skip
-                    figures[name] = measure(REAL_BAG, (5.0, 0.0), seconds=seconds,
-                                            odometry=mode, busy=busy,
-                                            receiver=receiver)  # fmt: skip
+                    for priority in priorities:
+                        name = (f"real_vlp16_dual_odometry_{mode}_{receiver}"
+                                + ("_busy" if busy else "")
+                                + ("" if priority == priorities[0]
+                                   else f"_priority_{priority}"))  # fmt: skip
+                        figures[name] = measure(REAL_BAG, (5.0, 0.0), seconds=seconds,
+                                                odometry=mode, busy=busy, receiver=receiver,
+                                                priority=priority)  # fmt: skip
         figures["simulated_experiment1"] = measure(
-            simulated, (8.0, 0.0), seconds=seconds, odometry=first, receiver=receivers[-1]
+            simulated,
+            (8.0, 0.0),
+            seconds=seconds,
+            odometry=first,
+            receiver=receivers[-1],
+            priority=priorities[0],
         )
         for receiver in receivers:
             figures[f"real_vlp16_dual_3x_{receiver}"] = measure(
@@ -265,9 +284,17 @@ def main() -> None:
                 rate=3.0,
                 odometry=first,
                 receiver=receiver,
+                priority=priorities[0],
             )
         if args.soak:
-            soak = measure(simulated, (8.0, 0.0), seconds=args.soak, sample_s=10.0, odometry=first)
+            soak = measure(
+                simulated,
+                (8.0, 0.0),
+                seconds=args.soak,
+                sample_s=10.0,
+                odometry=first,
+                priority=priorities[0],
+            )
             soak["latency_p99_drift_ms"] = drift(soak["samples"], "p99_ms")
             soak["rss_drift_mb"] = drift(soak["samples"], "rss_mb")
             figures["soak_simulated_experiment1"] = soak
@@ -281,7 +308,7 @@ def show(figures: dict[str, Any]) -> None:
     """The table."""
     table = Table(title="live: last packet of a scan → its plan, 127.0.0.1, sender in a process")
     columns = ("stream", "scans", "skipped", "plans", "p50", "p95", "p99", "process p50",
-               "receiver lag p99", "from arrival p99", "load", "target")  # fmt: skip
+               "receiver lag p99", "from arrival p99", "load", "priority", "target")  # fmt: skip
     for column in columns:
         table.add_column(column, justify="left" if column == "stream" else "right")
     for name, row in figures.items():
@@ -295,11 +322,12 @@ def show(figures: dict[str, Any]) -> None:
                       f"{row['pipeline_process_ms']['p50']} ms",
                       "—" if lag is None else f"{lag} ms",
                       "—" if arrival is None else f"{arrival} ms", str(row["load_average_1min"]),
+                      str(row.get("scheduling", {}).get("granted", "—")),
                       f"p99 ≤ {TARGET_P99_MS:g} ms")  # fmt: skip
         if "rss_drift_mb" in row:
             p99, rss = row["latency_p99_drift_ms"], row["rss_drift_mb"]
             table.add_row("  drift: last − first quarter", "", "", "", "", "", f"{p99} ms",
-                          "", "", "", "", f"{rss} MiB")  # fmt: skip
+                          "", "", "", "", "", f"{rss} MiB")  # fmt: skip
     Console(width=170).print(table)
 
 

@@ -70,15 +70,19 @@ def live(
                                  "on each scan, the default) or none (stays at the start)."),
     foxglove: str | None = typer.Option(None, "--foxglove", help="Serve the view to the "
                                         "Foxglove app at [HOST:]PORT (WebSocket)."),
-    receiver: str = typer.Option("thread", "--receiver", help="Read and assemble packets in "
-                                 "a thread (default) or a process of their own (off the "
-                                 "pipeline's GIL: a small machine keeps up with the packets)."),
+    receiver: str = typer.Option("process", "--receiver", help="Read and assemble packets in "
+                                 "a process of their own (default: off the pipeline's GIL, "
+                                 "a small machine keeps up with the packets) or a thread."),
+    priority: str = typer.Option("auto", "--priority", help="CPU priority of the receiver "
+                                 "and the plan: realtime (SCHED_RR), high (nice -10), normal, "
+                                 "or auto (realtime where permitted, else high, else normal)."),
 ) -> None:  # fmt: skip
     """Run the shared pipeline on each LiDAR scan as it arrives (see HELP)."""
     from rich.logging import RichHandler
 
     from octonav.config import ConfigError
     from octonav.runs.live import LiveError, LiveOptions, LiveRun, parse_endpoint
+    from octonav.runs.live.scheduling import PRIORITIES
     from octonav.runs.live.status import percentiles
     from octonav.sources import SourceError
     from perception import PerceptionError
@@ -91,6 +95,8 @@ def live(
             raise ValueError(f"--frame must be map or odom, not {frame!r}")
         if receiver not in ("thread", "process"):
             raise ValueError(f"--receiver must be thread or process, not {receiver!r}")
+        if priority not in PRIORITIES:
+            raise ValueError(f"--priority must be one of {', '.join(PRIORITIES)}, not {priority!r}")
         finite(duration, "--duration")
         finite(watchdog, "--watchdog", positive=True)
         url, preset = sensor_stream(velodyne, ouster, meta, returns, sensor_model, calibration)
@@ -101,7 +107,7 @@ def live(
             perception=config or preset, frame=frame, calibration=calibration,
             status=not quiet, sensor_model=sensor_model, ouster_meta=meta if ouster else None,
             returns=returns,
-            odometry=odometry, foxglove=foxglove, receiver=receiver,
+            odometry=odometry, foxglove=foxglove, receiver=receiver, priority=priority,
         )  # fmt: skip
         run = LiveRun(options, console=err)
         summary = run.run()

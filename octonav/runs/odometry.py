@@ -191,10 +191,11 @@ WORKER_NICE = 10  # the worker's niceness: ~1/10 of a core's share against each 
 def _lower_priority() -> None:
     """Make this process yield to the receiver and the plan (they come first on a small
     machine; odometry may lag a scan). Not SCHED_IDLE: on a machine kept busy by others that
-    would starve it outright and leave the pose many scans behind."""
-    import os
+    would starve it outright and leave the pose many scans behind. A real-time live run's
+    policy is not inherited: the worker is an ordinary process at niceness WORKER_NICE."""
+    from octonav.runs.live.scheduling import ordinary
 
-    os.nice(WORKER_NICE)
+    ordinary(WORKER_NICE)
 
 
 def _serve(conn: Any, config: OdometryConfig | None) -> None:

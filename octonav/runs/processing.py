@@ -86,8 +86,7 @@ def detection_record(frame: Frame, detection: Detection) -> dict[str, Any]:
         "status": detection.status,
         "message": detection.message,
         "obstacles": [
-            {"x": round(x, 4), "y": round(y, 4), "r": round(r, 4)}
-            for x, y, r in np.asarray(detection.circles)[:, :3].tolist()  # floats, not scalars
+            {"x": x, "y": y, "r": r} for x, y, r in rounded(detection.circles, 3)
         ],
         "ground": None
         if ground is None
@@ -96,6 +95,20 @@ def detection_record(frame: Frame, detection: Detection) -> dict[str, Any]:
               "tilt_deg": round(ground.tilt_deg, 3), "height_m": round(ground.height_m, 4)},
         "timing_ms": {k: round(float(v), 3) for k, v in detection.timing_ms.items()},
     }  # fmt: skip
+
+
+def rounded(rows: Any, columns: int | None = None, digits: int = 4) -> list[list[float]]:
+    """Rows of an array as lists of Python floats rounded to `digits` (its first `columns`).
+
+    One numpy pass, not a `round()` per value: a plan line of 200 circles cost ~6 ms of the
+    live loop's time in Python. numpy rounds x·10ᵈ half to even, `round()` the exact binary
+    value: they agree but on a few exact decimal ties (a 10⁻⁴ difference, never more).
+    """
+    values = np.asarray(rows, dtype=np.float64)
+    values = values.reshape(-1, values.shape[-1] if values.ndim > 1 else (columns or 1))
+    if columns is not None:
+        values = values[:, :columns]
+    return np.round(values, digits).tolist()  # type: ignore[no-any-return]
 
 
 def _planned_obstacles(result: FrameResult) -> np.ndarray:
@@ -346,8 +359,8 @@ class Pipeline:
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],
             "distance_m": plan.distance_m,
             "goal": [float(v) for v in plan.goal],
-            "path": [[round(x, 4), round(y, 4)] for x, y in np.asarray(plan.steps).tolist()],
-            "obstacles": [[round(v, 4) for v in c] for c in _planned_obstacles(result).tolist()],
+            "path": rounded(plan.steps, 2),
+            "obstacles": rounded(_planned_obstacles(result)),
             "gait_steps": None if result.motion is None else result.motion.gait_steps,
             "locomotion_error": result.locomotion_error or None,
         }

@@ -25,6 +25,27 @@ def _wait(predicate, timeout: float = 60.0) -> None:  # noqa: ANN001
         time.sleep(0.05)
 
 
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is `pid` (Linux /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # ended meanwhile
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"  # a zombie has ended (its new parent reaps it)
+
+
 def _lines(path: Path) -> int:
     return sum(1 for _ in read_jsonl(path)) if path.is_file() else 0
 
@@ -78,8 +99,12 @@ def test_sigkill_leaves_readable_outputs(shared_data: Path, tmp_path: Path) -> N
         packets = packets_of(str(shared_data / REAL_BAG))
         sender = Sender(Endpoint("127.0.0.1", port), lambda: packets)
         _wait(lambda: _lines(tmp_path / PLAN) >= 1 and (tmp_path / SUMMARY).is_file())
+        children = _children(live.pid)  # the receiver process (the default) and odometry worker
         live.send_signal(signal.SIGKILL)
         live.wait(30)
+        # No orphan keeps the port or a core: the receiver dies with its parent (PDEATHSIG),
+        # the odometry worker at the end of its pipe.
+        _wait(lambda: not any(_alive(pid) for pid in children), 15.0)
     finally:
         if sender is not None:
             sender.stop()
@@ -87,6 +112,7 @@ def test_sigkill_leaves_readable_outputs(shared_data: Path, tmp_path: Path) -> N
             live.kill()
         live.communicate()
     assert live.returncode == -signal.SIGKILL
+    assert len(children) >= 2
     for name in (OBSTACLES, PLAN, COMMANDS):
         text = (tmp_path / name).read_text()
         whole = text[: text.rfind("\n") + 1]

@@ -34,6 +34,9 @@ class LiveThread:
     def __init__(self, out: Path, *, pipeline: Any = None, **options: Any) -> None:
         options.setdefault("target", (8.0, 0.0))
         options.setdefault("status", False)
+        # In-process tests receive in a thread (no child's start-up per test, assemblers can be
+        # patched); the process receiver, live's default, has tests of its own and the CLI's.
+        options.setdefault("receiver", "thread")
         self.run = LiveRun(
             LiveOptions(endpoint=Endpoint(LOCALHOST, 0), out=out, **options), pipeline=pipeline
         )

@@ -10,7 +10,9 @@ per scan. Same `Receiver` and assemblers as the thread (`receiver.py`), same cou
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
 import threading
 import time
 from dataclasses import replace
@@ -25,6 +27,7 @@ log = logging.getLogger(__name__)
 
 HEARTBEAT_S = 0.05  # counters (malformed datagrams, ...) are sent this often without scans
 READY_S = 120.0  # longest start of the child (imports on a busy machine)
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal a child gets when its parent dies
 COUNTERS = ("malformed", "scans", "partials_dropped", "scans_dropped", "packets")
 
 
@@ -112,10 +115,29 @@ class _ChildReceiver(Receiver):
         self.forward.heartbeat()
 
 
-def _serve(sock: Any, portable: Any, gap_s: float, conn: Any, stop: Any) -> None:
+def die_with_parent(parent: int) -> None:
+    """End this child when the process that made it dies, even by SIGKILL (no orphan keeps
+    the port): Linux's parent-death signal, and a check that the parent is not gone already."""
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    if os.getppid() != parent:  # it died before the signal was armed
+        os._exit(1)
+
+
+def _serve(
+    sock: Any, portable: Any, gap_s: float, conn: Any, stop: Any, parent: int | None = None
+) -> None:
     """The child: receive until `stop` is set, then send the final counters and end."""
     from octonav.runs.live.ouster_assembler import make_assembler
     from octonav.runs.live.receiver import IDLE_FLUSH_S
+
+    if parent is not None:
+        die_with_parent(parent)
 
     # The descriptor came over without its Python timeout (it is non-blocking): set it again.
     sock.settimeout(IDLE_FLUSH_S)
@@ -166,7 +188,8 @@ class ProcessReceiver:
         self.conn, child = context.Pipe(duplex=False)
         self._child_stop = context.Event()
         self.process = context.Process(
-            target=_serve, args=(sock, _portable(settings), gap_s, child, self._child_stop),
+            target=_serve,
+            args=(sock, _portable(settings), gap_s, child, self._child_stop, os.getpid()),
             daemon=True, name="octonav-live-receiver",
         )  # fmt: skip
         self.child = child

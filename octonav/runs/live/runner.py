@@ -19,6 +19,7 @@ from octonav.runs.live.motion_commands import command_record, log_command, plan_
 from octonav.runs.live.ouster_assembler import make_assembler
 from octonav.runs.live.outputs import LiveOutputs
 from octonav.runs.live.receiver import IDLE_FLUSH_S, Receiver, Scan, ScanAssembler
+from octonav.runs.live.scheduling import live_priority
 from octonav.runs.live.signals import stop_on_signals
 from octonav.runs.live.status import ScanRate, StatusLine, percentiles
 from octonav.runs.live.watchdog import Watchdog
@@ -59,7 +60,13 @@ class LiveOptions:
     returns: str = "first"  # Ouster: first or both returns
     odometry: str = "lidar"  # lidar (KISS-ICP) | none: a live stream carries no /tf
     foxglove: str | None = None  # [HOST:]PORT: serve the view to the Foxglove app
-    receiver: str = "thread"  # thread | process: where datagrams are read and assembled
+    # process | thread: where datagrams are read and assembled. A process by default: a
+    # receiving thread needs the pipeline's GIL for each of 1,500 datagrams/s and falls behind
+    # while it computes (benchmarks/live.py: p99 65 vs 34 ms on the real stream, loaded).
+    receiver: str = "process"
+    # auto | realtime | high | normal: the receiver and the plan ahead of other processes
+    # (scheduling.py); auto takes real-time where permitted.
+    priority: str = "auto"
     # The robot walks live's commands: a lagging pose is brought up to now by them. False for
     # a replayed recording (its robot walked its own plan).
     dead_reckoning: bool = True
@@ -91,6 +98,7 @@ class LiveSummary:
     distance_to_target_m: float | None = None
     status: str = "waiting"  # walking | reached | stopped | blocked (waiting before a plan)
     odometry: dict[str, Any] = field(default_factory=dict)  # source, scans registered, failures
+    scheduling: dict[str, Any] = field(default_factory=dict)  # the priority the run obtained
 
     def live_json(self) -> dict[str, Any]:
         """The `live.json` fields."""
@@ -102,7 +110,7 @@ class LiveSummary:
             "commands": self.commands, "state": self.state, "stopped_by": self.stopped_by or None,
             "error": self.error, "pose": self.pose,
             "distance_to_target_m": self.distance_to_target_m, "status": self.status,
-            "odometry": self.odometry,
+            "odometry": self.odometry, "scheduling": self.scheduling,
         }  # fmt: skip
 
 
@@ -179,7 +187,11 @@ class LiveRun:
         """Listen, process and write until stopped; return the summary (also in live.json)."""
         options = self.options
         began = time.monotonic()
-        with bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock:
+        with (
+            live_priority(options.priority) as scheduling,
+            bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock,
+        ):
+            self.summary.scheduling = scheduling
             self.port = bound_port(sock)
             slot: LatestSlot[Scan] = LatestSlot()
             receiving = threading.Event()
