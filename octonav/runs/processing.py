@@ -222,14 +222,6 @@ class Pipeline:
         pose = self.last_pose if lost else self.pose_of(frame)
         self.last_pose = pose
         obstacles = circles_to_frame(detection.circles, pose)
-        remembered = (np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
-                      if lost else self.remember(frame, obstacles, pose))  # fmt: skip
-        timing = {"perception": (t1 - t_odo) * 1e3, "transform": (clock() - t1) * 1e3}
-        if estimate is not None:
-            timing["odometry"] = (t_odo - t0) * 1e3
-        plan = motion = None
-        error = ""
-        decided_at = time.monotonic()
         failure = self.failure(frame, detection)
         failure = lost or failure  # odometry failed: the robot stops rather than walk on a guess
         if failure is not None and self.next_plan is not None and frame.stamp < self.next_plan:
@@ -237,9 +229,35 @@ class Pipeline:
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
         # No registration yet (the worker has the first scans): no plan, the robot waits.
         due = due and not (estimate is not None and estimate.waiting)
-        if self.navigator is not None and due:
+        navigator = self.navigator if due else None
+        plan = motion = None
+        error = ""
+        timing = {"perception": (t1 - t_odo) * 1e3}
+        transform_s = clock() - t1
+        decided_at = 0.0
+        if navigator is not None and failure is not None:
+            # A stop needs no map: it is decided before the memory update (the tracker's
+            # time), which then runs as on any frame.
             t2 = clock()
-            if failure is None and registered is not None and self.command_clock is not None:
+            plan = navigator_stop(navigator, self.robot.planner, self.target, failure)
+            timing["planning"] = (clock() - t2) * 1e3
+            decided_at = time.monotonic()
+        t_map = clock()
+        remembered = (np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
+                      if lost else self.remember(frame, obstacles, pose))  # fmt: skip
+        timing["transform"] = (transform_s + clock() - t_map) * 1e3
+        if estimate is not None:
+            timing["odometry"] = (t_odo - t0) * 1e3
+        if plan is None:
+            decided_at = time.monotonic()
+        if navigator is not None:
+            t2 = clock()
+            if (
+                plan is None
+                and failure is None
+                and registered is not None
+                and (self.command_clock is not None)
+            ):
                 # Live: plan on where the robot is as the command goes out (it walked on while
                 # this scan was perceived), not where it was at the scan.
                 estimate = self.fresh(registered, frame, at=self.command_clock())
@@ -247,13 +265,14 @@ class Pipeline:
                 if estimate.pose is not None:
                     pose = (float(estimate.pose[0, 3]), float(estimate.pose[1, 3]),
                             yaw_of(estimate.pose))  # fmt: skip
-            if failure is None:
-                plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered)
-            else:  # fail-safe: no switch walks blind (nor on a guessed pose)
-                plan = navigator_stop(self.navigator, self.robot.planner, self.target, failure)
+            if plan is None:
+                if failure is None:
+                    plan = navigator.step(np.array(pose[:2]), pose[2], remembered)
+                else:  # fail-safe: no switch walks blind (nor on a guessed pose)
+                    plan = navigator_stop(navigator, self.robot.planner, self.target, failure)
+                timing["planning"] = (clock() - t2) * 1e3
+                decided_at = time.monotonic()
             t3 = clock()
-            timing["planning"] = (t3 - t2) * 1e3
-            decided_at = time.monotonic()
             model, gait, decision = self.model, self.gait, plan.decision
             if model is not None and gait is not None and decision is not None and plan.distance_m:
                 from locomotion import LocomotionError, walk_cycle

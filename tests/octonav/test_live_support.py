@@ -18,7 +18,8 @@ LOCALHOST = "127.0.0.1"
 REAL_BAG = "velodyne_vlp16_rosbag2/1673400471837873222"
 LIVE_KEYS = {"scans_processed", "scans_skipped", "malformed_datagrams", "watchdog_stops",
              "latency_ms", "plans", "perception_stops", "commands", "state", "stopped_by",
-             "error", "pose", "distance_to_target_m", "status", "odometry"}  # fmt: skip
+             "error", "pose", "distance_to_target_m", "status", "odometry",
+             "scheduling"}  # fmt: skip
 Packets = list[tuple[float, bytes]]
 
 

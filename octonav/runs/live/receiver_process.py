@@ -129,16 +129,26 @@ def die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
-def _serve(
-    sock: Any, portable: Any, gap_s: float, conn: Any, stop: Any, parent: int | None = None
-) -> None:
-    """The child: receive until `stop` is set, then send the final counters and end."""
+def _serve(portable: Any, gap_s: float, conn: Any, stop: Any, parent: int | None = None) -> None:
+    """The child: imports at once, then waits for the bound socket (and the run's priority),
+    receives until `stop` is set, sends the final counters and ends."""
+    import socket
+
     from octonav.runs.live.ouster_assembler import make_assembler
     from octonav.runs.live.receiver import IDLE_FLUSH_S
+    from octonav.runs.live.scheduling import take
 
     if parent is not None:
         die_with_parent(parent)
+    from multiprocessing.reduction import recv_handle
 
+    try:  # the parent binds the socket when its run starts: it comes over the pipe
+        fd = recv_handle(conn)
+        granted = conn.recv()
+    except (EOFError, OSError):  # the run never started (a port in use, an error)
+        return
+    take(granted)  # the receiver of a real-time run is real-time too
+    sock = socket.socket(fileno=fd)
     # The descriptor came over without its Python timeout (it is non-blocking): set it again.
     sock.settimeout(IDLE_FLUSH_S)
     forward = _Forward(conn)
@@ -161,6 +171,7 @@ def _serve(
     # The parent may still be copying the last scan: it unlinks nothing; give it a moment.
     time.sleep(0.2)
     forward.close()
+    sock.close()
 
 
 class _Counters:
@@ -176,25 +187,26 @@ class _Counters:
 
 class ProcessReceiver:
     """`Receiver`'s interface (start, join, error, last_complete, datagrams, assembler counters)
-    over a child process; scans land in `slot` as the thread's do."""
+    over a child process; scans land in `slot` as the thread's do.
 
-    def __init__(
-        self, sock: Any, settings: Any, slot: LatestSlot[Scan], stop: threading.Event, *,
-        gap_s: float,
-    ) -> None:  # fmt: skip
+    The child is spawned when this is made (`LiveRun.__init__`: its interpreter start and
+    imports, ~1.5 s here, overlap the pipeline's), and gets the bound socket in `start`.
+    """
+
+    def __init__(self, settings: Any, *, gap_s: float) -> None:
         import multiprocessing
 
         context = multiprocessing.get_context("spawn")  # no fork of a threaded process
-        self.conn, child = context.Pipe(duplex=False)
+        self.conn, child = context.Pipe(duplex=True)  # duplex: a Unix socket, it passes fds
         self._child_stop = context.Event()
         self.process = context.Process(
-            target=_serve,
-            args=(sock, _portable(settings), gap_s, child, self._child_stop, os.getpid()),
+            target=_serve, args=(_portable(settings), gap_s, child, self._child_stop, os.getpid()),
             daemon=True, name="octonav-live-receiver",
         )  # fmt: skip
-        self.child = child
-        self.slot = slot
-        self.stop = stop
+        self.process.start()
+        child.close()
+        self.slot: LatestSlot[Scan] = LatestSlot()
+        self.stop = threading.Event()
         self.assembler = _Counters()
         self.datagrams = 0
         self.last_complete: float | None = None
@@ -204,10 +216,18 @@ class ProcessReceiver:
         self._bridge = threading.Thread(target=self._relay, name="octonav-live-bridge",
                                         daemon=True)  # fmt: skip
 
+    def attach(
+        self, sock: Any, slot: LatestSlot[Scan], stop: threading.Event, granted: str = "normal"
+    ) -> None:
+        """The run's bound socket, hand-off slot, stop event and priority (`start` sends them)."""
+        self.sock, self.slot, self.stop, self.granted = sock, slot, stop, granted
+
     def start(self) -> None:
-        """Start the child and wait until it listens (its imports), then the bridge."""
-        self.process.start()
-        self.child.close()
+        """Hand the socket to the child, wait until it listens (its imports), start the bridge."""
+        from multiprocessing.reduction import send_handle
+
+        send_handle(self.conn, self.sock.fileno(), self.process.pid)
+        self.conn.send(self.granted)
         if not self.conn.poll(READY_S):
             self.process.kill()
             raise RuntimeError(f"live receiver process did not start within {READY_S:g} s")
@@ -217,6 +237,13 @@ class ProcessReceiver:
             raise RuntimeError(f"live receiver process failed: {message[2]}")
         self.stamped = bool(message[1])
         self._bridge.start()
+
+    def close(self) -> None:
+        """End a child that was never started (the run failed before it)."""
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(1.0)
+        self.conn.close()
 
     def _counters(self, counters: dict[str, Any]) -> None:
         for name in COUNTERS:

@@ -161,7 +161,18 @@ class LiveRun:
             OusterLive(options.ouster_meta, options.returns) if options.ouster_meta is not None
             else VelodyneSettings(model=options.sensor_model, calibration=options.calibration)
         )  # fmt: skip
-        self.pipeline = pipeline if pipeline is not None else build_pipeline(options)
+        # The receiver process starts now: its interpreter and imports overlap the pipeline's
+        # (a child started in `run` would leave the bound port unread for ~1.5 s).
+        self._receiver_process: Any = None
+        if options.receiver == "process":
+            from octonav.runs.live.receiver_process import ProcessReceiver
+
+            self._receiver_process = ProcessReceiver(self.decoder, gap_s=options.watchdog_s)
+        try:
+            self.pipeline = pipeline if pipeline is not None else build_pipeline(options)
+        except BaseException:
+            self._close_receiver()
+            raise
         self.console = console or Console(stderr=True)
         self.ready = threading.Event()
         self.port: int | None = None
@@ -183,8 +194,18 @@ class LiveRun:
         self._stop_reason = self._stop_reason or reason
         self._stop.set()
 
+    def _close_receiver(self) -> None:
+        if self._receiver_process is not None:
+            self._receiver_process.close()
+
     def run(self) -> LiveSummary:
         """Listen, process and write until stopped; return the summary (also in live.json)."""
+        try:
+            return self._run()
+        finally:
+            self._close_receiver()  # never started (a port in use) or already ended: no orphan
+
+    def _run(self) -> LiveSummary:
         options = self.options
         began = time.monotonic()
         with (
@@ -196,11 +217,9 @@ class LiveRun:
             slot: LatestSlot[Scan] = LatestSlot()
             receiving = threading.Event()
             receiver: Any
-            if options.receiver == "process":  # off this process's GIL (receiver_process.py)
-                from octonav.runs.live.receiver_process import ProcessReceiver
-
-                receiver = ProcessReceiver(sock, self.decoder, slot, receiving,
-                                           gap_s=options.watchdog_s)  # fmt: skip
+            if self._receiver_process is not None:  # off this GIL (receiver_process.py)
+                receiver = self._receiver_process
+                receiver.attach(sock, slot, receiving, scheduling["granted"])
             else:
                 assembler = make_assembler(self.decoder, gap_s=options.watchdog_s)
                 receiver = Receiver(sock, assembler, slot, receiving)

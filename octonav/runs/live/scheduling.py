@@ -104,6 +104,15 @@ def _restore(saved: tuple[int, int, int] | None) -> None:
         os.setpriority(os.PRIO_PROCESS, 0, nice)
 
 
+def take(granted: str) -> None:
+    """Take the level a run was granted (`realtime`, `high`), in a process of that run (its
+    receiver); a level that cannot be taken leaves the process as it is."""
+    steps = {"realtime": _realtime, "high": _high}
+    if granted in steps:
+        with contextlib.suppress(OSError, AttributeError):
+            steps[granted]()
+
+
 def ordinary(nice: int = 0) -> None:
     """Make the calling process an ordinary one at niceness ≥ `nice` (a child of a real-time
     run that must not be real-time, such as the odometry worker)."""
@@ -114,4 +123,4 @@ def ordinary(nice: int = 0) -> None:
         os.setpriority(os.PRIO_PROCESS, 0, max(nice, os.getpriority(os.PRIO_PROCESS, 0)))
 
 
-__all__ = ["PRIORITIES", "PriorityError", "describe", "live_priority", "ordinary"]
+__all__ = ["PRIORITIES", "PriorityError", "describe", "live_priority", "ordinary", "take"]
