@@ -1,22 +1,28 @@
 """Live: sensor packet → plan latency at the real rate, and a soak with latency and memory.
 
     python benchmarks/live.py [--quick] [--seconds S] [--odometry lidar,none] [--busy-neighbour]
-                              [--soak 600]
+                              [--receiver thread,process] [--priority auto,normal] [--soak 600]
 
 The sender is a separate `octonav replay --loop` process (as a sensor would be), live runs
-here on 127.0.0.1. Two 10 Hz streams: the real dual-return VLP-16 recording (cluttered, the
-planner blocked) and a simulated single-return revolution of experiment 1 (the robot walks:
-planner + tripod gait on plan cycles). Target: p99 ≤ 30 ms, latency and memory flat.
+here on 127.0.0.1. Two 10 Hz streams: the real dual-return VLP-16 recording (cluttered, no
+visible ground: every plan cycle is a perception stop) and a simulated single-return revolution
+of experiment 1 (the robot walks: planner + tripod gait on plan cycles). Target: p99 ≤ 30 ms,
+latency and memory flat.
 
 The real stream runs once per odometry mode (`--odometry`, default `lidar,none`: KISS-ICP in
-its worker process, the live default, against none) and receiver (`--receiver`, default
-`thread,process`), all in the same run, and with `--busy-neighbour` again while a process this
-benchmark starts keeps one core busy (a spinning loop; its CPU share and the load average are
-recorded). Latency is from the last packet of a scan, as the receiver read it, to the plan
-decided on that scan; the receiver's own lag (the kernel's arrival stamp → read) and the latency
-from arrival are reported beside it. Each window opens at the first scan processed.
-Runs: modes × receivers × (1 + busy) + 1 + receivers, each `seconds` plus ~5–10 s of start-up:
-with the defaults, `--seconds 15 --busy-neighbour` takes about 5 minutes, `--quick` about 2.
+its worker process, the live default, against none), receiver (`--receiver`, default
+`thread,process`; live's default is process) and priority (`--priority`, default `auto`: live's
+default, real-time where permitted; `auto,normal` adds rows `..._priority_normal` run right
+after each `auto` one, under the same load), all in the same run, and with `--busy-neighbour`
+again while a process this benchmark starts keeps one core busy (a spinning loop; its CPU share
+and the load average are recorded). Latency is from the last packet of a scan, as the receiver
+read it, to the plan decided on that scan; the receiver's own lag (the kernel's arrival stamp →
+read) and the latency from arrival are reported beside it. `pipeline_process_ms` is perception's
+(`detect`) total per scan, `live_overhead_ms` the rest of the latency (assembly, hand-off,
+odometry hand-over, the planner). Each window opens at the first scan processed.
+Runs: modes × receivers × priorities × (1 + busy) + 1 + receivers, each `seconds` plus ~5–10 s
+of start-up: with the defaults, `--seconds 15 --busy-neighbour` takes about 5 minutes, `--quick`
+about 2.
 """
 
 from __future__ import annotations
