@@ -79,3 +79,31 @@ def test_plan_cli_with_memory_plans_on_tracked_obstacles(tmp_path) -> None:  # t
     assert lines and all(len(o) == 5 for line in lines for o in line["obstacles"])  # x y r vx vy
     first = np.array(lines[0]["obstacles"])[:, :2]
     assert np.hypot(*(first - [0.463, 1.338]).T).min() < 0.05  # Table 1's obstacle 1, map frame
+
+
+def test_a_perception_stop_is_decided_before_the_memory_update() -> None:
+    """A stop needs no map: it is decided first, the memory is updated after it as usual."""
+    import time
+
+    pipeline = Pipeline(load_robot(), load_sensor("vlp16"), target=(6.0, 0.0), memory=True)
+    pipeline.process(_frame(0.0, 0.0, (5.0, 0.0)))  # an ok frame: the memory holds the pole
+    remembered_at: list[float] = []
+    remember = pipeline.remember
+
+    def timed(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        out = remember(*args, **kwargs)
+        remembered_at.append(time.monotonic())
+        return out
+
+    pipeline.remember = timed  # type: ignore[method-assign]
+    raised = _scan((5.0, 0.0))
+    raised[:, 2] += 0.6  # the floor 0.6 m off the mount's: no ground, a perception stop
+    frame = Frame(stamp=4.0, source="test", topic="/points", frame_id="velodyne",
+                  points=raised, pose=np.eye(4))  # fmt: skip
+    result = pipeline.process(frame)
+    assert result.detection.status != "ok" and result.plan is not None
+    assert result.plan.status == "stopped"
+    assert remembered_at and result.decided_at < remembered_at[0]
+    assert result.memory is not None and len(result.memory) >= 1  # still updated, and kept
+    walking = pipeline.process(_frame(8.0, 0.0, (5.0, 0.0)))  # ok again: plans on the map
+    assert walking.plan is not None and walking.decided_at > remembered_at[-1]
