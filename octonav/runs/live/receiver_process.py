@@ -143,6 +143,7 @@ def _serve(portable: Any, gap_s: float, conn: Any, stop: Any, parent: int | None
     from multiprocessing.reduction import recv_handle
 
     try:  # the parent binds the socket when its run starts: it comes over the pipe
+        conn.send(("imported",))  # the parent binds only now: a bound port is read at once
         fd = recv_handle(conn)
         granted = conn.recv()
     except (EOFError, OSError):  # the run never started (a port in use, an error)
@@ -215,6 +216,16 @@ class ProcessReceiver:
         self._blocks: dict[str, Any] = {}
         self._bridge = threading.Thread(target=self._relay, name="octonav-live-bridge",
                                         daemon=True)  # fmt: skip
+
+    def wait_imported(self) -> None:
+        """Wait until the child has started and imported what it needs (the run binds its
+        socket after this: packets are read from the moment the port is bound)."""
+        if not self.conn.poll(READY_S):
+            self.process.kill()
+            raise RuntimeError(f"live receiver process did not start within {READY_S:g} s")
+        message = self.conn.recv()
+        if message[0] != "imported":
+            raise RuntimeError(f"live receiver process: unexpected first message {message[0]!r}")
 
     def attach(
         self, sock: Any, slot: LatestSlot[Scan], stop: threading.Event, granted: str = "normal"

@@ -207,6 +207,8 @@ class LiveRun:
 
     def _run(self) -> LiveSummary:
         options = self.options
+        if self._receiver_process is not None:
+            self._receiver_process.wait_imported()
         began = time.monotonic()
         with (
             live_priority(options.priority) as scheduling,
