@@ -39,6 +39,11 @@ def wait_for_port(port: int, timeout: float = 30.0) -> None:
     raise AssertionError(f"nothing bound udp port {port}")
 
 
+def _lines(path: Path) -> int:
+    """Whole lines written so far (0 before the file exists)."""
+    return path.read_text().count("\n") if path.is_file() else 0
+
+
 def test_live_and_replay_processes_end_cleanly(shared_data: Path, tmp_path: Path) -> None:
     """live runs until SIGTERM, replay --loop until SIGINT; outputs whole, live.json printed."""
     port = free_port()
@@ -54,7 +59,12 @@ def test_live_and_replay_processes_end_cleanly(shared_data: Path, tmp_path: Path
             [*OCTONAV, "replay", str(shared_data / REAL_BAG), "--to", url, "--loop"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
         )  # fmt: skip
-        time.sleep(4.0)
+        # Until live has processed a few scans (the sender's own start takes seconds on a
+        # loaded machine), then a little longer.
+        deadline = time.monotonic() + 60.0
+        while _lines(tmp_path / "obstacles.jsonl") < 5 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.0)
         live.send_signal(signal.SIGTERM)
         out, err = live.communicate(timeout=30)
         sender.send_signal(signal.SIGINT)

@@ -39,8 +39,8 @@ class LiveThread:
         # patched); the process receiver, live's default, has tests of its own and the CLI's.
         options.setdefault("receiver", "thread")
         # The tests' stand-in sensors send from this process: a real-time live loop beside them
-        # would starve its own sensor (a real one is another device). The CLI tests run live's
-        # default (`auto`), test_live_scheduling the levels.
+        # starves them (sending 15 of 30 revolutions in 3 s, loaded). A real sensor is another
+        # device; the CLI tests run live's default (`auto`), test_live_scheduling the levels.
         options.setdefault("priority", "normal")
         self.run = LiveRun(
             LiveOptions(endpoint=Endpoint(LOCALHOST, 0), out=out, **options), pipeline=pipeline
