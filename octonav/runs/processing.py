@@ -86,8 +86,7 @@ def detection_record(frame: Frame, detection: Detection) -> dict[str, Any]:
         "status": detection.status,
         "message": detection.message,
         "obstacles": [
-            {"x": round(x, 4), "y": round(y, 4), "r": round(r, 4)}
-            for x, y, r in np.asarray(detection.circles)[:, :3].tolist()  # floats, not scalars
+            {"x": x, "y": y, "r": r} for x, y, r in rounded(detection.circles, 3)
         ],
         "ground": None
         if ground is None
@@ -96,6 +95,20 @@ def detection_record(frame: Frame, detection: Detection) -> dict[str, Any]:
               "tilt_deg": round(ground.tilt_deg, 3), "height_m": round(ground.height_m, 4)},
         "timing_ms": {k: round(float(v), 3) for k, v in detection.timing_ms.items()},
     }  # fmt: skip
+
+
+def rounded(rows: Any, columns: int | None = None, digits: int = 4) -> list[list[float]]:
+    """Rows of an array as lists of Python floats rounded to `digits` (its first `columns`).
+
+    One numpy pass, not a `round()` per value: a plan line of 200 circles cost ~6 ms of the
+    live loop's time in Python. numpy rounds x·10ᵈ half to even, `round()` the exact binary
+    value: they agree but on a few exact decimal ties (a 10⁻⁴ difference, never more).
+    """
+    values = np.asarray(rows, dtype=np.float64)
+    values = values.reshape(-1, values.shape[-1] if values.ndim > 1 else (columns or 1))
+    if columns is not None:
+        values = values[:, :columns]
+    return np.round(values, digits).tolist()  # type: ignore[no-any-return]
 
 
 def _planned_obstacles(result: FrameResult) -> np.ndarray:
@@ -209,14 +222,6 @@ class Pipeline:
         pose = self.last_pose if lost else self.pose_of(frame)
         self.last_pose = pose
         obstacles = circles_to_frame(detection.circles, pose)
-        remembered = (np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
-                      if lost else self.remember(frame, obstacles, pose))  # fmt: skip
-        timing = {"perception": (t1 - t_odo) * 1e3, "transform": (clock() - t1) * 1e3}
-        if estimate is not None:
-            timing["odometry"] = (t_odo - t0) * 1e3
-        plan = motion = None
-        error = ""
-        decided_at = time.monotonic()
         failure = self.failure(frame, detection)
         failure = lost or failure  # odometry failed: the robot stops rather than walk on a guess
         if failure is not None and self.next_plan is not None and frame.stamp < self.next_plan:
@@ -224,9 +229,35 @@ class Pipeline:
         due = self.next_plan is None or frame.stamp >= self.next_plan - 1e-9
         # No registration yet (the worker has the first scans): no plan, the robot waits.
         due = due and not (estimate is not None and estimate.waiting)
-        if self.navigator is not None and due:
+        navigator = self.navigator if due else None
+        plan = motion = None
+        error = ""
+        timing = {"perception": (t1 - t_odo) * 1e3}
+        transform_s = clock() - t1
+        decided_at = 0.0
+        if navigator is not None and failure is not None:
+            # A stop needs no map: it is decided before the memory update (the tracker's
+            # time), which then runs as on any frame.
             t2 = clock()
-            if failure is None and registered is not None and self.command_clock is not None:
+            plan = navigator_stop(navigator, self.robot.planner, self.target, failure)
+            timing["planning"] = (clock() - t2) * 1e3
+            decided_at = time.monotonic()
+        t_map = clock()
+        remembered = (np.column_stack([obstacles[:, :3], np.zeros((len(obstacles), 2))])
+                      if lost else self.remember(frame, obstacles, pose))  # fmt: skip
+        timing["transform"] = (transform_s + clock() - t_map) * 1e3
+        if estimate is not None:
+            timing["odometry"] = (t_odo - t0) * 1e3
+        if plan is None:
+            decided_at = time.monotonic()
+        if navigator is not None:
+            t2 = clock()
+            if (
+                plan is None
+                and failure is None
+                and registered is not None
+                and (self.command_clock is not None)
+            ):
                 # Live: plan on where the robot is as the command goes out (it walked on while
                 # this scan was perceived), not where it was at the scan.
                 estimate = self.fresh(registered, frame, at=self.command_clock())
@@ -234,13 +265,14 @@ class Pipeline:
                 if estimate.pose is not None:
                     pose = (float(estimate.pose[0, 3]), float(estimate.pose[1, 3]),
                             yaw_of(estimate.pose))  # fmt: skip
-            if failure is None:
-                plan = self.navigator.step(np.array(pose[:2]), pose[2], remembered)
-            else:  # fail-safe: no switch walks blind (nor on a guessed pose)
-                plan = navigator_stop(self.navigator, self.robot.planner, self.target, failure)
+            if plan is None:
+                if failure is None:
+                    plan = navigator.step(np.array(pose[:2]), pose[2], remembered)
+                else:  # fail-safe: no switch walks blind (nor on a guessed pose)
+                    plan = navigator_stop(navigator, self.robot.planner, self.target, failure)
+                timing["planning"] = (clock() - t2) * 1e3
+                decided_at = time.monotonic()
             t3 = clock()
-            timing["planning"] = (t3 - t2) * 1e3
-            decided_at = time.monotonic()
             model, gait, decision = self.model, self.gait, plan.decision
             if model is not None and gait is not None and decision is not None and plan.distance_m:
                 from locomotion import LocomotionError, walk_cycle
@@ -346,8 +378,8 @@ class Pipeline:
             "direction_base_link_rad": None if heading is None else heading - result.pose[2],
             "distance_m": plan.distance_m,
             "goal": [float(v) for v in plan.goal],
-            "path": [[round(x, 4), round(y, 4)] for x, y in np.asarray(plan.steps).tolist()],
-            "obstacles": [[round(v, 4) for v in c] for c in _planned_obstacles(result).tolist()],
+            "path": rounded(plan.steps, 2),
+            "obstacles": rounded(_planned_obstacles(result)),
             "gait_steps": None if result.motion is None else result.motion.gait_steps,
             "locomotion_error": result.locomotion_error or None,
         }

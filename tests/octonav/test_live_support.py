@@ -18,7 +18,8 @@ LOCALHOST = "127.0.0.1"
 REAL_BAG = "velodyne_vlp16_rosbag2/1673400471837873222"
 LIVE_KEYS = {"scans_processed", "scans_skipped", "malformed_datagrams", "watchdog_stops",
              "latency_ms", "plans", "perception_stops", "commands", "state", "stopped_by",
-             "error", "pose", "distance_to_target_m", "status", "odometry"}  # fmt: skip
+             "error", "pose", "distance_to_target_m", "status", "odometry",
+             "scheduling"}  # fmt: skip
 Packets = list[tuple[float, bytes]]
 
 
@@ -34,6 +35,13 @@ class LiveThread:
     def __init__(self, out: Path, *, pipeline: Any = None, **options: Any) -> None:
         options.setdefault("target", (8.0, 0.0))
         options.setdefault("status", False)
+        # In-process tests receive in a thread (no child's start-up per test, assemblers can be
+        # patched); the process receiver, live's default, has tests of its own and the CLI's.
+        options.setdefault("receiver", "thread")
+        # The tests' stand-in sensors send from this process: a real-time live loop beside them
+        # starves them (sending 15 of 30 revolutions in 3 s, loaded). A real sensor is another
+        # device; the CLI tests run live's default (`auto`), test_live_scheduling the levels.
+        options.setdefault("priority", "normal")
         self.run = LiveRun(
             LiveOptions(endpoint=Endpoint(LOCALHOST, 0), out=out, **options), pipeline=pipeline
         )

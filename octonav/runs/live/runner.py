@@ -19,6 +19,7 @@ from octonav.runs.live.motion_commands import command_record, log_command, plan_
 from octonav.runs.live.ouster_assembler import make_assembler
 from octonav.runs.live.outputs import LiveOutputs
 from octonav.runs.live.receiver import IDLE_FLUSH_S, Receiver, Scan, ScanAssembler
+from octonav.runs.live.scheduling import live_priority
 from octonav.runs.live.signals import stop_on_signals
 from octonav.runs.live.status import ScanRate, StatusLine, percentiles
 from octonav.runs.live.watchdog import Watchdog
@@ -59,7 +60,13 @@ class LiveOptions:
     returns: str = "first"  # Ouster: first or both returns
     odometry: str = "lidar"  # lidar (KISS-ICP) | none: a live stream carries no /tf
     foxglove: str | None = None  # [HOST:]PORT: serve the view to the Foxglove app
-    receiver: str = "thread"  # thread | process: where datagrams are read and assembled
+    # process | thread: where datagrams are read and assembled. A process by default: a
+    # receiving thread needs the pipeline's GIL for each of 1,500 datagrams/s and falls behind
+    # while it computes (benchmarks/live.py: p99 65 vs 34 ms on the real stream, loaded).
+    receiver: str = "process"
+    # auto | realtime | high | normal: the receiver and the plan ahead of other processes
+    # (scheduling.py); auto takes real-time where permitted.
+    priority: str = "auto"
     # The robot walks live's commands: a lagging pose is brought up to now by them. False for
     # a replayed recording (its robot walked its own plan).
     dead_reckoning: bool = True
@@ -91,6 +98,7 @@ class LiveSummary:
     distance_to_target_m: float | None = None
     status: str = "waiting"  # walking | reached | stopped | blocked (waiting before a plan)
     odometry: dict[str, Any] = field(default_factory=dict)  # source, scans registered, failures
+    scheduling: dict[str, Any] = field(default_factory=dict)  # the priority the run obtained
 
     def live_json(self) -> dict[str, Any]:
         """The `live.json` fields."""
@@ -102,7 +110,7 @@ class LiveSummary:
             "commands": self.commands, "state": self.state, "stopped_by": self.stopped_by or None,
             "error": self.error, "pose": self.pose,
             "distance_to_target_m": self.distance_to_target_m, "status": self.status,
-            "odometry": self.odometry,
+            "odometry": self.odometry, "scheduling": self.scheduling,
         }  # fmt: skip
 
 
@@ -153,7 +161,18 @@ class LiveRun:
             OusterLive(options.ouster_meta, options.returns) if options.ouster_meta is not None
             else VelodyneSettings(model=options.sensor_model, calibration=options.calibration)
         )  # fmt: skip
-        self.pipeline = pipeline if pipeline is not None else build_pipeline(options)
+        # The receiver process starts now: its interpreter and imports overlap the pipeline's
+        # (a child started in `run` would leave the bound port unread for ~1.5 s).
+        self._receiver_process: Any = None
+        if options.receiver == "process":
+            from octonav.runs.live.receiver_process import ProcessReceiver
+
+            self._receiver_process = ProcessReceiver(self.decoder, gap_s=options.watchdog_s)
+        try:
+            self.pipeline = pipeline if pipeline is not None else build_pipeline(options)
+        except BaseException:
+            self._close_receiver()
+            raise
         self.console = console or Console(stderr=True)
         self.ready = threading.Event()
         self.port: int | None = None
@@ -175,20 +194,34 @@ class LiveRun:
         self._stop_reason = self._stop_reason or reason
         self._stop.set()
 
+    def _close_receiver(self) -> None:
+        if self._receiver_process is not None:
+            self._receiver_process.close()
+
     def run(self) -> LiveSummary:
         """Listen, process and write until stopped; return the summary (also in live.json)."""
+        try:
+            return self._run()
+        finally:
+            self._close_receiver()  # never started (a port in use) or already ended: no orphan
+
+    def _run(self) -> LiveSummary:
         options = self.options
+        if self._receiver_process is not None:
+            self._receiver_process.wait_imported()
         began = time.monotonic()
-        with bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock:
+        with (
+            live_priority(options.priority) as scheduling,
+            bound_socket(options.endpoint, timeout_s=IDLE_FLUSH_S) as sock,
+        ):
+            self.summary.scheduling = scheduling
             self.port = bound_port(sock)
             slot: LatestSlot[Scan] = LatestSlot()
             receiving = threading.Event()
             receiver: Any
-            if options.receiver == "process":  # off this process's GIL (receiver_process.py)
-                from octonav.runs.live.receiver_process import ProcessReceiver
-
-                receiver = ProcessReceiver(sock, self.decoder, slot, receiving,
-                                           gap_s=options.watchdog_s)  # fmt: skip
+            if self._receiver_process is not None:  # off this GIL (receiver_process.py)
+                receiver = self._receiver_process
+                receiver.attach(sock, slot, receiving, scheduling["granted"])
             else:
                 assembler = make_assembler(self.decoder, gap_s=options.watchdog_s)
                 receiver = Receiver(sock, assembler, slot, receiving)
