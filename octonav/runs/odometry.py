@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from octonav.runs.observability import horizontal_observability
+
 log = logging.getLogger(__name__)
 
 MODES = ("auto", "recording", "lidar", "none")
@@ -31,6 +33,14 @@ class OdometryConfig:
     # rings a LiDAR draws on a flat floor move with the sensor and pull ICP toward standing still.
     min_height_m: float = 0.25
     min_points: int = 300  # fewer points above the floor: nothing to register against
+    # Below this the scan pins horizontal motion down along one direction only (a bare
+    # corridor, a long wall: `horizontal_observability`); ICP would slide along it unseen
+    # (10.9 m of an 11.5 m corridor walk lost, metres along a wall with doors). Such a scan
+    # is left out: the pose is the last registration plus the commanded motion, within
+    # max_lag_s and max_predicted_m (a doorway's few scans); before any registration it is
+    # a failure. Simulated halls and yards give 0.62-0.99, the scans in a doorway down to
+    # 0.11, a bare corridor 0.0, a wall with doors across the way 0.004-0.055.
+    min_observability: float = 0.08
     max_step_m: float = 1.0  # a larger jump between two scans is a diverged registration
     max_turn_deg: float = 30.0  # ... as is a larger turn
     threads: int = 1  # KISS-ICP's registration threads: one core stays free for the receiver
@@ -55,6 +65,7 @@ class PoseEstimate:
     lag_scans: int = 0  # scans between that one and the frame the pose is used for
     lag_s: float = 0.0  # ... and the time between them
     predicted_m: float = 0.0  # how far the commanded motion since that scan moved the pose
+    left_out: str = ""  # why this scan was not registered (the previous pose holds)
 
     @property
     def waiting(self) -> bool:
@@ -96,6 +107,8 @@ class LidarOdometry:
         self.icp = KissICP(kiss)
         self.mount: np.ndarray | None = None  # base_link ← sensor of the first scan
         self.scans = 0  # registered
+        self.degenerate = 0  # left out: they pin motion down along one direction only
+        self.left_out = 0  # ... since the last registration
         self.failures = 0
         self.last_failure = ""
         # KISS-ICP keeps the first point of each voxel; shuffled, that is not always the same
@@ -115,9 +128,24 @@ class LidarOdometry:
                 f"odometry failed: {len(xyz)} LiDAR points above the floor (< "
                 f"{self.config.min_points}): a featureless scene gives no pose"
             )
+        seen = horizontal_observability(xyz @ self.mount[:3, :3].T + self.mount[:3, 3])
+        if seen < self.config.min_observability:
+            why = (f"the scan pins motion down along one direction only (observability "
+                   f"{seen:.2f} < {self.config.min_observability:g}: a bare corridor or a "
+                   f"long wall)")  # fmt: skip
+            if not self.scans:
+                return self._fail(f"odometry failed: {why}; no registration to go on from")
+            self.degenerate += 1
+            self.left_out += 1
+            return PoseEstimate(None, LIDAR, left_out=why)
         before = self.icp.last_pose.copy()
+        per_scan = self.icp.last_delta.copy()
+        if self.left_out:  # constant velocity across the scans left out, as KISS-ICP predicts
+            self.icp.last_delta = np.linalg.matrix_power(per_scan, self.left_out + 1)
         xyz = xyz[self.rng.permutation(len(xyz))]
         self.icp.register_frame(xyz, np.zeros(len(xyz)))
+        if self.left_out:  # its delta spans them all: predict the next scan from one scan's
+            self.icp.last_delta, self.left_out = per_scan, 0
         step = np.linalg.inv(before) @ self.icp.last_pose
         moved = float(np.linalg.norm(step[:3, 3]))
         turned = math.degrees(math.acos(np.clip((np.trace(step[:3, :3]) - 1) / 2, -1.0, 1.0)))
@@ -138,7 +166,8 @@ class LidarOdometry:
     def report(self) -> dict[str, Any]:
         """live.json's `odometry` block."""
         return {"source": LIDAR, "scans_registered": self.scans, "failures": self.failures,
-                "last_failure": self.last_failure or None}  # fmt: skip
+                "last_failure": self.last_failure or None,
+                "scans_degenerate": self.degenerate}  # fmt: skip
 
 
 def is_depth_source(source: Any) -> bool:
@@ -265,7 +294,8 @@ class OdometryWorker:
         while self.busy and self.conn.poll():
             estimate, self.counters = self.conn.recv()
             scan, stamp = self.inflight
-            self.latest = replace(estimate, scan=scan, stamp=stamp)
+            if not estimate.left_out:  # a scan left out keeps the previous registration
+                self.latest = replace(estimate, scan=scan, stamp=stamp)
             self.busy = False
 
     def _buffer(self, n: int) -> Any:
@@ -333,6 +363,7 @@ class Odometry:
         self.lag_failures = 0
         self.worker = OdometryWorker(config) if mode == LIDAR and background else None
         self.lidar = LidarOdometry(config) if mode == LIDAR and not background else None
+        self.previous = PoseEstimate(None, LIDAR)  # the newest registration (lidar, in-line)
 
     def close(self) -> None:
         """Stop a background worker."""
@@ -348,8 +379,11 @@ class Odometry:
             if frame.points is None:
                 return self.lidar._fail(f"{frame.source}: odometry failed: frame has no points")
             estimate = self.lidar.update(frame.points, mount)
-            return replace(estimate, scan=getattr(frame, "index", None),
-                           stamp=getattr(frame, "stamp", None))  # fmt: skip
+            if estimate.left_out:  # the previous registration holds (dead reckoning from it)
+                return self.previous
+            self.previous = replace(estimate, scan=getattr(frame, "index", None),
+                                    stamp=getattr(frame, "stamp", None))  # fmt: skip
+            return self.previous
         if self.mode == RECORDING:
             return PoseEstimate(frame.pose, RECORDING, "" if frame.pose is not None else
                                 "odometry failed: no /tf pose at this frame's time")  # fmt: skip
