@@ -402,6 +402,22 @@ class Navigator:
             return f"the robot already stands within d_min of an obstacle; {reason}"
         return reason
 
+    def advance_search(self, budget: float | None = None) -> bool:
+        """Go on with a pending route search by about `budget` work (default: one cycle's);
+        True while it is still pending. Between two plan cycles a robot calls this once per
+        sensor frame, so a long search is done by the next decision instead of many cycles
+        later; each call is as bounded as a decision's share of the search."""
+        if self._search is None:
+            return False
+        done, field = self._search.advance(self.search_budget if budget is None else budget)
+        if not done:
+            return True
+        self._route_key = self._search.key
+        self._search = None
+        self.route = None
+        self._field = field
+        return False
+
     def _route_field(
         self,
         position: NDArray[np.float64],

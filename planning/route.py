@@ -105,8 +105,10 @@ class RouteField:
         on_cells = np.all(cells == np.round(cells), axis=1)  # not the gates
         rows, cols = cells[on_cells, 0].astype(np.int64), cells[on_cells, 1].astype(np.int64)
         sight = self.sight.copy()
-        sight[rows, cols] = True  # the grid path's own cells may always be crossed
-        kept = pull_straight(cells, sight)
+        sight[rows, cols] = True  # the grid path's own cells may always be crossed ...
+        tight = np.zeros_like(sight)
+        tight[rows, cols] = ~self.sight[rows, cols]  # ... near their centres where not roomy
+        kept = pull_straight(cells, sight, tight)
         route = self.lo[None, :] + self.resolution * kept[:, ::-1]
         # p, then its cell's centre (where the sight checks start: p may stand a few cells
         # off), then the pulled corners, then the goal itself.
@@ -187,12 +189,20 @@ def grid_graph(
     return number, nodes, graph
 
 
-def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArray[np.float64]:
+def pull_straight(
+    cells: NDArray[np.float64],
+    free: NDArray[np.bool_],
+    tight: NDArray[np.bool_] | None = None,
+) -> NDArray[np.float64]:
     """String pulling: from each kept cell, straight to the farthest later cell in free sight.
 
     A straight line is in sight when every cell it passes (sampled at a third of a cell) is
-    free. `cells` is `(N, 2)` row, col (in cells: gates lie between them), a chain of
-    neighbours (a gate and its linked cells count as neighbours); the result keeps its ends.
+    free; in a `tight` cell (free at its centre, with no room to spare) only within
+    `TIGHT_REACH` cells of the centre. Clearance changes no faster than distance, so a line
+    through a narrow door then stays clear of its posts: its samples are within 0.3 cells of
+    a free centre and the line within 1/6 cell of a sample. `cells` is `(N, 2)` row, col (in
+    cells: gates lie between them), a chain of neighbours (a gate and its linked cells count
+    as neighbours); the result keeps its ends.
     """
     if len(cells) <= 2:
         return cells
@@ -214,9 +224,14 @@ def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArra
         seen: int = n - 1
         while first < size:
             part = span[first : first + chunk]
-            r = np.rint(cells[i, 0] + u[None, :] * part[:, None, 0]).astype(np.int64)
-            c = np.rint(cells[i, 1] + u[None, :] * part[:, None, 1]).astype(np.int64)
-            sight = free[r, c].all(axis=1)
+            rf = cells[i, 0] + u[None, :] * part[:, None, 0]
+            cf = cells[i, 1] + u[None, :] * part[:, None, 1]
+            r, c = np.rint(rf).astype(np.int64), np.rint(cf).astype(np.int64)
+            ok = free[r, c]
+            if tight is not None:
+                near = (rf - r) ** 2 + (cf - c) ** 2 <= TIGHT_REACH**2
+                ok &= near | ~tight[r, c]
+            sight = ok.all(axis=1)
             if first == 0:
                 sight[0] = True  # the next corner along the grid path
             blocked = np.nonzero(~sight)[0]
@@ -230,6 +245,7 @@ def pull_straight(cells: NDArray[np.float64], free: NDArray[np.bool_]) -> NDArra
 
 
 _SIGHT_AT_ONCE = 4  # corners first checked for sight in `pull_straight` (then twice as many)
+TIGHT_REACH = 0.3  # cells: how far from a tight cell's centre a pulled line may pass
 
 
 def route_field(

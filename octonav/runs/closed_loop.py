@@ -75,6 +75,8 @@ class WalkResult:
     # Plan cycles stopped because perception failed: t, x, y, reason, and `after` = how many
     # walked cycles came before it (where it goes among `plans` in plan.jsonl).
     stops: list[dict[str, Any]] = field(default_factory=list)
+    # A pending route search's calls between cycles (one per sensor frame; not decisions).
+    background_ms: list[float] = field(default_factory=list)
 
     @property
     def walked_path(self) -> NDArray[np.float64]:
@@ -138,6 +140,7 @@ def run_closed_loop(
     sensing_ms: list[float] = []
     walking_ms: list[float] = []
     stops: list[dict[str, Any]] = []
+    background_ms: list[float] = []
     clearance = truth_clearance(position[None, :], np.array([0.0]), yaw, scenario, robot)
     while True:
         tic = time.perf_counter()
@@ -162,6 +165,7 @@ def run_closed_loop(
         decision_ms.append((time.perf_counter() - tic) * 1e3)
         if plan.status in TERMINAL:
             break
+        _search_between_cycles(nav, robot.planner.cycle_s, background_ms)
         if len(plan.steps) == 0:
             t += robot.planner.cycle_s
             continue
@@ -195,4 +199,23 @@ def run_closed_loop(
         final_plan=plan,
         end_time_s=t,
         stops=stops,
+        background_ms=background_ms,
     )
+
+
+FRAME_HZ = 10.0  # the per-scan loop that goes on with a pending route search between cycles
+
+
+def _search_between_cycles(nav: Stepper, cycle_s: float, times_ms: list[float]) -> None:
+    """A pending route search goes on once per sensor frame while the cycle is walked (or
+    stood), each call bounded like a decision's share; its times are kept apart from the
+    decisions'."""
+    advance = getattr(nav, "advance_search", None)
+    if advance is None:
+        return
+    for _ in range(int(cycle_s * FRAME_HZ)):
+        tic = time.perf_counter()
+        pending = advance()
+        times_ms.append((time.perf_counter() - tic) * 1e3)
+        if not pending:
+            return

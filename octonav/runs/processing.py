@@ -230,9 +230,16 @@ class Pipeline:
         # No registration yet (the worker has the first scans): no plan, the robot waits.
         due = due and not (estimate is not None and estimate.waiting)
         navigator = self.navigator if due else None
+        search_ms = 0.0
+        if not due and self.navigator is not None:
+            t_search = clock()  # a pending route search goes on, one bounded share a frame
+            self.navigator.advance_search()
+            search_ms = (clock() - t_search) * 1e3
         plan = motion = None
         error = ""
         timing = {"perception": (t1 - t_odo) * 1e3}
+        if search_ms:
+            timing["route_search"] = search_ms
         transform_s = clock() - t1
         decided_at = 0.0
         if navigator is not None and failure is not None:

@@ -94,7 +94,11 @@ def test_simulated_recording_at_its_pace(simulated: Path, tmp_path: Path) -> Non
     assert summary.scans_assembled == scans and summary.scans_processed == scans
     assert summary.plans == scans  # each fresh scan after a stop is planned at once
     walks = [c for c in outputs[COMMANDS] if c["command"] == "walk"]
-    assert len(walks) == scans and all(w["distance_m"] > 0 for w in walks)
+    # A plan cycle walks, or stands while its route search goes on (spread over cycles so
+    # that no decision waits for a whole search, docs/PLANNER-NOTES.md).
+    searching = [p for p in outputs["plan.jsonl"] if "searching for a route" in p["reason"]]
+    assert len(walks) + len(searching) == scans and len(searching) <= 1
+    assert all(w["distance_m"] > 0 for w in walks)
     assert summary.watchdog_stops == scans  # the gaps between scans, and the end
     assert all(len(o["obstacles"]) >= 3 for o in outputs["obstacles.jsonl"])
 

@@ -135,3 +135,25 @@ def test_a_search_spread_over_cycles_finds_the_same_route_while_the_robot_stands
     assert spread.route is not None and at_once.route is not None
     np.testing.assert_array_equal(spread.route, at_once.route)
     np.testing.assert_array_equal(plan.steps, first.steps)
+
+
+def test_a_pending_search_goes_on_between_cycles_and_the_next_decision_walks() -> None:
+    # The same wall with a door off the line: the first decision stands while its search is
+    # pending; the per-frame calls between cycles (each bounded) finish it, so the robot
+    # stands one cycle, not one per budget's worth of search.
+    wall = np.array([[x, 2.0, 0.1] for x in np.arange(-6.0, 6.01, 0.2) if abs(x - 2.2) > 0.8])
+    target = np.array([0.0, 4.0])
+    at_once = Navigator(ROBOT.planner, target, search_budget=np.inf)
+    first = at_once.step(np.zeros(2), np.pi / 2, wall)
+    nav = Navigator(ROBOT.planner, target, search_budget=300.0, first_search_budget=300.0)
+    plan = nav.step(np.zeros(2), np.pi / 2, wall)
+    assert plan.reason == "searching for a route" and len(plan.steps) == 0
+    calls = 0
+    while nav.advance_search():
+        calls += 1
+    assert calls >= 2 and not nav.advance_search()  # nothing left: no work
+    plan = nav.step(np.zeros(2), np.pi / 2, wall)
+    assert plan.reason != "searching for a route" and plan.mode == "route"
+    assert nav.route is not None and at_once.route is not None
+    np.testing.assert_array_equal(nav.route, at_once.route)
+    np.testing.assert_array_equal(plan.steps, first.steps)
