@@ -410,13 +410,17 @@ class Navigator:
         if self._search is None:
             return False
         done, field = self._search.advance(self.search_budget if budget is None else budget)
-        if not done:
-            return True
-        self._route_key = self._search.key
+        if done:
+            self._searched(field)
+        return not done
+
+    def _searched(self, field: RouteField | None) -> None:
+        """The pending search is done: its field is the map's until the obstacles move."""
+        if self._search is not None:
+            self._route_key = self._search.key
         self._search = None
         self.route = None
         self._field = field
-        return False
 
     def _route_field(
         self,
@@ -451,10 +455,7 @@ class Navigator:
         self._search_spent = self._search.spent
         if not done:
             return PENDING
-        self._route_key = self._search.key
-        self._search = None
-        self.route = None
-        self._field = field
+        self._searched(field)
         return field
 
     def _too_close(

@@ -63,11 +63,13 @@ def test_observability_does_not_depend_on_how_the_robot_is_turned(
         assert low <= horizontal_observability(moved) <= high
 
 
-def test_a_bare_corridor_walk_is_an_odometry_failure_and_the_robot_stops(tmp_path: Path) -> None:
+def _plan_along_a_corridor(tmp_path: Path, inside: list[Cylinder]) -> Path:
+    """A walk down a bare 2.6 m corridor (and `inside`), pose stripped, 0.4 s at 10 Hz, then
+    `plan --odometry lidar` on it: the run's folder."""
     walls = [Wall(shape="wall", start=(-2.0, y), end=(14.0, y), thickness=0.15, height=1.4)
              for y in (1.3, -1.3)]  # fmt: skip
-    corridor = Scenario(name="bare-corridor", yaw_deg=0.0, target=(11.0, 0.0),
-                        obstacles=walls, perception="vlp16")  # fmt: skip
+    corridor = Scenario(name="corridor", yaw_deg=0.0, target=(11.0, 0.0),
+                        obstacles=[*walls, *inside], perception="vlp16")  # fmt: skip
     bag = tmp_path / "corridor"
     record_walk(corridor, load_robot("octopus3"), bag, mode="vlp16", sensors=("vlp16",),
                 pose=False, duration_s=0.4)  # fmt: skip
@@ -75,27 +77,25 @@ def test_a_bare_corridor_walk_is_an_odometry_failure_and_the_robot_stops(tmp_pat
                                  "11", "0", "--odometry", "lidar", "--no-bag",
                                  "--out", str(tmp_path / "out")])  # fmt: skip
     assert result.exit_code == 0, result.output
-    frames = [json.loads(x) for x in (tmp_path / "out" / "latest" / "obstacles.jsonl").open()]
+    return tmp_path / "out" / "latest"
+
+
+def _lines(path: Path) -> list[dict]:  # type: ignore[type-arg]
+    return [json.loads(x) for x in path.open()]
+
+
+def test_a_bare_corridor_walk_is_an_odometry_failure_and_the_robot_stops(tmp_path: Path) -> None:
+    run = _plan_along_a_corridor(tmp_path, [])
+    frames = _lines(run / "obstacles.jsonl")
     assert frames and all("one direction only" in f["odometry_failure"] for f in frames)
-    plans = [json.loads(x) for x in (tmp_path / "out" / "latest" / "plan.jsonl").open()]
+    plans = _lines(run / "plan.jsonl")
     assert plans and all(p["status"] == "stopped" and p["distance_m"] == 0 for p in plans)
-    assert not (tmp_path / "out" / "latest" / "joints.csv").exists()
+    assert not (run / "joints.csv").exists()
 
 
 def test_the_same_corridor_with_pillars_is_registered(tmp_path: Path) -> None:
-    walls = [Wall(shape="wall", start=(-2.0, y), end=(14.0, y), thickness=0.15, height=1.4)
-             for y in (1.3, -1.3)]  # fmt: skip
     pillars = [Cylinder(x=x, y=0.9 * (-1) ** k, r=0.25, height=1.2)
                for k, x in enumerate((1.5, 3.0, 4.5, 6.0, 7.5, 9.0))]  # fmt: skip
-    corridor = Scenario(name="pillar-corridor", yaw_deg=0.0, target=(11.0, 0.0),
-                        obstacles=[*walls, *pillars], perception="vlp16")  # fmt: skip
-    bag = tmp_path / "corridor"
-    record_walk(corridor, load_robot("octopus3"), bag, mode="vlp16", sensors=("vlp16",),
-                pose=False, duration_s=0.4)  # fmt: skip
-    result = runner.invoke(app, ["plan", str(bag), "--topic", "/velodyne_points", "--target",
-                                 "11", "0", "--odometry", "lidar", "--no-bag",
-                                 "--out", str(tmp_path / "out")])  # fmt: skip
-    assert result.exit_code == 0, result.output
-    frames = [json.loads(x) for x in (tmp_path / "out" / "latest" / "obstacles.jsonl").open()]
+    frames = _lines(_plan_along_a_corridor(tmp_path, pillars) / "obstacles.jsonl")
     assert frames and all(f["odometry_failure"] is None for f in frames)
     assert {f["pose_source"] for f in frames} == {"lidar"}
