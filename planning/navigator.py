@@ -402,6 +402,11 @@ class Navigator:
             return f"the robot already stands within d_min of an obstacle; {reason}"
         return reason
 
+    @property
+    def searching(self) -> bool:
+        """A route search is pending (spread over cycles)."""
+        return self._search is not None
+
     def advance_search(self, budget: float | None = None) -> bool:
         """Go on with a pending route search by about `budget` work (default: one cycle's);
         True while it is still pending. Between two plan cycles a robot calls this once per

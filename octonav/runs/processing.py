@@ -231,7 +231,7 @@ class Pipeline:
         due = due and not (estimate is not None and estimate.waiting)
         navigator = self.navigator if due else None
         search_ms = 0.0
-        if not due and self.navigator is not None:
+        if not due and self.navigator is not None and self.navigator.searching:
             t_search = clock()  # a pending route search goes on, one bounded share a frame
             self.navigator.advance_search()
             search_ms = (clock() - t_search) * 1e3
