@@ -121,14 +121,15 @@ class LidarOdometry:
             self.mount = np.asarray(mount, dtype=np.float64)
         xyz = np.asarray(points[:, :3], dtype=np.float64)
         xyz = xyz[np.isfinite(xyz).all(axis=1)]
-        height = xyz @ self.mount[2, :3] + self.mount[2, 3]
-        xyz = np.ascontiguousarray(xyz[height >= self.config.min_height_m])
+        base = xyz @ self.mount[:3, :3].T + self.mount[:3, 3]  # base_link: z is the height
+        above = base[:, 2] >= self.config.min_height_m
+        xyz = np.ascontiguousarray(xyz[above])
         if len(xyz) < self.config.min_points:
             return self._fail(
                 f"odometry failed: {len(xyz)} LiDAR points above the floor (< "
                 f"{self.config.min_points}): a featureless scene gives no pose"
             )
-        seen = horizontal_observability(xyz @ self.mount[:3, :3].T + self.mount[:3, 3])
+        seen = horizontal_observability(base[above])
         if seen < self.config.min_observability:
             why = (f"the scan pins motion down along one direction only (observability "
                    f"{seen:.2f} < {self.config.min_observability:g}: a bare corridor or a "
