@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from planning.angles import fold_to_half_plane, heading_to_paper_deg, paper_deg_to_heading
+from planning.angles import fold_to_half_plane, paper_deg_to_heading
 from planning.config import PlannerConfig
 from planning.geometry import as_circles, robot_circle_offsets
 
@@ -95,14 +96,67 @@ def relevant_obstacles(
     obstacles: NDArray[np.float64],
     reach: float,
     config: PlannerConfig,
+    body: float | None = None,
 ) -> NDArray[np.float64]:
-    """Obstacles one plan cycle can come within d_max of; the rest add nothing to eq. (6)."""
+    """Obstacles one plan cycle can come within d_max of; the rest add nothing to eq. (6).
+    `body`: the footprint's reach (`geometry.body_reach`), when known."""
     if len(obstacles) == 0:
         return obstacles
-    body = max(np.hypot(c.x, c.y) + c.r for c in config.robot_circles)
+    if body is None:
+        body = max(np.hypot(c.x, c.y) + c.r for c in config.robot_circles)
     speed = np.hypot(obstacles[:, 3], obstacles[:, 4]) if obstacles.shape[1] >= 5 else 0.0
     gap = np.hypot(obstacles[:, 0] - position[0], obstacles[:, 1] - position[1]) - obstacles[:, 2]
     return obstacles[gap < reach + body + config.d_max + speed * config.cycle_s]
+
+
+@dataclass(frozen=True)
+class _GridTable:
+    """What `choose_direction` reads off a candidate grid, the config and the heading: the
+    same every plan cycle (the robot keeps its heading), so worked out once."""
+
+    config: PlannerConfig  # kept: its id is the cache key
+    grid: NDArray[np.float64]  # paper degrees
+    headings: NDArray[np.float64]
+    units: NDArray[np.complex128]
+    reach: NDArray[np.float64]  # scaled
+    toward: NDArray[np.bool_]  # for the grid plus u_T
+    capability: tuple[NDArray[np.float64], NDArray[np.float64]]  # |w(θ)|'s table
+    steps: NDArray[np.float64]  # 1..n_T
+    offsets: NDArray[np.complex128]
+    radii: NDArray[np.float64]
+    body: float
+
+
+def _grid_table(
+    config: PlannerConfig, grid_deg: NDArray[np.float64] | None, reach_scale: float, yaw: float
+) -> _GridTable:
+    """The `_GridTable` of a grid (None: the configured one), reach scale and heading."""
+    key = (id(config), None if grid_deg is None else np.asarray(grid_deg).tobytes(),
+           reach_scale, yaw)  # fmt: skip
+    known = _TABLES.get(key)
+    if known is not None and known.config is config:
+        return known
+    grid = np.asarray(config.candidates_deg if grid_deg is None else grid_deg, dtype=np.float64)
+    headings = paper_deg_to_heading(grid, yaw)
+    table = np.asarray(config.walking_capability, dtype=np.float64)
+    offsets, radii = robot_circle_offsets(config, yaw)
+    toward = np.zeros(len(grid) + 1, dtype=bool)
+    toward[-1] = True
+    made = _GridTable(
+        config, grid, headings, np.exp(1j * headings),
+        walking_capability(grid, config) * reach_scale, toward, (table[:, 0], table[:, 1]),
+        np.arange(1, config.n_t + 1, dtype=np.float64), offsets, radii,
+        max(float(np.hypot(c.x, c.y) + c.r) for c in config.robot_circles),
+    )  # fmt: skip
+    for array in (made.grid, made.headings, made.units, made.reach, made.toward, made.steps):
+        array.flags.writeable = False  # shared by every decision's arrays
+    if len(_TABLES) >= 256:  # headings and configs made on the fly (tests, sweeps)
+        _TABLES.clear()
+    _TABLES[key] = made
+    return made
+
+
+_TABLES: dict[tuple[int, bytes | None, float, float], _GridTable] = {}
 
 
 def choose_direction(
@@ -123,30 +177,40 @@ def choose_direction(
     `include_goal` the configured `include_target_direction`.
     """
     position = np.asarray(position, dtype=np.float64)
-    grid = np.asarray(config.candidates_deg if grid_deg is None else grid_deg, dtype=np.float64)
-    u_t = target_direction(position, goal)
-    target_deg = None
+    table = _grid_table(config, grid_deg, reach_scale, yaw)
+    dx, dy = float(goal[0]) - float(position[0]), float(goal[1]) - float(position[1])
+    norm = math.hypot(dx, dy)
+    u_t = (dx / norm, dy / norm) if norm != 0.0 else (0.0, 0.0)  # eq. (2)
     with_goal = config.include_target_direction if include_goal is None else include_goal
-    if with_goal and (u_t[0] != 0.0 or u_t[1] != 0.0):
-        target_deg = float(heading_to_paper_deg(np.arctan2(u_t[1], u_t[0]), yaw))
-    candidates, toward = candidate_set(grid, target_deg)
+    if with_goal and norm != 0.0:
+        # u_T joins the grid (the paper's n + 1 candidates); scalars with `math`, as
+        # `heading_to_paper_deg`, `paper_deg_to_heading` and `walking_capability` do.
+        target_deg = math.degrees(math.atan2(u_t[1], u_t[0]) - yaw) + 90.0
+        target_deg %= 360.0
+        heading = yaw + math.radians(target_deg - 90.0)
+        folded = 360.0 - target_deg if target_deg > 180.0 else target_deg
+        candidates = np.append(table.grid, target_deg)
+        headings = np.append(table.headings, heading)
+        units = np.append(table.units, complex(math.cos(heading), math.sin(heading)))
+        reach = np.append(table.reach, float(np.interp(folded, *table.capability)) * reach_scale)
+        toward = table.toward
+    else:
+        candidates, headings, units, reach = table.grid, table.headings, table.units, table.reach
+        toward = np.zeros(len(candidates), dtype=bool)
     if len(candidates) == 0:
         raise ValueError("no candidate directions: give grid_deg or include the goal direction")
-    headings = paper_deg_to_heading(candidates, yaw)
-    units = np.exp(1j * headings)  # u_i as complex numbers
-    reach = walking_capability(candidates, config) * reach_scale
     dots = units.real * u_t[0] + units.imag * u_t[1]
     scores = direction_term(dots, reach, config.direction_term)
 
     obstacles = as_circles(obstacles)
-    near = relevant_obstacles(position, obstacles, float(reach.max()), config)
+    near = relevant_obstacles(position, obstacles, float(reach.max()), config, table.body)
     k = len(candidates)
     if len(near) == 0:
         min_d = np.full(k, np.inf)
         feasible = np.ones(k, dtype=bool)
     else:
-        steps = np.arange(1, config.n_t + 1, dtype=np.float64)  # time-steps r = 1..n_T
-        offsets, radii = robot_circle_offsets(config, yaw)
+        steps = table.steps  # time-steps r = 1..n_T
+        offsets, radii = table.offsets, table.radii
         # Robot circle centres at every candidate and time-step: (K, R, P).
         walked = (reach / config.n_t)[:, None] * steps[None, :] * units[:, None]
         centres = complex(position[0], position[1]) + walked[:, :, None] + offsets[None, None, :]

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from planning.config import PlannerConfig
 from planning.direction import Decision, choose_direction
-from planning.geometry import min_gap, robot_circle_offsets
+from planning.geometry import body_reach, min_gap, robot_circle_offsets
 
 # Slower than this (m/s) an obstacle counts as static: the route goes around it.
 STATIC_MPS = 0.02
@@ -135,10 +135,15 @@ def _keep_walking_gap(
     Over the horizon (this cycle and the stand cycles) time-step by time-step; after it, the
     closest approach of the two straight-line motions. A mover that gains on the robot along
     its way closes in after the horizon: that is a race the robot loses, not an escape.
-    -inf where the horizon's walk comes within d_min of a static obstacle.
+    -inf where the horizon's walk comes within d_min of a static obstacle, and for the
+    candidates `decision` already found infeasible (their first cycle does).
     """
+    out = np.full(len(decision.headings), -np.inf)
+    ok = np.nonzero(decision.feasible)[0]
+    if len(ok) == 0:
+        return out
     cycles = 1 + config.navigator.mover_stand_cycles
-    walks = candidate_walks(position, decision, config, cycles)
+    walks = candidate_walks(position, decision, config, cycles)[ok]
     times = config.cycle_s / config.n_t * np.arange(1, walks.shape[1] + 1, dtype=np.float64)
     gap = min_gap(walks, times, movers, config, yaw)
     # Closest approach after the horizon: relative position p and velocity w per (walk,
@@ -147,9 +152,43 @@ def _keep_walking_gap(
     end = (walks[:, -1, 0] + 1j * walks[:, -1, 1])[:, None, None] + offsets[None, :, None]
     moved = movers[:, 0] + 1j * movers[:, 1] + (movers[:, 3] + 1j * movers[:, 4]) * times[-1]
     p = end - moved[None, None, :]
-    robot_v = decision.reach_m / config.cycle_s * np.exp(1j * decision.headings)  # m/s
+    robot_v = decision.reach_m[ok] / config.cycle_s * np.exp(1j * decision.headings[ok])  # m/s
     w = robot_v[:, None, None] - (movers[:, 3] + 1j * movers[:, 4])[None, None, :]
     tau = np.clip(-(p * np.conj(w)).real / np.maximum(np.abs(w) ** 2, 1e-12), 0.0, None)
     approach = np.abs(p + w * tau) - radii[None, :, None] - movers[None, None, :, 2]
     gap = np.minimum(gap, approach.min(axis=(1, 2)))
-    return np.where(min_gap(walks, None, static, config, yaw) > config.d_min, gap, -np.inf)
+    # Static obstacles: the first cycle's time-steps are the ones `decision` checked (its
+    # feasible candidates keep d_min there); the cycles after it against the obstacles they
+    # can come within d_min of (the same answer as testing all: a 30 m view holds many more).
+    far = float(decision.reach_m.max()) * cycles + body_reach(config) + config.d_min
+    ahead = np.hypot(static[:, 0] - position[0], static[:, 1] - position[1]) - static[:, 2]
+    near = static[ahead <= far]
+    out[ok] = np.where(_static_clear(walks[:, config.n_t :], near, config, yaw), gap, -np.inf)
+    return out
+
+
+def _static_clear(
+    walks: NDArray[np.float64],
+    static: NDArray[np.float64],
+    config: PlannerConfig,
+    yaw: float,
+) -> NDArray[np.bool_]:
+    """Whether each straight walk `(K, S, 2)` keeps d_min from the static obstacles at every
+    time-step: `min_gap`'s answer. A robot circle's continuous path is a segment; where the
+    segment keeps d_min from an obstacle so does every time-step on it, so only the walks
+    whose segment does not are checked step by step."""
+    if len(static) == 0 or walks.shape[1] == 0:
+        return np.ones(len(walks), dtype=bool)
+    offsets, radii = robot_circle_offsets(config, yaw)
+    start = walks[:, 0, 0] + 1j * walks[:, 0, 1]  # the first time-step ...
+    end = walks[:, -1, 0] + 1j * walks[:, -1, 1]  # ... to the last, along a straight line
+    seg = (end - start)[:, None, None]
+    a = start[:, None, None] + offsets[None, :, None]  # (K, P, Q)
+    o = (static[:, 0] + 1j * static[:, 1])[None, None, :]
+    u = np.clip(((o - a) * np.conj(seg)).real / np.maximum(np.abs(seg) ** 2, 1e-18), 0.0, 1.0)
+    d = np.abs(a + u * seg - o) - radii[None, :, None] - static[None, None, :, 2]
+    clear = d.min(axis=(1, 2)) > config.d_min
+    doubt = np.nonzero(~clear)[0]
+    if len(doubt):
+        clear[doubt] = min_gap(walks[doubt], None, static, config, yaw) > config.d_min
+    return clear

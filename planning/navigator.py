@@ -59,9 +59,13 @@ _ON_ROUTE_M = 0.3
 # a quiet machine): a search that needs more goes on over the next cycles, so that no plan
 # cycle's decision waits for a whole search (issue 18.4: ≤ 5 ms each).
 SEARCH_WORK_PER_CYCLE = 500.0
-# A search's first cycle may do more: a small world's (the paper's experiments') whole search,
-# so that the paper's optimiser walks from the first cycle on where the detour is short.
-SEARCH_WORK_FIRST_CYCLE = 2100.0
+# A search's first decision does none of it (0): it walks the paper's optimiser while the search
+# runs between cycles (`Navigator.advance_search`), so that no decision waits for a search and
+# the paper's experiments walk from their first cycle on (issue 18.4). inf: all at once.
+SEARCH_WORK_FIRST_CYCLE = 0.0
+# A route read off a finished field between cycles, for where the robot will stand at the next
+# decision, serves a robot that stands within this of that place (m).
+_READY_M = 0.05
 # After a search that took more than this share of a cycle's budget, its route is read (and
 # followed) in the next cycle.
 _HAND_OVER = 0.5
@@ -111,6 +115,14 @@ class Navigator:
     search_budget: float = SEARCH_WORK_PER_CYCLE  # inf: every search in one cycle
     first_search_budget: float = SEARCH_WORK_FIRST_CYCLE
     _search_spent: float = 0.0  # search work done in this cycle
+    # advance_search was called since the last decision: the search goes on between cycles,
+    # so a decision leaves it to them.
+    _background: bool = False
+    # Where the robot will stand at the next decision (the end of this cycle's walk), and a
+    # route read off the field from there between cycles: ((x, y), route or None), dropped
+    # whenever a new field is installed.
+    _expected: NDArray[np.float64] | None = None
+    _ready: tuple[tuple[float, float], NDArray[np.float64] | None] | None = None
     _read_now: bool = False  # this cycle's route was read off the field at this position
     _length_memo: tuple[tuple[int, float, float], float] | None = None
     _target_memo: tuple[tuple[float, bytes], float] | None = None
@@ -136,6 +148,22 @@ class Navigator:
         obstacles = as_circles(obstacles)
         self._search_spent = 0.0
         self._read_now = False
+        background, self._background = self._background, False
+        plan = self._step(position, yaw, obstacles, background)
+        # Where the next decision will find the robot (the walk's end), so that the route it
+        # may need can be read off the field between cycles.
+        walking = plan.status == WALKING
+        self._expected = (plan.steps[-1] if len(plan.steps) else position) if walking else None
+        return plan
+
+    def _step(
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        obstacles: NDArray[np.float64],
+        background: bool,
+    ) -> CyclePlan:
+        """`step`'s decision; `background`: the pending search went on between cycles."""
         dt = self.config.cycle_s / self.config.n_t
         empty = np.zeros((0, 2))
         distance = float(np.hypot(*(self.target - position)))
@@ -161,15 +189,17 @@ class Navigator:
             # Known obstacles: the field answers at once; new ones: only a blocked line asks.
             known = _same_map(self._route_key, yaw, static) or self._search is not None
             if known or _line_blocked(position, self.target, yaw, static, self.config):
-                field = self._route_field(position, yaw, static, self.search_budget)
+                field = self._route_field(position, yaw, static, self._share(background))
                 if field == PENDING and self._too_close(position, yaw, static):
                     # The robot must not stand where it is: the whole search now.
                     field = self._route_field(position, yaw, static)
                 if field is None:
                     return stop(BLOCKED, self._no_route(position, yaw, static))
-                if field == PENDING:
+                if field == PENDING and self._search is not None and self._search.seen > 1:
                     # The robot stands while the search goes on (a few cycles): walking the
                     # greedy optimiser meanwhile could lead it into the trap the check is for.
+                    # Only the search's first decision walks it (the paper's optimiser, as
+                    # where the detour is short): the search runs between cycles meanwhile.
                     return self._hold(position, yaw, static, movers)
                 if isinstance(field, RouteField) and (
                     self._length_from(field, position) > nav.detour_ratio * distance
@@ -185,12 +215,17 @@ class Navigator:
                 decision = self._decide(position, yaw, goal, obstacles, None)
                 if decision.status == BLOCKED and len(movers):
                     decision = self._decide(position, yaw, goal, static, None)
+                if nav.enabled and self._no_progress(1):
+                    # Progress is stalling: the route this may soon need is searched between
+                    # cycles from now on (ready when `stuck_cycles` is reached).
+                    if self._search is None and not _same_map(self._route_key, yaw, static):
+                        self._start_search(position, yaw, static)
                 if decision.status == BLOCKED and nav.enabled:
                     self.mode = "route"  # every candidate breaks d_min: look for a way out
                     self.history = []
                     decision = None
         if self.mode == "route":
-            route, reason = self._route(position, yaw, static)
+            route, reason = self._route(position, yaw, static, background)
             if route is None and reason == PENDING and self._too_close(position, yaw, static):
                 self._route_field(position, yaw, static)  # must not stand here: search now
                 route, reason = self._route(position, yaw, static)
@@ -208,7 +243,7 @@ class Navigator:
             if decision is None and self._field is not None and not self._read_now:
                 # The reused route's first leg is not walkable from here: read a fresh one
                 # off the field (via the robot's own grid cell).
-                fresh = self._field.route_from(position)
+                fresh = self._read_route(self._field, position)
                 if fresh is not None:
                     self.route = fresh
                     goal, decision = self._follow(position, yaw, fresh, static, movers)
@@ -309,7 +344,11 @@ class Navigator:
         return steps
 
     def _route(
-        self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
+        self,
+        position: NDArray[np.float64],
+        yaw: float,
+        static: NDArray[np.float64],
+        background: bool = False,
     ) -> tuple[NDArray[np.float64] | None, str]:
         """A route to the target around the static obstacles, keeping d_min (plus a margin
         where that costs little), or (None, the reason); (None, PENDING) while a search goes on
@@ -324,7 +363,7 @@ class Navigator:
                 if rest is not None:  # the same map, the robot near its route: keep it
                     self.route = rest
                     return rest, ""
-        field = self._route_field(position, yaw, static, self.search_budget)
+        field = self._route_field(position, yaw, static, self._share(background))
         if field == PENDING:
             # A new map is being searched: walk on along the last route while the robot is
             # near it (each walk is checked against this cycle's circles all the same).
@@ -347,11 +386,11 @@ class Navigator:
             if rest is not None:
                 self.route = rest
                 return self.route, ""
-        self.route = field.route_from(position)
+        self.route = self._read_route(field, position)
         self._read_now = True  # read off the field from here: reading again gives the same
         if self.route is None:  # the robot left the field's reach: search from here
             self._route_key = None
-            again = self._route_field(position, yaw, static, self.search_budget)
+            again = self._route_field(position, yaw, static, self._share(background))
             if again == PENDING:
                 return None, PENDING
             self.route = again.route_from(position) if isinstance(again, RouteField) else None
@@ -404,20 +443,58 @@ class Navigator:
 
     @property
     def searching(self) -> bool:
-        """A route search is pending (spread over cycles)."""
-        return self._search is not None
+        """Route work is pending between cycles: a search (spread over cycles), or reading its
+        route for the next decision."""
+        return self._search is not None or self._read_key() is not None
 
     def advance_search(self, budget: float | None = None) -> bool:
-        """Go on with a pending route search by about `budget` work (default: one cycle's);
-        True while it is still pending. Between two plan cycles a robot calls this once per
-        sensor frame, so a long search is done by the next decision instead of many cycles
-        later; each call is as bounded as a decision's share of the search."""
-        if self._search is None:
+        """Go on with a pending route search by about `budget` work (default: one cycle's), or,
+        once it is done, read its route from where the next decision will find the robot;
+        True while work is still pending. Between two plan cycles a robot calls this once per
+        sensor frame, so a search is done by the next decision instead of in it; each call is
+        as bounded as a decision's share of the search (one stage, or one route read)."""
+        if self._search is not None:
+            self._background = True
+            done, field = self._search.advance(self.search_budget if budget is None else budget)
+            if done:
+                self._searched(field)
+            return True  # done: its route is read in the next call
+        key = self._read_key()
+        if key is None or self._field is None or self._expected is None:
             return False
-        done, field = self._search.advance(self.search_budget if budget is None else budget)
-        if done:
-            self._searched(field)
-        return not done
+        field, at = self._field, self._expected
+        needed = self.mode == "route" or (
+            self.config.navigator.detour_ratio > 0.0
+            and self._length_from(field, at)
+            > self.config.navigator.detour_ratio * float(np.hypot(*(self.target - at)))
+        )
+        self._ready = (key, field.route_from(at) if needed else None)
+        return False
+
+    def _read_key(self) -> tuple[float, float] | None:
+        """What a route read between cycles would be for (field, expected position), while
+        it is not read yet; None when there is nothing to read."""
+        if self._field is None or self._expected is None:
+            return None
+        key = (float(self._expected[0]), float(self._expected[1]))
+        return None if self._ready is not None and self._ready[0] == key else key
+
+    def _read_route(
+        self, field: RouteField, position: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
+        """`field.route_from(position)`, or the route read between cycles for about here."""
+        if self._ready is not None and self._expected is not None and self._ready[1] is not None:
+            key = (float(self._expected[0]), float(self._expected[1]))
+            gap = float(np.hypot(*(position - self._expected)))
+            if field is self._field and self._ready[0] == key and gap <= _READY_M:
+                if gap == 0.0:
+                    return self._ready[1]
+                return np.vstack([position[None, :], self._ready[1][1:]])
+        return field.route_from(position)
+
+    def _share(self, background: bool) -> float:
+        """A decision's share of a pending search: none where it runs between cycles."""
+        return 0.0 if background else self.search_budget
 
     def _searched(self, field: RouteField | None) -> None:
         """The pending search is done: its field is the map's until the obstacles move."""
@@ -426,6 +503,7 @@ class Navigator:
         self._search = None
         self.route = None
         self._field = field
+        self._ready = None
 
     def _route_field(
         self,
@@ -440,28 +518,40 @@ class Navigator:
         if _same_map(self._route_key, yaw, static):
             if self._field is None or np.isfinite(self._length_from(self._field, position)):
                 return self._field
-        if self._search is None or not _same_map(self._search.key, yaw, static):
-            nav = self.config.navigator
-            offsets, radii = robot_circle_offsets(self.config, yaw)
-            # d_min kept (and ROUTE_SPARE: a straight walk between grid cells that keep exactly
-            # d_min may dip below it by millimetres); the margin beyond kept where that costs
-            # little.
-            self._search = _PendingSearch(
-                (round(yaw, 9), static[:, :3].copy()),
-                (position.copy(), self.target, static[:, :3].copy(), offsets, radii),
-                {"clearance": self.config.d_min + ROUTE_SPARE_M,
-                 "resolution": nav.route_resolution_m, "coarse": _COARSE_M,
-                 "prefer": nav.route_margin_m},
-            )  # fmt: skip
-        first = self._search.calls == 0
-        done, field = self._search.advance(
-            max(budget, self.first_search_budget) if first else budget
-        )
-        self._search_spent = self._search.spent
+        search = self._start_search(position, yaw, static)
+        search.seen += 1
+        share = self.first_search_budget if search.seen == 1 else budget
+        if budget == np.inf:
+            share = budget  # the whole search now (a robot that must not stand)
+        if share <= 0.0:
+            return PENDING  # it runs between cycles
+        done, field = search.advance(share)
+        self._search_spent = search.spent
         if not done:
             return PENDING
         self._searched(field)
         return field
+
+    def _start_search(
+        self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
+    ) -> _PendingSearch:
+        """The pending search for these static obstacles, started (no work yet) unless one
+        is."""
+        if self._search is not None and _same_map(self._search.key, yaw, static):
+            return self._search
+        nav = self.config.navigator
+        offsets, radii = robot_circle_offsets(self.config, yaw)
+        # d_min kept (and ROUTE_SPARE: a straight walk between grid cells that keep exactly
+        # d_min may dip below it by millimetres); the margin beyond kept where that costs
+        # little.
+        self._search = _PendingSearch(
+            (round(yaw, 9), static[:, :3].copy()),
+            (position.copy(), self.target, static[:, :3].copy(), offsets, radii),
+            {"clearance": self.config.d_min + ROUTE_SPARE_M,
+             "resolution": nav.route_resolution_m, "coarse": _COARSE_M,
+             "prefer": nav.route_margin_m},
+        )  # fmt: skip
+        return self._search
 
     def _too_close(
         self, position: NDArray[np.float64], yaw: float, static: NDArray[np.float64]
@@ -599,6 +689,7 @@ class _PendingSearch:
     args: tuple[Any, ...]  # route_search's: start, goal, circles, offsets, radii
     options: dict[str, float]
     calls: int = 0  # next() calls made so far
+    seen: int = 0  # decisions that asked for it
     work: float | None = None  # the next stage's work, once announced
     stages: Search | None = None
     spent: float = 0.0  # work done in the last call
@@ -631,7 +722,7 @@ class _PendingSearch:
         stages = twin._stages()
         for _ in range(self.calls):
             next(stages)
-        twin.calls = self.calls
+        twin.calls, twin.seen, twin.spent = self.calls, self.seen, self.spent
         return twin
 
 

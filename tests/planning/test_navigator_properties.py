@@ -113,7 +113,8 @@ def test_route_field_is_kept_while_the_map_hardly_changes(seed: int, jitter: flo
 @given(seed=st.integers(0, 2**32 - 1))
 def test_a_search_spread_over_cycles_finds_the_same_route_while_the_robot_stands(seed: int) -> None:
     # A wall with a door off the straight line: the search takes several cycles of bounded
-    # work; meanwhile the robot stands (the greedy optimiser could walk into a trap).
+    # work; its first cycle walks the paper's optimiser, then the robot stands (the greedy
+    # optimiser could walk into a trap).
     rng = np.random.default_rng(seed)
     door = rng.choice([-1.0, 1.0]) * rng.uniform(2.0, 2.5)  # the way round is long
     wall = np.array([[x, 2.0, 0.1] for x in np.arange(-6.0, 6.01, 0.2) if abs(x - door) > 0.8])
@@ -124,13 +125,16 @@ def test_a_search_spread_over_cycles_finds_the_same_route_while_the_robot_stands
     # A small budget of work per cycle: the search takes several cycles.
     spread = Navigator(ROBOT.planner, target, search_budget=300.0, first_search_budget=300.0)
     first = at_once.step(np.zeros(2), np.pi / 2, obstacles)
+    greedy = spread.step(np.zeros(2), np.pi / 2, obstacles)
+    assert spread.searching and greedy.mode == "direct" and greedy.reason == ""
+    assert len(greedy.steps) > 0 and first.mode == "route"
     holds = 0
     plan = spread.step(np.zeros(2), np.pi / 2, obstacles)
     while plan.reason == "searching for a route":
         assert len(plan.steps) == 0 and plan.status == "walking"
         holds += 1
         plan = spread.step(np.zeros(2), np.pi / 2, obstacles)
-    assert holds >= 3
+    assert holds >= 2
     assert plan.mode == first.mode == "route"
     assert spread.route is not None and at_once.route is not None
     np.testing.assert_array_equal(spread.route, at_once.route)
@@ -138,22 +142,30 @@ def test_a_search_spread_over_cycles_finds_the_same_route_while_the_robot_stands
 
 
 def test_a_pending_search_goes_on_between_cycles_and_the_next_decision_walks() -> None:
-    # The same wall with a door off the line: the first decision stands while its search is
-    # pending; the per-frame calls between cycles (each bounded) finish it, so the robot
-    # stands one cycle, not one per budget's worth of search.
+    # The same wall with a door off the line: the first decision does none of the search and
+    # walks the paper's optimiser; the per-frame calls between cycles (each bounded) finish
+    # the search and read its route from where the walk ends, so the next decision walks the
+    # route without searching or reading it: no standing cycle, no decision that waits.
     wall = np.array([[x, 2.0, 0.1] for x in np.arange(-6.0, 6.01, 0.2) if abs(x - 2.2) > 0.8])
     target = np.array([0.0, 4.0])
-    at_once = Navigator(ROBOT.planner, target, search_budget=np.inf)
-    first = at_once.step(np.zeros(2), np.pi / 2, wall)
-    nav = Navigator(ROBOT.planner, target, search_budget=300.0, first_search_budget=300.0)
+    nav = Navigator(ROBOT.planner, target, search_budget=300.0)
     plan = nav.step(np.zeros(2), np.pi / 2, wall)
-    assert plan.reason == "searching for a route" and len(plan.steps) == 0
+    assert plan.mode == "direct" and plan.reason == "" and len(plan.steps) > 0
+    assert nav.searching and nav._search_spent == 0.0  # the decision left the search alone
     calls = 0
     while nav.advance_search():
         calls += 1
-    assert calls >= 2 and not nav.advance_search()  # nothing left: no work
-    plan = nav.step(np.zeros(2), np.pi / 2, wall)
-    assert plan.reason != "searching for a route" and plan.mode == "route"
-    assert nav.route is not None and at_once.route is not None
-    np.testing.assert_array_equal(nav.route, at_once.route)
-    np.testing.assert_array_equal(plan.steps, first.steps)
+    assert calls >= 2 and not nav.searching and not nav.advance_search()  # nothing left
+    there = plan.steps[-1]
+    ready = nav._ready
+    assert ready is not None and ready[1] is not None  # read between cycles
+    plan = nav.step(there, np.pi / 2, wall)
+    assert plan.reason == "" and plan.mode == "route" and nav._search_spent == 0.0
+    # The same route and walk as a search made at once (from the start), read from there.
+    at_once = Navigator(ROBOT.planner, target, search_budget=np.inf)
+    assert at_once.step(np.zeros(2), np.pi / 2, wall).mode == "route"
+    assert at_once._field is not None
+    expected = at_once._field.route_from(there)
+    assert nav.route is not None and expected is not None
+    np.testing.assert_array_equal(nav.route, expected)
+    np.testing.assert_array_equal(plan.steps, at_once.step(there, np.pi / 2, wall).steps)
