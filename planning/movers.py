@@ -83,6 +83,7 @@ def evade(
     config: PlannerConfig,
     full_circle: NDArray[np.float64],
     fallback: Callable[[], Decision],
+    known: Decision | None = None,
 ) -> tuple[Decision, bool]:
     """Wait, sidestep or back off: the best-scoring way that keeps d_min from the movers.
 
@@ -92,25 +93,40 @@ def evade(
     can take more than a cycle). Of those that keep d_min the objective's best is taken,
     else the one with the most room; standing still wins when it keeps as much room. The
     second value is True for standing still (then the decision is only what `fallback`
-    gives when nothing else keeps d_min).
+    gives when nothing else keeps d_min). `known`: the full circle's decision at full reach
+    toward `goal` over `static`, when the caller has it.
     """
     best: tuple[float, Decision, bool] | None = None
     stand = np.repeat(position[None, None, :], config.n_t, axis=1)
     standing_gap = float(mover_gap(stand, movers, yaw, config)[0])
-    for scale in (1.0, 0.5):
-        decision = choose_direction(
-            position, yaw, goal, static, config, grid_deg=full_circle, reach_scale=scale
+    decisions = [
+        known if scale == 1.0 and known is not None
+        else choose_direction(position, yaw, goal, static, config, grid_deg=full_circle,
+                              reach_scale=scale)
+        for scale in (1.0, 0.5)
+    ]  # fmt: skip
+    decisions = [d for d in decisions if d.status == "ok"]
+    if decisions:
+        # Both reaches' candidates in one pass (each candidate's gaps are its own).
+        both = replace(
+            decisions[0],
+            headings=np.concatenate([d.headings for d in decisions]),
+            reach_m=np.concatenate([d.reach_m for d in decisions]),
+            feasible=np.concatenate([d.feasible for d in decisions]),
         )
-        if decision.status != "ok":
-            continue
-        gap = mover_gap(candidate_walks(position, decision, config), movers, yaw, config)
-        gap = np.maximum(gap, _keep_walking_gap(position, yaw, decision, static, movers, config))
-        gap = np.where(decision.feasible, gap, -np.inf)
-        safe = gap > config.d_min
-        # Among the ways that keep d_min, the one the objective likes best; else the most room.
-        k = int(np.argmin(np.where(safe, decision.scores, np.inf) if safe.any() else -gap))
-        if best is None or _roomier(float(gap[k]), best[0], config.d_min):
-            best = (float(gap[k]), replace(decision, index=k), False)
+        gaps = mover_gap(candidate_walks(position, both, config), movers, yaw, config)
+        gaps = np.maximum(gaps, _keep_walking_gap(position, yaw, both, static, movers, config))
+        gaps = np.where(both.feasible, gaps, -np.inf)
+        first = 0
+        for decision in decisions:
+            gap = gaps[first : first + len(decision.headings)]
+            first += len(decision.headings)
+            safe = gap > config.d_min
+            # Among the ways that keep d_min, the one the objective likes best; else the most
+            # room.
+            k = int(np.argmin(np.where(safe, decision.scores, np.inf) if safe.any() else -gap))
+            if best is None or _roomier(float(gap[k]), best[0], config.d_min):
+                best = (float(gap[k]), replace(decision, index=k), False)
     if best is None or standing_gap >= min(best[0], config.d_max):
         # Standing is as good as moving (or nothing else keeps d_min): wait.
         return (best[1] if best is not None else fallback()), True

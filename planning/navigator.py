@@ -122,6 +122,7 @@ class Navigator:
     # route read off the field from there between cycles: ((x, y), route or None), dropped
     # whenever a new field is installed.
     _expected: NDArray[np.float64] | None = None
+    _circle: tuple[float, NDArray[np.float64]] | None = None  # `_full_circle`'s
     _ready: tuple[tuple[float, float], NDArray[np.float64] | None] | None = None
     _read_now: bool = False  # this cycle's route was read off the field at this position
     _length_memo: tuple[tuple[int, float, float], float] | None = None
@@ -183,7 +184,7 @@ class Navigator:
                 BLOCKED, "the robot cannot stand at the target: an obstacle is within d_min of it"
             )
         nav = self.config.navigator
-        decision = None
+        decision = full = None
         goal = self.target
         if self.mode == "direct" and nav.enabled and nav.detour_ratio > 0.0:
             # Known obstacles: the field answers at once; new ones: only a blocked line asks.
@@ -248,7 +249,13 @@ class Navigator:
                     self.route = fresh
                     goal, decision = self._follow(position, yaw, fresh, static, movers)
             if decision is None:
-                decision = self._decide(position, yaw, goal, static, self._full_circle())
+                # The full circle toward the route point (at full reach: kept for `evade`,
+                # which would work it out again), then shorter cycles.
+                full = choose_direction(position, yaw, goal, static, self.config,
+                                        grid_deg=self._full_circle())  # fmt: skip
+                decision = full if full.status == "ok" else self._decide(
+                    position, yaw, goal, static, self._full_circle()
+                )  # fmt: skip
         if decision is None:
             raise RuntimeError("no decision was made")  # unreachable: every branch decides
         waiting = dodged = False
@@ -260,6 +267,7 @@ class Navigator:
                 decision, waiting = evade(
                     position, yaw, goal, static, movers, self.config, self._full_circle(),
                     lambda: self._decide(position, yaw, goal, static, self._full_circle()),
+                    known=full,
                 )  # fmt: skip
                 dodged = True
             else:
@@ -295,7 +303,11 @@ class Navigator:
 
     def _full_circle(self) -> NDArray[np.float64]:
         spacing = self.config.navigator.route_candidates_deg
-        return np.arange(0.0, 360.0, spacing)
+        if self._circle is None or self._circle[0] != spacing:
+            circle = np.arange(0.0, 360.0, spacing)
+            circle.flags.writeable = False
+            self._circle = (spacing, circle)
+        return self._circle[1]
 
     def _decide(
         self,

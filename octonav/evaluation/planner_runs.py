@@ -86,6 +86,13 @@ class _Recorder:
         self.modes.append(plan.mode)
         return plan
 
+    def __getattr__(self, name: str) -> Any:
+        # The rest is the navigator's own: `advance_search` above all, which the closed loop
+        # calls between cycles as the robot's loops do (a baseline has none).
+        if name.startswith("__") or name in ("inner", "modes"):
+            raise AttributeError(name)  # a copy being made has no `inner` yet
+        return getattr(self.inner, name)
+
 
 def reference_length(scenario: Scenario, robot: RobotConfig) -> float | None:
     """Length of the scenario's `reference_path`, else of the shortest path found now."""
