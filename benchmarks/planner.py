@@ -42,8 +42,8 @@ from octonav.sim.random_worlds import make_worlds, random_field, static_circles 
 from octonav.sim.scenario import load_scenario  # noqa: E402
 from planning import CyclePlan, Navigator, choose_direction  # noqa: E402
 
-# The planner before issue 18.4's decision-time round (main when it began), timed beside this one.
-PREVIOUS_COMMIT = "913dcd3"
+# The planner before this round of issue 18.4 (main when it began), timed beside this one.
+PREVIOUS_COMMIT = "6eb0b16"
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -175,12 +175,23 @@ def route_times(quick: bool, prev: ModuleType | None) -> dict[str, float]:
 
 
 class _BestOf:
-    """Steps a navigator; each decision is also timed on `n` copies and the fastest kept."""
+    """Steps a navigator; each decision is also timed on `n` copies and the fastest kept.
+    Between cycles the closed loop goes on with a pending route search (`advance_search`,
+    once per 10 Hz frame, as every robot loop does): each such call is timed once, as it
+    runs (wall and CPU), apart from the decisions."""
 
     def __init__(self, nav: Navigator, n: int) -> None:
         self.nav, self.n = nav, n
         self.times: list[tuple[float, float]] = []  # (wall ms, CPU ms)
         self.modes: list[str] = []
+        self.background: list[tuple[float, float]] = []  # advance_search calls (wall, CPU)
+        self.standing = 0  # cycles stood while a search went on
+
+    def advance_search(self, budget: float | None = None) -> bool:
+        t, c = time.perf_counter(), time.thread_time()
+        pending = bool(self.nav.advance_search(budget))
+        self.background.append(((time.perf_counter() - t) * 1e3, (time.thread_time() - c) * 1e3))
+        return pending
 
     def step(self, position: np.ndarray, yaw: float, obstacles: np.ndarray) -> CyclePlan:
         wall = cpu = float("inf")
@@ -194,6 +205,7 @@ class _BestOf:
         if plan.status == "walking":  # a decision (not the final `reached` check)
             self.times.append((wall * 1e3, cpu * 1e3))
             self.modes.append(plan.mode)
+            self.standing += plan.reason == "searching for a route"
         return plan
 
 
@@ -208,15 +220,25 @@ def hard_world_decisions(quick: bool, prev: ModuleType | None) -> dict[str, floa
     out: dict[str, float] = {"hard_worlds": len(worlds)}
     for suffix, make in navigators.items():
         times: dict[str, list[tuple[float, float]]] = {"direct": [], "route": []}
-        reached = 0
+        reached = standing = 0
+        background: list[tuple[float, float]] = []
         for _, world in worlds:
             rec = _BestOf(make(robot.planner, np.array(world.target),
                                max_cycles=world.max_cycles), 2 if quick else 3)  # fmt: skip
             result = run_closed_loop(world, robot, navigator=rec)
             reached += result.reached
+            standing += rec.standing
+            background += rec.background
             for mode, t in zip(rec.modes, rec.times, strict=True):
                 times[mode].append(t)
         out[f"hard_reached{suffix}"] = reached / len(worlds)
+        out[f"standing_cycles{suffix}"] = standing
+        if background:
+            wall, cpu = np.array(background).T
+            out[f"background{suffix}_max_ms"] = float(np.max(wall))
+            out[f"background{suffix}_cpu_max_ms"] = float(np.max(cpu))
+            out[f"background{suffix}_median_ms"] = float(np.median(wall))
+            out[f"background{suffix}_count"] = len(background)
         for mode, values in times.items():
             if values:
                 wall, cpu = np.array(values).T
@@ -312,6 +334,13 @@ def main() -> None:
                 count = figures.get(f"decision_{mode}_count", 0)
                 label = f"plan-cycle decision, {mode} mode, {stat} ({count}, hard worlds)"
                 table.add_row(label, *_pair(figures, f"decision_{mode}", stat), target)
+    if "background_max_ms" in figures:
+        label = (f"between-cycle search call, max ({figures.get('background_count', 0)},"
+                 " hard worlds)")  # fmt: skip
+        table.add_row(label, *_pair(figures, "background", "max"), "≤ 5 ms")
+    table.add_row("cycles stood while searching (hard worlds)",
+                  str(figures.get("standing_cycles", "—")),
+                  str(figures.get("standing_cycles_previous", "—")), "few")  # fmt: skip
     previous = float(figures.get("hard_reached_previous", float("nan")))
     table.add_row(f"hard worlds reached ({figures['hard_worlds']})",
                   f"{figures['hard_reached']:.0%}", f"{previous:.0%}", "≥ 97 %")  # fmt: skip

@@ -214,18 +214,29 @@ def choose_direction(
         # Robot circle centres at every candidate and time-step: (K, R, P).
         walked = (reach / config.n_t)[:, None] * steps[None, :] * units[:, None]
         centres = complex(position[0], position[1]) + walked[:, :, None] + offsets[None, None, :]
-        # Obstacle centres at every time-step (constant velocity): (R, Q).
+        # Obstacle centres at every time-step (constant velocity): (R, Q); static ones once.
         obs_c = near[:, 0] + 1j * near[:, 1]
-        if near.shape[1] >= 5:
+        if near.shape[1] >= 5 and np.any(near[:, 3:5]):
             dt = config.cycle_s / config.n_t
             obs_c = obs_c[None, :] + (near[:, 3] + 1j * near[:, 4])[None, :] * (steps * dt)[:, None]
+            diff = centres[:, :, :, None] - obs_c[None, :, None, :]
         else:
-            obs_c = np.broadcast_to(obs_c, (config.n_t, len(near)))
-        # Eq. (1) for every (candidate, time-step, robot circle, obstacle).
-        d = np.abs(centres[:, :, :, None] - obs_c[None, :, None, :]) - radii[None, None, :, None]
+            diff = centres[:, :, :, None] - obs_c
+        # Eq. (1) for every (candidate, time-step, robot circle, obstacle): one pass each.
+        d = np.abs(diff)
+        d -= radii[:, None]
         d -= near[:, 2]
-        scores = scores + penalty(d, config.d_min, config.d_max, config.penalty).sum(axis=(1, 2, 3))
-        min_d = d.min(axis=(1, 2, 3))
+        flat = d.reshape(k, -1)
+        if config.penalty == "graded":
+            # `penalty`'s graded fall, in place: a ufunc pass each, no temporaries.
+            fall = config.d_max - flat
+            fall /= config.d_max - config.d_min
+            np.minimum(fall, 1.0, out=fall)
+            np.maximum(fall, 0.0, out=fall)
+            scores = scores + fall.sum(axis=1)
+        else:
+            scores = scores + penalty(flat, config.d_min, config.d_max, config.penalty).sum(axis=1)
+        min_d = flat.min(axis=1)
         feasible = min_d > config.d_min
 
     if not feasible.any():

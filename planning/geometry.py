@@ -18,20 +18,24 @@ def robot_circle_offsets(
     config: PlannerConfig, yaw: float
 ) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
     """Envelope circle centres relative to the robot (map frame, as complex x + iy) and radii."""
-    known = _CIRCLES.get(id(config))
+    known = _CIRCLES.get((id(config), yaw))
     if known is None or known[0] is not config:
         local = np.array([c.x + 1j * c.y for c in config.robot_circles], dtype=np.complex128)
         radii = np.array([c.r for c in config.robot_circles], dtype=np.float64)
-        radii.flags.writeable = False
-        # Asked several times per plan cycle: read the (frozen) config once. The config is
-        # kept with its arrays, so its id cannot be reused while it is cached.
-        if len(_CIRCLES) >= 64:  # configs made on the fly (tests, sweeps): keep it small
+        offsets = local * np.exp(1j * yaw)
+        radii.flags.writeable = offsets.flags.writeable = False
+        # Asked several times per plan cycle, at the heading the robot keeps: read the (frozen)
+        # config once per heading. The config is kept with its arrays, so its id cannot be
+        # reused while it is cached.
+        if len(_CIRCLES) >= 256:  # configs and headings made on the fly: keep it small
             _CIRCLES.clear()
-        known = _CIRCLES[id(config)] = (config, local, radii)
-    return known[1] * np.exp(1j * yaw), known[2]
+        known = _CIRCLES[(id(config), yaw)] = (config, offsets, radii)
+    return known[1], known[2]
 
 
-_CIRCLES: dict[int, tuple[PlannerConfig, NDArray[np.complex128], NDArray[np.float64]]] = {}
+_CIRCLES: dict[
+    tuple[int, float], tuple[PlannerConfig, NDArray[np.complex128], NDArray[np.float64]]
+] = {}
 
 
 def circle_distance(

@@ -17,6 +17,7 @@ off (whichever keeps it clear), and such cycles do not count as lack of progress
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -167,7 +168,7 @@ class Navigator:
         """`step`'s decision; `background`: the pending search went on between cycles."""
         dt = self.config.cycle_s / self.config.n_t
         empty = np.zeros((0, 2))
-        distance = float(np.hypot(*(self.target - position)))
+        distance = math.hypot(self.target[0] - position[0], self.target[1] - position[1])
         if distance <= self.config.target_tolerance_m:
             return CyclePlan(self.cycle, REACHED, self.mode, None, self.target, empty, dt)
         if self.cycle >= self.max_cycles:

@@ -50,6 +50,13 @@ class RouteField:
     goal: NDArray[np.float64]
     # Nodes beyond the cells' (gates: `planning.gates`), as (row, col) in cells, not on cells.
     extra: NDArray[np.float64] = dc_field(default_factory=lambda: np.zeros((0, 2)))
+    # The gates in map metres (x, y): worked out once, asked for at every start.
+    extra_xy: NDArray[np.float64] = dc_field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "extra_xy", self.lo[None, :] + self.resolution * self.extra[:, ::-1]
+        )
 
     def _start(self, p: NDArray[np.float64]) -> tuple[int, float]:
         """The reachable node nearest p (its own cell or one up to two cells away, or a gate as
@@ -66,7 +73,7 @@ class RouteField:
         node, r, c = node[ok], r[ok], c[ok]
         centre = self.lo[None, :] + self.resolution * np.column_stack([c, r])
         if len(self.extra):
-            at = self.lo[None, :] + self.resolution * self.extra[:, ::-1]
+            at = self.extra_xy
             near = np.nonzero(np.abs(at - p[None, :2]).max(axis=1) <= 2.0 * self.resolution)[0]
             node = np.concatenate([node, len(self.nodes) + near])
             centre = np.vstack([centre, at[near]])
@@ -219,7 +226,7 @@ def pull_straight(
         # path's own order). Checked a few corners at a time, more each time: the run usually
         # breaks within the first few.
         span = cells[i + 1 :] - cells[i]
-        u = np.linspace(0.0, 1.0, int(np.ceil(3.0 * np.abs(span).max())) + 1)
+        u = _fractions(int(np.ceil(3.0 * np.abs(span).max())) + 1)
         first, size, chunk = 0, len(span), _SIGHT_AT_ONCE
         seen: int = n - 1
         while first < size:
@@ -229,8 +236,10 @@ def pull_straight(
             r, c = np.rint(rf).astype(np.int64), np.rint(cf).astype(np.int64)
             ok = free[r, c]
             if tight is not None:
-                near = (rf - r) ** 2 + (cf - c) ** 2 <= TIGHT_REACH**2
-                ok &= near | ~tight[r, c]
+                crowded = tight[r, c]
+                if crowded.any():  # most lines cross no tight cell
+                    near = (rf - r) ** 2 + (cf - c) ** 2 <= TIGHT_REACH**2
+                    ok &= near | ~crowded
             sight = ok.all(axis=1)
             if first == 0:
                 sight[0] = True  # the next corner along the grid path
@@ -245,6 +254,20 @@ def pull_straight(
 
 
 _SIGHT_AT_ONCE = 4  # corners first checked for sight in `pull_straight` (then twice as many)
+
+
+def _fractions(n: int) -> NDArray[np.float64]:
+    """`np.linspace(0, 1, n)` (n ≥ 2), kept: `pull_straight` asks for it at every corner."""
+    known = _FRACTIONS.get(n)
+    if known is None:
+        known = np.linspace(0.0, 1.0, n)
+        known.flags.writeable = False
+        if len(_FRACTIONS) < 4096:
+            _FRACTIONS[n] = known
+    return known
+
+
+_FRACTIONS: dict[int, NDArray[np.float64]] = {}
 TIGHT_REACH = 0.3  # cells: how far from a tight cell's centre a pulled line may pass
 
 
