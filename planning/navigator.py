@@ -186,6 +186,7 @@ class Navigator:
             )
         nav = self.config.navigator
         decision = full = None
+        followed = False
         goal = self.target
         if self.mode == "direct" and nav.enabled and nav.detour_ratio > 0.0:
             # Known obstacles: the field answers at once; new ones: only a blocked line asks.
@@ -249,6 +250,8 @@ class Navigator:
                 if fresh is not None:
                     self.route = fresh
                     goal, decision = self._follow(position, yaw, fresh, static, movers)
+            # A sub-goal's walk was checked against the movers already (`_follow`).
+            followed = decision is not None
             if decision is None:
                 # The full circle toward the route point (at full reach: kept for `evade`,
                 # which would work it out again), then shorter cycles.
@@ -260,7 +263,7 @@ class Navigator:
         if decision is None:
             raise RuntimeError("no decision was made")  # unreachable: every branch decides
         waiting = dodged = False
-        if len(movers) and decision.status == "ok":
+        if len(movers) and decision.status == "ok" and not followed:
             safe = safe_choice(position, yaw, decision, movers, self.config)
             if safe is None:
                 # Nothing walked toward the goal keeps clear of the movers: wait, or sidestep
@@ -645,11 +648,12 @@ class Navigator:
         offsets, radii = robot_circle_offsets(cfg, yaw)
         near_c = near[:, 0] + 1j * near[:, 1]
         origin = complex(position[0], position[1])
-        # The farthest sub-goals first (a few at a time): the cycle walks the farthest one
-        # whose walk keeps d_min, so nearer ones are checked only when the far ones fail.
+        # The farthest sub-goals first (a few, then all the rest at once): the cycle walks the
+        # farthest one whose walk keeps d_min, so nearer ones are checked only when the far
+        # ones fail.
         end = len(points)
         while end > 0:
-            start = max(0, end - _SUBGOALS_AT_ONCE)
+            start = max(0, end - _SUBGOALS_AT_ONCE) if end == len(points) else 0
             part = slice(start, end)
             walks = origin + steps[None, :] * (delta[part, 0] + 1j * delta[part, 1])[:, None]
             # Eq. (1) over every walk, time-step, robot circle and obstacle at once: the
