@@ -126,7 +126,9 @@ class Navigator:
     _circle: tuple[float, NDArray[np.float64]] | None = None  # `_full_circle`'s
     _ready: tuple[tuple[float, float], NDArray[np.float64] | None] | None = None
     _read_now: bool = False  # this cycle's route was read off the field at this position
-    _length_memo: tuple[tuple[int, float, float], float] | None = None
+    # (field, x, y, length): the field itself, not its id, so that a copy of the navigator
+    # (with its field copied) keeps what was worked out between cycles.
+    _length_memo: tuple[RouteField, float, float, float] | None = None
     _target_memo: tuple[tuple[float, bytes], float] | None = None
     _constants: (
         tuple[float, float, NDArray[np.float64], tuple[NDArray[np.float64], NDArray[np.float64]]]
@@ -236,7 +238,7 @@ class Navigator:
                 return self._hold(position, yaw, static, movers)
             if route is None:
                 return stop(BLOCKED, self._no_route(position, yaw, static))
-            self.history.append(float(np.hypot(*np.diff(route, axis=0).T).sum()))
+            self.history.append(_length(route))
         if self._no_progress(nav.circling_cycles):
             return stop(
                 CIRCLING, f"no progress of {nav.progress_m} m in {nav.circling_cycles} cycles"
@@ -347,10 +349,10 @@ class Navigator:
         the robot farther from it (this reproduces Table 2's short last cycle).
         """
         n_t = self.config.n_t
-        step = decision.reach_m[decision.index] / n_t
+        step = float(decision.reach_m[decision.index]) / n_t
         heading = decision.heading
-        r = np.arange(1, n_t + 1)[:, None]
-        steps = position[None, :] + r * step * np.array([np.cos(heading), np.sin(heading)])[None, :]
+        r = _counts(n_t)
+        steps = position[None, :] + r * step * np.array([math.cos(heading), math.sin(heading)])
         if decision.toward_goal[decision.index] and np.array_equal(goal, self.target):
             d = np.hypot(*(steps - self.target).T)
             d_prev = np.concatenate([[np.hypot(*(position - self.target))], d[:-1]])
@@ -598,11 +600,13 @@ class Navigator:
         return self._constants
 
     def _length_from(self, field: RouteField, position: NDArray[np.float64]) -> float:
-        """`field.length_from(position)`, asked for once per position."""
-        key = (id(field), float(position[0]), float(position[1]))
-        if self._length_memo is None or self._length_memo[0] != key:
-            self._length_memo = (key, field.length_from(position))
-        return self._length_memo[1]
+        """`field.length_from(position)`, asked for once per position (`advance_search` asks
+        for it between cycles where the next decision will find the robot)."""
+        x, y = float(position[0]), float(position[1])
+        memo = self._length_memo
+        if memo is None or memo[0] is not field or memo[1] != x or memo[2] != y:
+            memo = self._length_memo = (field, x, y, field.length_from(position))
+        return memo[3]
 
     def _follow(
         self,
@@ -625,9 +629,7 @@ class Navigator:
         horizon, near_m, steps, table = self._follow_constants()
         # Only the route's first `horizon` metres are resampled: its vertices up to the first
         # one beyond (the same points as resampling the whole route, then cutting it).
-        x, y = route[:, 0], route[:, 1]
-        run_v = np.cumsum(np.hypot(x[1:] - x[:-1], y[1:] - y[:-1]))
-        last = int(run_v.searchsorted(horizon, side="right")) + 2
+        last = _vertices_within(route, horizon) + 2
         points = resample(route[:last], _SUBGOAL_SPACING_M)
         x, y = points[:, 0], points[:, 1]
         run = np.cumsum(np.hypot(x[1:] - x[:-1], y[1:] - y[:-1]))  # of points[1:]
@@ -691,6 +693,18 @@ class Navigator:
 _SUBGOALS_AT_ONCE = 4  # sub-goals checked in one pass of `_follow`
 
 
+def _counts(n: int) -> NDArray[np.int64]:
+    """`np.arange(1, n + 1)[:, None]`, made once per n (every plan cycle asks for it)."""
+    known = _COUNTS.get(n)
+    if known is None:
+        known = _COUNTS[n] = np.arange(1, n + 1)[:, None]
+        known.flags.writeable = False
+    return known
+
+
+_COUNTS: dict[int, NDArray[np.int64]] = {}
+
+
 def _reach_max(config: PlannerConfig) -> float:
     """The longest walk of one plan cycle (m)."""
     return float(max(m for _, m in config.walking_capability))
@@ -747,16 +761,42 @@ def _rest_of_route(
     route: NDArray[np.float64], position: NDArray[np.float64]
 ) -> NDArray[np.float64] | None:
     """The route from the robot's projection onto it, or None when the robot has left it."""
-    a, b = route[:-1], route[1:]
-    ab = b - a
-    length2 = np.maximum((ab**2).sum(axis=1), 1e-12)
-    u = np.clip(((position - a) * ab).sum(axis=1) / length2, 0.0, 1.0)
-    foot = a + u[:, None] * ab
-    gap = np.hypot(*(foot - position).T)
-    k = int(np.argmin(gap))
-    if gap[k] > _ON_ROUTE_M:
+    # A pulled-straight route has a few vertices: plain floats beat numpy calls on them.
+    px, py = float(position[0]), float(position[1])
+    points = route.tolist()
+    best, k = math.inf, 0
+    ax, ay = points[0]
+    for i in range(len(points) - 1):
+        bx, by = points[i + 1]
+        abx, aby = bx - ax, by - ay
+        length2 = max(abx * abx + aby * aby, 1e-12)
+        u = min(max(((px - ax) * abx + (py - ay) * aby) / length2, 0.0), 1.0)
+        gap = math.hypot(ax + u * abx - px, ay + u * aby - py)
+        if gap < best:
+            best, k = gap, i
+        ax, ay = bx, by
+    if best > _ON_ROUTE_M:
         return None
     return np.vstack([position[None, :], route[k + 1 :]])
+
+
+def _length(route: NDArray[np.float64]) -> float:
+    """A polyline's length (m)."""
+    points = route.tolist()
+    pairs = zip(points, points[1:], strict=False)
+    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in pairs)
+
+
+def _vertices_within(route: NDArray[np.float64], horizon: float) -> int:
+    """How many of a polyline's vertices after its first lie within `horizon` metres along it."""
+    points = route.tolist()
+    run, n = 0.0, 0
+    for a, b in zip(points, points[1:], strict=False):
+        run += math.hypot(b[0] - a[0], b[1] - a[1])
+        if run > horizon:
+            break
+        n += 1
+    return n
 
 
 def _same_map(
