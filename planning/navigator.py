@@ -35,7 +35,7 @@ from planning.direction import (
 )
 from planning.geometry import as_circles, body_reach, min_clearance, min_gap, robot_circle_offsets
 from planning.movers import evade, mover_gap, safe_choice, split_movers
-from planning.route import RouteField, Search, point_along, resample, route_search
+from planning.route import RouteField, Search, point_along, route_search
 
 WALKING = "walking"
 REACHED = "reached"
@@ -627,24 +627,10 @@ class Navigator:
             return self.target, None
         cfg = self.config
         horizon, near_m, steps, table = self._follow_constants()
-        # Only the route's first `horizon` metres are resampled: its vertices up to the first
-        # one beyond (the same points as resampling the whole route, then cutting it).
-        last = _vertices_within(route, horizon) + 2
-        points = resample(route[:last], _SUBGOAL_SPACING_M)
-        x, y = points[:, 0], points[:, 1]
-        run = np.cumsum(np.hypot(x[1:] - x[:-1], y[1:] - y[:-1]))  # of points[1:]
-        points = points[1:][(run <= horizon) & (run > 0.0)]
-        delta = points - position
-        distance = np.hypot(delta[:, 0], delta[:, 1])
-        headings = np.arctan2(delta[:, 1], delta[:, 0])
-        # |w(θ)| of each heading (`walking_capability` of `heading_to_paper_deg`, inline).
-        paper = np.mod(np.degrees(headings - yaw) + 90.0, 360.0)
-        reach = np.interp(np.where(paper > 180.0, 360.0 - paper, paper), table[0], table[1])
-        ok = (distance > 1e-6) & (distance <= reach)
-        if not ok.any():
+        found = _subgoals(route, position, yaw, horizon, table)
+        if found is None:
             return point_along(route, cfg.navigator.lookahead_m), None
-        points, delta, distance, headings = points[ok], delta[ok], distance[ok], headings[ok]
-        paper = paper[ok]
+        points, delta, distance, headings, paper = found
         ahead = np.hypot(static[:, 0] - position[0], static[:, 1] - position[1]) - static[:, 2]
         near = static[ahead < near_m]
         offsets, radii = robot_circle_offsets(cfg, yaw)
@@ -691,6 +677,56 @@ class Navigator:
 
 
 _SUBGOALS_AT_ONCE = 4  # sub-goals checked in one pass of `_follow`
+
+
+def _subgoals(
+    route: NDArray[np.float64],
+    position: NDArray[np.float64],
+    yaw: float,
+    horizon: float,
+    table: tuple[NDArray[np.float64], NDArray[np.float64]],
+) -> tuple[NDArray[np.float64], ...] | None:
+    """The route's points every `_SUBGOAL_SPACING_M` (and its vertices) within `horizon`
+    metres along it that one straight cycle reaches: (points, delta, distance, heading,
+    paper degrees) as arrays, or None. A dozen points: plain floats, not numpy calls."""
+    vertices = route[: _vertices_within(route, horizon) + 2].tolist()
+    runs = [0.0]
+    for a, b in zip(vertices, vertices[1:], strict=False):
+        runs.append(runs[-1] + math.hypot(b[0] - a[0], b[1] - a[1]))
+    # Distances along the route of the points: the even ones and the vertices (as `resample`),
+    # after the start and within the horizon.
+    count = math.ceil(runs[-1] / _SUBGOAL_SPACING_M) if runs[-1] > 0.0 else 0
+    at = sorted({i * _SUBGOAL_SPACING_M for i in range(count)} | set(runs))
+    degrees, metres = table[0].tolist(), table[1].tolist()
+    px, py = float(position[0]), float(position[1])
+    rows = []
+    j = 0
+    for s in at:
+        if s <= 0.0 or s > horizon:
+            continue
+        while j < len(runs) - 2 and runs[j + 1] < s:
+            j += 1
+        (ax, ay), (bx, by) = vertices[j], vertices[j + 1]
+        span = runs[j + 1] - runs[j]
+        u = (s - runs[j]) / span if span > 0.0 else 0.0
+        x, y = ax + u * (bx - ax), ay + u * (by - ay)
+        dx, dy = x - px, y - py
+        distance = math.hypot(dx, dy)
+        heading = math.atan2(dy, dx)
+        # |w(θ)| of the heading (`walking_capability` of `heading_to_paper_deg`, inline).
+        paper = (math.degrees(heading - yaw) + 90.0) % 360.0
+        folded = 360.0 - paper if paper > 180.0 else paper
+        k = 1
+        while k < len(degrees) - 1 and degrees[k] < folded:
+            k += 1
+        w = (folded - degrees[k - 1]) / (degrees[k] - degrees[k - 1])
+        reach = metres[k - 1] + min(max(w, 0.0), 1.0) * (metres[k] - metres[k - 1])
+        if 1e-6 < distance <= reach:
+            rows.append((x, y, dx, dy, distance, heading, paper))
+    if not rows:
+        return None
+    got = np.array(rows)
+    return got[:, 0:2], got[:, 2:4], got[:, 4], got[:, 5], got[:, 6]
 
 
 def _counts(n: int) -> NDArray[np.int64]:
