@@ -200,11 +200,20 @@ class Navigator:
                     field = self._route_field(position, yaw, static)
                 if field is None:
                     return stop(BLOCKED, self._no_route(position, yaw, static))
-                if field == PENDING and self._search is not None and self._search.seen > 1:
-                    # The robot stands while the search goes on (a few cycles): walking the
-                    # greedy optimiser meanwhile could lead it into the trap the check is for.
-                    # Only the search's first decision walks it (the paper's optimiser, as
-                    # where the detour is short): the search runs between cycles meanwhile.
+                if (
+                    field == PENDING
+                    and self._search is not None
+                    and (
+                        self._search.seen > 1
+                        or _crowded_line(position, self.target, static, self.config)
+                    )
+                ):
+                    # The robot stands while the search goes on (a cycle or a few): walking
+                    # the greedy optimiser meanwhile could lead it into the trap the check is
+                    # for. Where only a few obstacles stand across the straight way (the
+                    # paper's experiments: 1-3), the search's first decision walks the
+                    # paper's optimiser instead, as it will where the detour is short; the
+                    # search runs between cycles meanwhile.
                     return self._hold(position, yaw, static, movers)
                 if isinstance(field, RouteField) and (
                     self._length_from(field, position) > nav.detour_ratio * distance
@@ -853,6 +862,28 @@ def _same_map(
         and np.all(np.abs(known[1][match, 2] - circles[:, 2]) <= _MAP_NOISE_M)
         and len(np.unique(match)) == len(match)
     )
+
+
+def _crowded_line(
+    position: NDArray[np.float64],
+    target: NDArray[np.float64],
+    static: NDArray[np.float64],
+    config: PlannerConfig,
+) -> bool:
+    """More than `_CROWDED_LINE` obstacles stand across the footprint's straight way to the
+    target (within its reach and d_min of the segment): a wall, a trap, a slalom of circles
+    rather than a few posts."""
+    ab = target - position
+    length2 = max(float(ab @ ab), 1e-12)
+    rel = static[:, :2] - position
+    u = np.clip((rel @ ab) / length2, 0.0, 1.0)
+    gap = np.hypot(*(rel - u[:, None] * ab).T) - static[:, 2]
+    return int(np.count_nonzero(gap <= body_reach(config) + config.d_min)) > _CROWDED_LINE
+
+
+# More obstacles than this across the straight way make it a wall or a trap (`_crowded_line`):
+# the paper's experiments have 1-3, the hard worlds' walls 5-27.
+_CROWDED_LINE = 4
 
 
 def _line_blocked(

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from octonav.config import load_robot
 from octonav.runs.closed_loop import run_closed_loop
 from octonav.sim.random_worlds import random_field
-from octonav.sim.scenario import Cylinder, Scenario
-from planning import Navigator, min_clearance
+from octonav.sim.scenario import Cylinder, Scenario, load_scenario
+from planning import Navigator, choose_direction, min_clearance
 from planning.route import RouteField
 
 ROBOT = load_robot()
@@ -113,8 +113,7 @@ def test_route_field_is_kept_while_the_map_hardly_changes(seed: int, jitter: flo
 @given(seed=st.integers(0, 2**32 - 1))
 def test_a_search_spread_over_cycles_finds_the_same_route_while_the_robot_stands(seed: int) -> None:
     # A wall with a door off the straight line: the search takes several cycles of bounded
-    # work; its first cycle walks the paper's optimiser, then the robot stands (the greedy
-    # optimiser could walk into a trap).
+    # work; meanwhile the robot stands (the greedy optimiser could walk into a trap).
     rng = np.random.default_rng(seed)
     door = rng.choice([-1.0, 1.0]) * rng.uniform(2.0, 2.5)  # the way round is long
     wall = np.array([[x, 2.0, 0.1] for x in np.arange(-6.0, 6.01, 0.2) if abs(x - door) > 0.8])
@@ -125,16 +124,13 @@ def test_a_search_spread_over_cycles_finds_the_same_route_while_the_robot_stands
     # A small budget of work per cycle: the search takes several cycles.
     spread = Navigator(ROBOT.planner, target, search_budget=300.0, first_search_budget=300.0)
     first = at_once.step(np.zeros(2), np.pi / 2, obstacles)
-    greedy = spread.step(np.zeros(2), np.pi / 2, obstacles)
-    assert spread.searching and greedy.mode == "direct" and greedy.reason == ""
-    assert len(greedy.steps) > 0 and first.mode == "route"
     holds = 0
     plan = spread.step(np.zeros(2), np.pi / 2, obstacles)
     while plan.reason == "searching for a route":
         assert len(plan.steps) == 0 and plan.status == "walking"
         holds += 1
         plan = spread.step(np.zeros(2), np.pi / 2, obstacles)
-    assert holds >= 2
+    assert holds >= 3
     assert plan.mode == first.mode == "route"
     assert spread.route is not None and at_once.route is not None
     np.testing.assert_array_equal(spread.route, at_once.route)
@@ -143,29 +139,45 @@ def test_a_search_spread_over_cycles_finds_the_same_route_while_the_robot_stands
 
 def test_a_pending_search_goes_on_between_cycles_and_the_next_decision_walks() -> None:
     # The same wall with a door off the line: the first decision does none of the search and
-    # walks the paper's optimiser; the per-frame calls between cycles (each bounded) finish
-    # the search and read its route from where the walk ends, so the next decision walks the
-    # route without searching or reading it: no standing cycle, no decision that waits.
+    # stands; the per-frame calls between cycles (each bounded) finish the search and read its
+    # route from where the robot stands, so the next decision walks the route without
+    # searching or reading it: one standing cycle, no decision that waits for the search.
     wall = np.array([[x, 2.0, 0.1] for x in np.arange(-6.0, 6.01, 0.2) if abs(x - 2.2) > 0.8])
     target = np.array([0.0, 4.0])
+    at_once = Navigator(ROBOT.planner, target, search_budget=np.inf)
+    first = at_once.step(np.zeros(2), np.pi / 2, wall)
     nav = Navigator(ROBOT.planner, target, search_budget=300.0)
     plan = nav.step(np.zeros(2), np.pi / 2, wall)
-    assert plan.mode == "direct" and plan.reason == "" and len(plan.steps) > 0
+    assert plan.reason == "searching for a route" and len(plan.steps) == 0
     assert nav.searching and nav._search_spent == 0.0  # the decision left the search alone
     calls = 0
     while nav.advance_search():
         calls += 1
     assert calls >= 2 and not nav.searching and not nav.advance_search()  # nothing left
-    there = plan.steps[-1]
     ready = nav._ready
     assert ready is not None and ready[1] is not None  # read between cycles
-    plan = nav.step(there, np.pi / 2, wall)
+    plan = nav.step(np.zeros(2), np.pi / 2, wall)
     assert plan.reason == "" and plan.mode == "route" and nav._search_spent == 0.0
-    # The same route and walk as a search made at once (from the start), read from there.
-    at_once = Navigator(ROBOT.planner, target, search_budget=np.inf)
-    assert at_once.step(np.zeros(2), np.pi / 2, wall).mode == "route"
-    assert at_once._field is not None
-    expected = at_once._field.route_from(there)
-    assert nav.route is not None and expected is not None
-    np.testing.assert_array_equal(nav.route, expected)
-    np.testing.assert_array_equal(plan.steps, at_once.step(there, np.pi / 2, wall).steps)
+    assert nav.route is not None and at_once.route is not None
+    np.testing.assert_array_equal(nav.route, at_once.route)
+    np.testing.assert_array_equal(plan.steps, first.steps)
+
+
+def test_a_few_posts_on_the_line_walk_the_papers_optimiser_while_the_search_runs() -> None:
+    # Experiment 1's four circles: the straight line is blocked, so a route search starts, but
+    # only a few obstacles stand across the way: the first decision walks the paper's optimiser
+    # (Table 2's first cycle) and leaves the search to the calls between cycles.
+    scenario = load_scenario("experiment1")
+    circles = scenario.circles_at(0.0)
+    start, target = np.array(scenario.start), np.array(scenario.target)
+    nav = Navigator(ROBOT.planner, target)
+    plan = nav.step(start, scenario.yaw, circles)
+    assert nav.searching and nav._search_spent == 0.0
+    paper = choose_direction(start, scenario.yaw, target, circles, ROBOT.planner)
+    assert plan.mode == "direct" and plan.reason == "" and len(plan.steps) == ROBOT.planner.n_t
+    assert plan.decision is not None and plan.decision.paper_deg == paper.paper_deg
+    while nav.advance_search():
+        pass
+    assert not nav.searching and nav._field is not None  # done between cycles
+    second = nav.step(plan.steps[-1], scenario.yaw, circles)
+    assert second.mode == "direct" and nav._search_spent == 0.0  # the detour is short
