@@ -125,6 +125,9 @@ class _GridTable:
     offsets: NDArray[np.complex128]
     radii: NDArray[np.float64]
     body: float
+    # grid, headings, units, reach with a last slot for u_T
+    with_slot: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.complex128],
+                     NDArray[np.float64]]  # fmt: skip
 
 
 def _grid_table(
@@ -147,6 +150,8 @@ def _grid_table(
         walking_capability(grid, config) * reach_scale, toward, (table[:, 0], table[:, 1]),
         np.arange(1, config.n_t + 1, dtype=np.float64), offsets, radii,
         max(float(np.hypot(c.x, c.y) + c.r) for c in config.robot_circles),
+        (np.append(grid, 0.0), np.append(headings, 0.0), np.append(np.exp(1j * headings), 0j),
+         np.append(walking_capability(grid, config) * reach_scale, 0.0)),
     )  # fmt: skip
     for array in (made.grid, made.headings, made.units, made.reach, made.toward, made.steps):
         array.flags.writeable = False  # shared by every decision's arrays
@@ -189,10 +194,12 @@ def choose_direction(
         target_deg %= 360.0
         heading = yaw + math.radians(target_deg - 90.0)
         folded = 360.0 - target_deg if target_deg > 180.0 else target_deg
-        candidates = np.append(table.grid, target_deg)
-        headings = np.append(table.headings, heading)
-        units = np.append(table.units, complex(math.cos(heading), math.sin(heading)))
-        reach = np.append(table.reach, float(np.interp(folded, *table.capability)) * reach_scale)
+        # The grid's arrays with one slot more, copied and the slot filled (no np.append).
+        candidates, headings = table.with_slot[0].copy(), table.with_slot[1].copy()
+        units, reach = table.with_slot[2].copy(), table.with_slot[3].copy()
+        candidates[-1], headings[-1] = target_deg, heading
+        units[-1] = complex(math.cos(heading), math.sin(heading))
+        reach[-1] = float(np.interp(folded, *table.capability)) * reach_scale
         toward = table.toward
     else:
         candidates, headings, units, reach = table.grid, table.headings, table.units, table.reach
@@ -231,8 +238,7 @@ def choose_direction(
             # `penalty`'s graded fall, in place: a ufunc pass each, no temporaries.
             fall = config.d_max - flat
             fall /= config.d_max - config.d_min
-            np.minimum(fall, 1.0, out=fall)
-            np.maximum(fall, 0.0, out=fall)
+            np.clip(fall, 0.0, 1.0, out=fall)
             scores = scores + fall.sum(axis=1)
         else:
             scores = scores + penalty(flat, config.d_min, config.d_max, config.penalty).sum(axis=1)

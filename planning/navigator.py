@@ -35,7 +35,7 @@ from planning.direction import (
 )
 from planning.geometry import as_circles, body_reach, min_clearance, min_gap, robot_circle_offsets
 from planning.movers import evade, mover_gap, safe_choice, split_movers
-from planning.route import RouteField, Search, point_along, route_search
+from planning.route import RouteField, Search, fractions, point_along, route_search
 
 WALKING = "walking"
 REACHED = "reached"
@@ -363,11 +363,13 @@ class Navigator:
         r = _counts(n_t)
         steps = position[None, :] + r * step * np.array([math.cos(heading), math.sin(heading)])
         if decision.toward_goal[decision.index] and np.array_equal(goal, self.target):
-            d = np.hypot(*(steps - self.target).T)
-            d_prev = np.concatenate([[np.hypot(*(position - self.target))], d[:-1]])
-            farther = np.nonzero(d > d_prev)[0]
-            if len(farther):
-                steps = steps[: farther[0] + 1]
+            tx, ty = float(self.target[0]), float(self.target[1])
+            before = math.hypot(float(position[0]) - tx, float(position[1]) - ty)
+            for i, (x, y) in enumerate(steps.tolist()):
+                now = math.hypot(x - tx, y - ty)
+                if now > before:
+                    return steps[: i + 1]
+                before = now
         return steps
 
     def _route(
@@ -898,7 +900,7 @@ def _line_blocked(
         return False
     delta = target - position
     n = max(2, int(np.ceil(np.hypot(*delta) / _SUBGOAL_SPACING_M)) + 1)
-    line = position[None, :] + np.linspace(0.0, 1.0, n)[:, None] * delta[None, :]
+    line = position[None, :] + fractions(n)[:, None] * delta[None, :]
     # Only obstacles near the segment's box can touch it.
     pad = body_reach(config) + config.d_min + static[:, 2]
     lo, hi = np.minimum(position, target), np.maximum(position, target)

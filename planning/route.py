@@ -226,7 +226,7 @@ def pull_straight(
         # path's own order). Checked a few corners at a time, more each time: the run usually
         # breaks within the first few.
         span = cells[i + 1 :] - cells[i]
-        u = _fractions(int(np.ceil(3.0 * np.abs(span).max())) + 1)
+        u = fractions(int(np.ceil(3.0 * np.abs(span).max())) + 1)
         first, size, chunk = 0, len(span), _SIGHT_AT_ONCE
         seen: int = n - 1
         while first < size:
@@ -256,7 +256,7 @@ def pull_straight(
 _SIGHT_AT_ONCE = 4  # corners first checked for sight in `pull_straight` (then twice as many)
 
 
-def _fractions(n: int) -> NDArray[np.float64]:
+def fractions(n: int) -> NDArray[np.float64]:
     """`np.linspace(0, 1, n)` (n ≥ 2), kept: `pull_straight` asks for it at every corner."""
     known = _FRACTIONS.get(n)
     if known is None:
