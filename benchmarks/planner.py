@@ -54,8 +54,9 @@ def median_ms(fn: Callable[[], object], *, number: int, repeat: int) -> float:
     return float(np.median(runs) / number * 1e3)
 
 
-def decision_times(quick: bool) -> dict[str, float]:
-    """One decision: experiment 1's 4 obstacles (all within reach), and 200 random ones."""
+def decision_times(quick: bool, prev: ModuleType | None = None) -> dict[str, float]:
+    """One decision: experiment 1's 4 obstacles (all within reach), and 200 random ones; the
+    4-obstacle one also with the previous code (the slowdown yardstick's)."""
     robot = load_robot()
     cfg = robot.planner
     scenario = load_scenario("experiment1")
@@ -79,7 +80,15 @@ def decision_times(quick: bool) -> dict[str, float]:
         if np.hypot(*(extra[0, :2] - position)) - extra[0, 2] > 0.9:
             obstacles200 = np.vstack([obstacles200, extra])
     number, repeat = (200, 5) if quick else (2000, 15)
+    before: dict[str, float] = {}
+    if prev is not None:
+        before["decision_4_obstacles_previous_ms"] = median_ms(
+            lambda: prev.choose_direction(position, yaw, target, obstacles4, cfg),
+            number=number,
+            repeat=repeat,
+        )
     return {
+        **before,
         "decision_4_obstacles_ms": median_ms(
             lambda: choose_direction(position, yaw, target, obstacles4, cfg),
             number=number,
@@ -196,7 +205,9 @@ class _BestOf:
     def step(self, position: np.ndarray, yaw: float, obstacles: np.ndarray) -> CyclePlan:
         wall = cpu = float("inf")
         for _ in range(self.n):
-            twin = copy.deepcopy(self.nav)
+            # The (frozen) config is shared, not copied, as in the robot's own loop: a copied
+            # config would miss every per-config cache (robot circles, candidate grids).
+            twin = copy.deepcopy(self.nav, {id(self.nav.config): self.nav.config})
             t, c = time.perf_counter(), time.thread_time()
             twin.step(position, yaw, obstacles)
             wall = min(wall, time.perf_counter() - t)
@@ -299,7 +310,7 @@ def main() -> None:
     started = time.perf_counter()
     prev = previous_planning()
     figures: dict[str, float | str] = {
-        **decision_times(args.quick),
+        **decision_times(args.quick, prev),
         **route_times(args.quick, prev),
         **hard_world_decisions(args.quick, prev),
         **success_rates(40 if args.quick else 200),
@@ -311,14 +322,19 @@ def main() -> None:
     figures["load_average_1min"] = f"{load_before:.1f} before, {os.getloadavg()[0]:.1f} after"
     figures["run_s"] = round(time.perf_counter() - started, 1)
     # A yardstick for the neighbours' load: the same 4-obstacle decision took 0.088 ms on a
-    # quiet machine (README); every figure of this run is slowed by about this factor.
-    figures["slowdown_vs_quiet"] = round(float(figures["decision_4_obstacles_ms"]) / 0.088, 1)
+    # quiet machine (README); every figure of this run is slowed by about this factor. Timed
+    # with the previous code where it is loaded (the code the 0.088 ms was measured with: the
+    # current one is faster, which would read as a quieter machine).
+    yardstick = figures.get("decision_4_obstacles_previous_ms", figures["decision_4_obstacles_ms"])
+    figures["slowdown_vs_quiet"] = round(float(yardstick) / 0.088, 1)
     table = Table(title="octonav planner: wall ms (CPU ms), fastest of repeats, one core")
     table.add_column("measure")
     table.add_column("now", justify="right")
     table.add_column(f"previous ({PREVIOUS_COMMIT})", justify="right")
     table.add_column("target", justify="right")
-    table.add_row("decision, 4 obstacles", f"{figures['decision_4_obstacles_ms']:.3f} ms", "",
+    before = figures.get("decision_4_obstacles_previous_ms")
+    table.add_row("decision, 4 obstacles", f"{figures['decision_4_obstacles_ms']:.3f} ms",
+                  "—" if before is None else f"{float(before):.3f} ms",
                   "≤ 0.1 ms (paper ~5 ms)")  # fmt: skip
     table.add_row("decision, 200 obstacles", f"{figures['decision_200_obstacles_ms']:.3f} ms",
                   "", "≤ 1 ms")  # fmt: skip

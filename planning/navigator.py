@@ -17,6 +17,7 @@ off (whichever keeps it clear), and such cycles do not count as lack of progress
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -137,6 +138,16 @@ class Navigator:
 
     def __post_init__(self) -> None:
         self.target = np.asarray(self.target, dtype=np.float64)
+
+    def __deepcopy__(self, memo: dict[int, object]) -> Navigator:
+        # The config is frozen: a copy shares it (and with it every per-config cache:
+        # `choose_direction`'s grid tables, the robot circles), the rest is copied.
+        twin = object.__new__(Navigator)
+        memo[id(self)] = twin
+        memo[id(self.config)] = self.config
+        for name, value in self.__dict__.items():
+            setattr(twin, name, copy.deepcopy(value, memo))
+        return twin
 
     def step(
         self,
