@@ -1,4 +1,4 @@
-"""Velodyne datagrams → complete scans: validation, StreamDecoder assembly, a receiver thread."""
+"""Velodyne datagrams → scans: validation, assembly (decoded as packets come), a receiver thread."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import velodyne_decoder as vd
 
+from octonav.runs.live.chunked_decoder import ChunkedStreamDecoder
 from octonav.runs.live.handoff import LatestSlot
 from octonav.sources.velodyne import (
     MAX_REJECTED_SHARE,
@@ -96,7 +97,8 @@ class RejectCounter(ABC):
 
 
 class ScanAssembler(RejectCounter):
-    """Feeds checked packets to velodyne_decoder's StreamDecoder; counts what it rejects.
+    """Feeds checked packets to a StreamDecoder (velodyne_decoder's boundaries, decoded as the
+    packets come: `ChunkedStreamDecoder`); counts what it rejects.
 
     The stream's model is the one given, else the one the first valid packet names; a later
     packet of another model is malformed. A revolution with more than MAX_REJECTED_SHARE of
@@ -112,7 +114,7 @@ class ScanAssembler(RejectCounter):
             self.settings._calibration = config.calibration
         self.model = self.settings.model
         self.gap_s = gap_s
-        self.decoder: vd.StreamDecoder | None = None
+        self.decoder: ChunkedStreamDecoder | None = None
         self.malformed = 0
         self.packets = 0
         self.scans = 0
@@ -126,11 +128,11 @@ class ScanAssembler(RejectCounter):
         self._azimuth: int | None = None
         self._sweep = 0
 
-    def _decoder_for(self, data: bytes) -> vd.StreamDecoder:
+    def _decoder_for(self, data: bytes) -> ChunkedStreamDecoder:
         if self.decoder is None:
             if self.model is None:  # the first valid packet fixes the stream's model
                 self.model = MODEL_OF_PRODUCT[data[-1]]
-            self.decoder = vd.StreamDecoder(self.settings.config(self.model))
+            self.decoder = ChunkedStreamDecoder(self.settings.config(self.model))
         return self.decoder
 
     def _feed(self, data: bytes, wall: float, now: float) -> Scan | None:
