@@ -300,6 +300,13 @@ class OdometryWorker:
                 self.latest = replace(estimate, scan=scan, stamp=stamp)
             self.busy = False
 
+    def newest(self) -> PoseEstimate:
+        """The newest registered pose (taking what finished), or the failure of a dead worker."""
+        self.poll()
+        if not self.busy and not self.process.is_alive():
+            self.latest = PoseEstimate(None, LIDAR, "odometry failed: the odometry worker died")
+        return self.latest
+
     def _buffer(self, n: int) -> Any:
         from multiprocessing import shared_memory
 
@@ -366,6 +373,7 @@ class Odometry:
         self.worker = OdometryWorker(config) if mode == LIDAR and background else None
         self.lidar = LidarOdometry(config) if mode == LIDAR and not background else None
         self.previous = PoseEstimate(None, LIDAR)  # the newest registration (lidar, in-line)
+        self._pending: tuple[np.ndarray, np.ndarray, int | None, float | None] | None = None
 
     def close(self) -> None:
         """Stop a background worker."""
@@ -375,8 +383,13 @@ class Odometry:
     def estimate(self, frame: Any, mount: np.ndarray) -> PoseEstimate:
         """This frame's pose (`odom ← base_link`) or, for lidar, a failure saying why not."""
         if self.worker is not None and frame.points is not None:
-            return self.worker.submit(frame.points, mount, scan=getattr(frame, "index", None),
-                                      stamp=getattr(frame, "stamp", None))  # fmt: skip
+            # The scan goes to the worker after this frame's decision (`hand_over`): copying it
+            # there costs ~0.5 ms the plan need not wait for, and the pose a frame uses is the
+            # newest registration of an earlier scan either way.
+            self.hand_over()  # one a frame took but never handed over (it failed before)
+            self._pending = (frame.points, mount, getattr(frame, "index", None),
+                             getattr(frame, "stamp", None))  # fmt: skip
+            return self.worker.newest()
         if self.lidar is not None:
             if frame.points is None:
                 return self.lidar._fail(f"{frame.source}: odometry failed: frame has no points")
@@ -390,6 +403,13 @@ class Odometry:
             return PoseEstimate(frame.pose, RECORDING, "" if frame.pose is not None else
                                 "odometry failed: no /tf pose at this frame's time")  # fmt: skip
         return PoseEstimate(None, NONE)
+
+    def hand_over(self) -> None:
+        """Give the background worker the scan `estimate` took last (left out if it is busy)."""
+        if self._pending is not None and self.worker is not None:
+            points, mount, scan, stamp = self._pending
+            self._pending = None
+            self.worker.submit(points, mount, scan=scan, stamp=stamp)
 
     def note(self, estimate: PoseEstimate, *, lagged: bool = False) -> None:
         """A frame used `estimate` (lagged: refused as too old): counted for `report`."""

@@ -302,6 +302,11 @@ class Pipeline:
             self.next_plan = (
                 None if failure else frame.stamp + cycle_duration(plan, motion, self.robot.planner)
             )
+        if self.odometry is not None:  # after the decision: the scan to the odometry worker
+            t_hand = clock()
+            self.odometry.hand_over()
+            if estimate is not None:
+                timing["odometry"] += (clock() - t_hand) * 1e3
         timing["total"] = (clock() - t0) * 1e3
         return FrameResult(
             frame,

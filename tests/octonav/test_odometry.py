@@ -192,7 +192,8 @@ def test_lidar_odometry_composes_the_mount() -> None:
 
 
 def test_worker_process_registers_without_blocking_the_caller() -> None:
-    """Live's worker: submit returns at once; the newest registered pose comes back later."""
+    """Live's worker: estimate and the hand-over after the decision return at once; the newest
+    registered pose comes back later. A scan taken but never handed over goes with the next."""
     import time
 
     world = room(np.random.default_rng(1))
@@ -202,7 +203,10 @@ def test_worker_process_registers_without_blocking_the_caller() -> None:
             frame = type("F", (), {"points": seen_from(world, MOUNT, 0.05 * k)})()
             tic = time.perf_counter()
             odometry.estimate(frame, MOUNT)
+            assert odometry.worker is not None and not odometry.worker.busy  # not handed yet
+            odometry.hand_over()  # after the frame's decision, as the pipeline does
             assert time.perf_counter() - tic < 0.05  # a hand-over, never a registration
+            assert odometry.worker.busy
             assert odometry.worker is not None
             deadline = time.monotonic() + 60.0
             while odometry.worker.busy and time.monotonic() < deadline:
@@ -212,6 +216,10 @@ def test_worker_process_registers_without_blocking_the_caller() -> None:
         assert latest.pose is not None and latest.pose[0, 3] == pytest.approx(0.25, abs=0.02)
         report = odometry.report()
         assert report["scans_registered"] == 6 and report["failures"] == 0
+        for k in (6, 7):  # the frame of scan 6 fails before its decision: no hand_over
+            frame = type("F", (), {"points": seen_from(world, MOUNT, 0.05 * k)})()
+            odometry.estimate(frame, MOUNT)
+        assert odometry.worker.busy  # scan 6 went to the worker with scan 7's estimate
     finally:
         odometry.close()
     assert odometry.worker is not None and not odometry.worker.process.is_alive()
