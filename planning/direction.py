@@ -181,37 +181,64 @@ def choose_direction(
     obstacles are predicted over the look-ahead. `grid_deg` overrides the configured candidates,
     `include_goal` the configured `include_target_direction`.
     """
+    return choose_directions(position, yaw, goal, obstacles, config, grid_deg=grid_deg,
+                             reach_scales=(reach_scale,), include_goal=include_goal)[0]  # fmt: skip
+
+
+def choose_directions(
+    position: NDArray[np.float64],
+    yaw: float,
+    goal: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    config: PlannerConfig,
+    *,
+    grid_deg: NDArray[np.float64] | None = None,
+    reach_scales: tuple[float, ...] = (1.0,),
+    include_goal: bool | None = None,
+) -> list[Decision]:
+    """`choose_direction` at each of `reach_scales`, all candidates scored in one pass (each
+    candidate's score is its own; obstacles relevant at the longest reach are scored for all,
+    which adds nothing to the shorter ones' scores or feasibility)."""
     position = np.asarray(position, dtype=np.float64)
-    table = _grid_table(config, grid_deg, reach_scale, yaw)
     dx, dy = float(goal[0]) - float(position[0]), float(goal[1]) - float(position[1])
     norm = math.hypot(dx, dy)
     u_t = (dx / norm, dy / norm) if norm != 0.0 else (0.0, 0.0)  # eq. (2)
     with_goal = config.include_target_direction if include_goal is None else include_goal
-    if with_goal and norm != 0.0:
-        # u_T joins the grid (the paper's n + 1 candidates); scalars with `math`, as
-        # `heading_to_paper_deg`, `paper_deg_to_heading` and `walking_capability` do.
-        target_deg = math.degrees(math.atan2(u_t[1], u_t[0]) - yaw) + 90.0
-        target_deg %= 360.0
-        heading = yaw + math.radians(target_deg - 90.0)
-        folded = 360.0 - target_deg if target_deg > 180.0 else target_deg
-        # The grid's arrays with one slot more, copied and the slot filled (no np.append).
-        candidates, headings = table.with_slot[0].copy(), table.with_slot[1].copy()
-        units, reach = table.with_slot[2].copy(), table.with_slot[3].copy()
-        candidates[-1], headings[-1] = target_deg, heading
-        units[-1] = complex(math.cos(heading), math.sin(heading))
-        reach[-1] = float(np.interp(folded, *table.capability)) * reach_scale
-        toward = table.toward
+    sets = []
+    for reach_scale in reach_scales:
+        table = _grid_table(config, grid_deg, reach_scale, yaw)
+        if with_goal and norm != 0.0:
+            # u_T joins the grid (the paper's n + 1 candidates); scalars with `math`, as
+            # `heading_to_paper_deg`, `paper_deg_to_heading` and `walking_capability` do.
+            target_deg = math.degrees(math.atan2(u_t[1], u_t[0]) - yaw) + 90.0
+            target_deg %= 360.0
+            heading = yaw + math.radians(target_deg - 90.0)
+            folded = 360.0 - target_deg if target_deg > 180.0 else target_deg
+            # The grid's arrays with one slot more, copied and the slot filled (no np.append).
+            candidates, headings = table.with_slot[0].copy(), table.with_slot[1].copy()
+            units, reach = table.with_slot[2].copy(), table.with_slot[3].copy()
+            candidates[-1], headings[-1] = target_deg, heading
+            units[-1] = complex(math.cos(heading), math.sin(heading))
+            reach[-1] = float(np.interp(folded, *table.capability)) * reach_scale
+            toward = table.toward
+        else:
+            candidates, headings = table.grid, table.headings
+            units, reach = table.units, table.reach
+            toward = np.zeros(len(candidates), dtype=bool)
+        if len(candidates) == 0:
+            raise ValueError("no candidate directions: give grid_deg or include the goal direction")
+        sets.append((candidates, headings, units, reach, toward))
+    if len(sets) == 1:
+        units, reach = sets[0][2], sets[0][3]
     else:
-        candidates, headings, units, reach = table.grid, table.headings, table.units, table.reach
-        toward = np.zeros(len(candidates), dtype=bool)
-    if len(candidates) == 0:
-        raise ValueError("no candidate directions: give grid_deg or include the goal direction")
+        units = np.concatenate([c[2] for c in sets])
+        reach = np.concatenate([c[3] for c in sets])
     dots = units.real * u_t[0] + units.imag * u_t[1]
     scores = direction_term(dots, reach, config.direction_term)
 
     obstacles = as_circles(obstacles)
     near = relevant_obstacles(position, obstacles, float(reach.max()), config, table.body)
-    k = len(candidates)
+    k = len(units)
     if len(near) == 0:
         min_d = np.full(k, np.inf)
         feasible = np.ones(k, dtype=bool)
@@ -245,9 +272,17 @@ def choose_direction(
         min_d = flat.min(axis=1)
         feasible = min_d > config.d_min
 
-    if not feasible.any():
-        index, status = -1, "blocked"
-    else:
-        index = int(np.argmin(np.where(feasible, scores, np.inf)))
-        status = "ok"
-    return Decision(status, index, candidates, headings, reach, scores, feasible, min_d, toward)
+    decisions = []
+    first = 0
+    for candidates, headings, _, reach_k, toward in sets:
+        part = slice(first, first + len(candidates))
+        first += len(candidates)
+        ok = feasible[part]
+        if not ok.any():
+            index, status = -1, "blocked"
+        else:
+            index = int(np.argmin(np.where(ok, scores[part], np.inf)))
+            status = "ok"
+        decisions.append(Decision(status, index, candidates, headings, reach_k, scores[part],
+                                  ok, min_d[part], toward))  # fmt: skip
+    return decisions

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planning.config import PlannerConfig
-from planning.direction import Decision, choose_direction
+from planning.direction import Decision, choose_directions
 from planning.geometry import body_reach, min_gap, robot_circle_offsets
 
 # Slower than this (m/s) an obstacle counts as static: the route goes around it.
@@ -64,9 +64,12 @@ def safe_choice(
     decision: Decision,
     movers: NDArray[np.float64],
     config: PlannerConfig,
+    gap: NDArray[np.float64] | None = None,
 ) -> Decision | None:
-    """The best-scoring feasible candidate of `decision` that keeps d_min from the movers."""
-    gap = mover_gap(candidate_walks(position, decision, config), movers, yaw, config)
+    """The best-scoring feasible candidate of `decision` that keeps d_min from the movers
+    (`gap`: its candidates' `mover_gap`, when known)."""
+    if gap is None:
+        gap = mover_gap(candidate_walks(position, decision, config), movers, yaw, config)
     usable = decision.feasible & (gap > config.d_min)
     if not usable.any():
         return None
@@ -84,6 +87,7 @@ def evade(
     full_circle: NDArray[np.float64],
     fallback: Callable[[], Decision],
     known: Decision | None = None,
+    known_gap: NDArray[np.float64] | None = None,
 ) -> tuple[Decision, bool]:
     """Wait, sidestep or back off: the best-scoring way that keeps d_min from the movers.
 
@@ -94,17 +98,18 @@ def evade(
     else the one with the most room; standing still wins when it keeps as much room. The
     second value is True for standing still (then the decision is only what `fallback`
     gives when nothing else keeps d_min). `known`: the full circle's decision at full reach
-    toward `goal` over `static`, when the caller has it.
+    toward `goal` over `static`, when the caller has it, and `known_gap` its candidates'
+    `mover_gap`.
     """
     best: tuple[float, Decision, bool] | None = None
     stand = np.repeat(position[None, None, :], config.n_t, axis=1)
     standing_gap = float(mover_gap(stand, movers, yaw, config)[0])
-    decisions = [
-        known if scale == 1.0 and known is not None
-        else choose_direction(position, yaw, goal, static, config, grid_deg=full_circle,
-                              reach_scale=scale)
-        for scale in (1.0, 0.5)
-    ]  # fmt: skip
+    # Both reaches' decisions in one pass (the full one reused where the caller has it).
+    scales = (0.5,) if known is not None else (1.0, 0.5)
+    decisions = choose_directions(position, yaw, goal, static, config, grid_deg=full_circle,
+                                  reach_scales=scales)  # fmt: skip
+    if known is not None:
+        decisions.insert(0, known)
     decisions = [d for d in decisions if d.status == "ok"]
     if decisions:
         # Both reaches' candidates in one pass (each candidate's gaps are its own).
@@ -114,7 +119,17 @@ def evade(
             reach_m=np.concatenate([d.reach_m for d in decisions]),
             feasible=np.concatenate([d.feasible for d in decisions]),
         )
-        gaps = mover_gap(candidate_walks(position, both, config), movers, yaw, config)
+        if known_gap is not None and decisions[0] is known:
+            rest = replace(
+                both,
+                headings=both.headings[len(known_gap) :],
+                reach_m=both.reach_m[len(known_gap) :],
+            )
+            gaps = np.concatenate([
+                known_gap, mover_gap(candidate_walks(position, rest, config), movers, yaw, config)
+            ])  # fmt: skip
+        else:
+            gaps = mover_gap(candidate_walks(position, both, config), movers, yaw, config)
         gaps = np.maximum(gaps, _keep_walking_gap(position, yaw, both, static, movers, config))
         gaps = np.where(both.feasible, gaps, -np.inf)
         first = 0

@@ -35,7 +35,7 @@ from planning.direction import (
     penalty,
 )
 from planning.geometry import as_circles, body_reach, min_clearance, min_gap, robot_circle_offsets
-from planning.movers import evade, mover_gap, safe_choice, split_movers
+from planning.movers import candidate_walks, evade, mover_gap, safe_choice, split_movers
 from planning.route import RouteField, Search, fractions, point_along, route_search
 
 WALKING = "walking"
@@ -286,14 +286,17 @@ class Navigator:
             raise RuntimeError("no decision was made")  # unreachable: every branch decides
         waiting = dodged = False
         if len(movers) and decision.status == "ok" and not followed:
-            safe = safe_choice(position, yaw, decision, movers, self.config)
+            gap = mover_gap(
+                candidate_walks(position, decision, self.config), movers, yaw, self.config
+            )
+            safe = safe_choice(position, yaw, decision, movers, self.config, gap)
             if safe is None:
                 # Nothing walked toward the goal keeps clear of the movers: wait, or sidestep
                 # or back off (whatever keeps the most room), keeping d_min from the rest.
                 decision, waiting = evade(
                     position, yaw, goal, static, movers, self.config, self._full_circle(),
                     lambda: self._decide(position, yaw, goal, static, self._full_circle()),
-                    known=full,
+                    known=full, known_gap=gap if decision is full else None,
                 )  # fmt: skip
                 dodged = True
             else:
