@@ -666,7 +666,9 @@ class Navigator:
         # ones fail.
         end = len(points)
         while end > 0:
-            start = max(0, end - _SUBGOALS_AT_ONCE) if end == len(points) else 0
+            # With movers about, all at once: their check is a pass of its own per chunk.
+            first = end == len(points) and not len(movers)
+            start = max(0, end - _SUBGOALS_AT_ONCE) if first else 0
             part = slice(start, end)
             walks = origin + steps[None, :] * (delta[part, 0] + 1j * delta[part, 1])[:, None]
             # Eq. (1) over every walk, time-step, robot circle and obstacle at once: the
