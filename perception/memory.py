@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,14 +77,14 @@ def in_view(
     radius = circles[:, 2]
     out = (distance - radius >= view.near_edge_m) & (distance + radius <= view.far_edge_m)
     out &= np.abs(bearing) + half <= math.radians(view.half_fov_deg)
-    if not out.any():
+    if not np.count_nonzero(out):
         return out
     seen_d, seen_b, seen_half = _polar(seen, sensor_xy, yaw) if seen_polar is None else seen_polar
     # Only the K' circles whole in view need the shadow test.
-    check = np.flatnonzero(out)
-    out[
-        check[_shadowed(distance[check], bearing[check], half[check], seen_d, seen_b, seen_half)]
-    ] = False
+    check = out.nonzero()[0]
+    shadowed = _shadowed(distance.take(check), bearing.take(check), half.take(check), seen_d,
+                         seen_b, seen_half)  # fmt: skip
+    out[check.compress(shadowed)] = False
     return out
 
 
@@ -120,9 +119,24 @@ def _shadowed_by_all(
     seen_d: NDArray[np.float64], seen_b: NDArray[np.float64], seen_h: NDArray[np.float64],
 ) -> NDArray[np.bool_]:  # fmt: skip
     # `_shadowed` with every (circle, seen) pair tested: (K, S) arrays.
-    apart = np.abs((b[:, None] - seen_b + np.pi) % _TAU - np.pi)
-    hit = (d[:, None] > seen_d) & (apart < seen_h + h[:, None])
-    return cast(NDArray[np.bool_], hit.any(axis=1))
+    hit = _overlap(b[:, None] - seen_b, seen_h + h[:, None])
+    hit &= d[:, None] > seen_d
+    # Not `cast(NDArray[...], …)`: the subscript is built at run time, at 10 µs a call.
+    out: NDArray[np.bool_] = np.logical_or.reduce(hit, axis=1)
+    return out
+
+
+def _overlap(apart: NDArray[np.float64], width: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Bearings `apart` (rad, both in [-π, π)) closer than `width` (≤ π) round the circle.
+
+    The wrapped difference is |Δ| or 2π − |Δ|, so |wrap(Δ)| < w ⇔ |Δ| < w or |Δ| > 2π − w:
+    no remainder, which costs more than the rest of the test on a (K, S) block. `apart` is
+    overwritten.
+    """
+    np.abs(apart, out=apart)
+    hit = apart < width
+    hit |= apart > _TAU - width
+    return hit
 
 
 def _swept(
@@ -139,8 +153,8 @@ def _swept(
     rows = np.repeat(np.arange(len(d)), count)
     before = np.cumsum(count) - count
     cols = order[(np.arange(len(rows)) - np.repeat(before - lo, count)) % len(order)]
-    apart = np.abs((b[rows] - seen_b[cols] + np.pi) % _TAU - np.pi)
-    hit = (d[rows] > seen_d[cols]) & (apart < seen_h[cols] + h[rows])
+    hit = _overlap(b.take(rows) - seen_b.take(cols), seen_h.take(cols) + h.take(rows))
+    hit &= d.take(rows) > seen_d.take(cols)
     return np.bincount(rows[hit], minlength=len(d)) > 0
 
 

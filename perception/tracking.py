@@ -6,6 +6,7 @@ number of tracks: well under 1 ms with 200 (benchmarks/tracker.py).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -19,18 +20,22 @@ _GATED_OUT = 1e6  # cost of a pair beyond the gate (m): never preferred to a rea
 Visibility = Callable[[NDArray[np.float64]], NDArray[np.bool_]]  # (K, 3) x y r → (K,) in view
 
 # The track table's columns: one float row per track, so that dropping, adding and gathering
-# tracks is one array operation each, not one per field. x, y, r, vx, vy first: they are the
-# output (`tracked()`) and the visibility test's circles as they stand. Counts and flags are
-# exact in float64.
-X, Y, RADIUS, VX, VY = 0, 1, 2, 3, 4
+# tracks is one array operation each, not one per field. x, y, r and the velocity as output
+# (zero for a static track) first: `tracked()` is the first five columns as they stand, and the
+# visibility test's circles the first three. Counts and flags are exact in float64.
+X, Y, RADIUS, OUT_VX, OUT_VY = 0, 1, 2, 3, 4
+VX, VY = 5, 6  # the filtered velocity (a static track keeps it, to move on when it is sure)
 # The x and y axes are filtered alike (the same start, dt, noise and an isotropic σ per
 # detection), so the 4 × 4 covariance is the 2 × 2 (position, velocity) one of either axis on
 # both: three numbers per track, P_pp, P_pv, P_vv, and plain vector algebra.
-PP, PV, VV = 5, 6, 7
-LAST_SEEN, RADIUS_WEIGHT, CLIPPED_SIGMA, HITS, MISSES, WHOLE = 8, 9, 10, 11, 12, 13
-_COLUMNS = 14
+PP, PV, VV = 7, 8, 9
+LAST_SEEN, RADIUS_WEIGHT, CLIPPED_SIGMA, HITS, MISSES, WHOLE = 10, 11, 12, 13, 14, 15
+_COLUMNS = 16
 _NO_ROWS = np.zeros(0, dtype=np.intp)
 _DENSE_PAIRS = 4096  # a × b pairs up to which `gate_pairs` measures them all
+_DENSE_ASSIGNMENT = 2500  # tracks × detections up to which one assignment takes every pair
+_GAIN_ROWS = np.array([PP, PP, PV])  # the Kalman gains' numerators, per covariance field
+_COV_ROWS = np.array([PP, PV, PV])  # ... and what they multiply
 
 
 @dataclass(frozen=True)
@@ -68,25 +73,41 @@ def gate_pairs(
     tree to build (which cost more than the whole update with a few hundred tracks).
     """
     if len(a) * len(b) <= _DENSE_PAIRS or len(a) == 0 or len(b) == 0:
-        dx = a[:, 0, None] - b[:, 0]
-        dy = a[:, 1, None] - b[:, 1]
-        squared = dx * dx + dy * dy
+        squared = _squared_distances(a, b)
         rows, cols = np.nonzero(squared <= gate * gate)
         return rows, cols, np.sqrt(squared[rows, cols])
-    ax, ay = np.ascontiguousarray(a[:, 0]), np.ascontiguousarray(a[:, 1])
-    bx, by = np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1])
+    # 1-D gathers and arithmetic: NumPy is slow on strided 2-D blocks.
+    bx, ax = b[:, 0], a[:, 0]
     order = np.argsort(bx, kind="stable")
-    xs = bx[order]
-    lo = np.searchsorted(xs, ax - gate, side="left")
-    count = np.searchsorted(xs, ax + gate, side="right") - lo
-    rows = np.repeat(np.arange(len(a)), count)
-    # Candidate k of row i is b's sorted position lo[i] + (k − the first candidate's index).
-    before = np.cumsum(count) - count
-    cols = order[np.arange(len(rows)) - np.repeat(before - lo, count)]
-    dx, dy = ax[rows] - bx[cols], ay[rows] - by[cols]  # 1-D gathers: fast in NumPy
-    squared = dx * dx + dy * dy
-    near = squared <= gate * gate
-    return rows[near], cols[near], np.sqrt(squared[near])
+    xs = bx.take(order)
+    lo = xs.searchsorted(ax - gate, side="left")
+    hi = xs.searchsorted(ax + gate, side="right")
+    count = hi - lo
+    rows = np.arange(len(a)).repeat(count)
+    # Candidate k (of all) is row i's, at b's sorted position lo[i] + k − (its first's k), that
+    # is k + hi[i] − Σ count[: i + 1].
+    at = np.arange(len(rows))
+    at += (hi - count.cumsum()).repeat(count)
+    cols = order.take(at)
+    dx = ax.take(rows)
+    dx -= xs.take(at)
+    dy = a[:, 1].take(rows)
+    dy -= b[:, 1].take(cols)
+    dx *= dx
+    dy *= dy
+    dx += dy
+    near = dx <= gate * gate
+    return rows.compress(near), cols.compress(near), np.sqrt(dx.compress(near))
+
+
+def _squared_distances(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    # (A, B) squared centre distances, in place where it can.
+    dx = a[:, 0, None] - b[:, 0]
+    dy = a[:, 1, None] - b[:, 1]
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return dx
 
 
 def associate(
@@ -95,9 +116,11 @@ def associate(
     """Pairs `(P, 2)` (track row, detection row), each used once, none beyond the gate, with
     the least summed distance (the shared Hungarian matcher).
 
-    A track and a detection that are each other's only candidate inside the gate pair at
-    once (every optimum holds that pair); only the ambiguous rest goes to the assignment, so
-    clutter that is spread out costs no assignment problem at all.
+    A small problem (`_DENSE_ASSIGNMENT` pairs) is one assignment on every pair, those beyond
+    the gate priced out. In a larger one, a track and a detection that are each other's only
+    candidate inside the gate pair at once (every optimum holds that pair); only the
+    ambiguous rest goes to the assignment, so clutter that is spread out costs no assignment
+    problem at all.
     """
     rows, cols = _associate(predicted, detected, gate)
     return np.column_stack([rows, cols]).astype(np.int64)
@@ -106,34 +129,45 @@ def associate(
 def _associate(
     predicted: NDArray[np.float64], detected: NDArray[np.float64], gate: float
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    # `associate` as (track rows, detection rows).
+    # `associate` as (track rows, detection rows), in no particular order.
     k, m = len(predicted), len(detected)
     if k == 0 or m == 0:
         return _NO_ROWS, _NO_ROWS
+    if k * m <= _DENSE_ASSIGNMENT:
+        # Fewer array passes than sorting out the unambiguous pairs first, and the
+        # assignment itself costs a few µs at this size.
+        squared = _squared_distances(predicted, detected)
+        cost = np.sqrt(squared)
+        cost[squared > gate * gate] = _GATED_OUT
+        pick_r, pick_c = linear_sum_assignment(cost)
+        real = cost[pick_r, pick_c] < _GATED_OUT
+        return pick_r.compress(real), pick_c.compress(real)
     rows, cols, distance = gate_pairs(predicted, detected, gate)
     if len(rows) == 0:
         return rows, cols
     per_row, per_col = np.bincount(rows, minlength=k), np.bincount(cols, minlength=m)
-    alone = (per_row[rows] == 1) & (per_col[cols] == 1)
-    if alone.all():
+    if np.maximum.reduce(per_row) == 1 and np.maximum.reduce(per_col) == 1:  # all alone
         return rows, cols
+    alone = per_row.take(rows) == 1
+    alone &= per_col.take(cols) == 1
     rest = ~alone
-    rest_r, rest_c = rows[rest], cols[rest]
+    rest_r, rest_c = rows.compress(rest), cols.compress(rest)
     # The ambiguous rows and columns in order, from masks: `np.unique` sorts, and cost more
     # than the rest of a small update. Pairs beyond the gate priced out (as `match_centres`
     # does, from the distances the sweep already gave).
     in_rest = np.zeros(k, dtype=bool)
     in_rest[rest_r] = True
-    sub_rows = np.flatnonzero(in_rest)
+    sub_rows = in_rest.nonzero()[0]
     in_rest = np.zeros(m, dtype=bool)
     in_rest[rest_c] = True
-    sub_cols = np.flatnonzero(in_rest)
+    sub_cols = in_rest.nonzero()[0]
     cost = np.full((len(sub_rows), len(sub_cols)), _GATED_OUT)
-    cost[np.searchsorted(sub_rows, rest_r), np.searchsorted(sub_cols, rest_c)] = distance[rest]
+    cost[sub_rows.searchsorted(rest_r), sub_cols.searchsorted(rest_c)] = distance.compress(rest)
     pick_r, pick_c = linear_sum_assignment(cost)
     real = cost[pick_r, pick_c] < _GATED_OUT
-    return (np.concatenate([rows[alone], sub_rows[pick_r[real]]]),
-            np.concatenate([cols[alone], sub_cols[pick_c[real]]]))  # fmt: skip
+    picked_r, picked_c = sub_rows.take(pick_r.compress(real)), sub_cols.take(pick_c.compress(real))
+    return (np.concatenate([rows.compress(alone), picked_r]),
+            np.concatenate([cols.compress(alone), picked_c]))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -164,7 +198,7 @@ class Tracker:
         self.config = config or TrackerConfig()
         self._next_id = 0
         self._t: float | None = None
-        self._table = np.zeros((0, _COLUMNS))
+        self._fields = np.zeros((_COLUMNS, 0))  # one column per track, one row per field
         self.id = np.zeros(0, dtype=np.int64)
         cfg = self.config
         # A new track's row before its detection is written in: at rest, never clipped-placed.
@@ -174,10 +208,16 @@ class Tracker:
         self._min_speed2 = cfg.min_speed_mps**2
         self._sigmas2 = cfg.speed_sigmas**2
         self._accel2 = cfg.accel_sigma_mps2**2
-        self._moving_now = np.zeros(0, dtype=bool)  # `moving()` as of the last update
+        self._step_dt = math.nan  # the dt `_step` and `_step_noise` are for
+        self._step = self._step_noise = np.zeros(3)
 
     def __len__(self) -> int:
         return len(self.id)
+
+    @property
+    def _table(self) -> NDArray[np.float64]:
+        # `(K, fields)`: one row per track, a view for the read-only accessors below.
+        return self._fields.T
 
     # Read-only views of the table's columns (for inspection and tests).
     @property
@@ -253,13 +293,13 @@ class Tracker:
 
     def moving(self) -> NDArray[np.bool_]:
         """Per track: faster than `min_speed_mps` and than `speed_sigmas` × the velocity's σ."""
-        return self._moving(self._table)
+        return self._moving(self._fields)
 
-    def _moving(self, table: NDArray[np.float64]) -> NDArray[np.bool_]:
+    def _moving(self, f: NDArray[np.float64]) -> NDArray[np.bool_]:
         # Squared: speed ≥ max(min_speed, k·σ) ⇔ speed² ≥ max(min_speed², k²·var), var ≥ 0
         # (var: of each velocity component, the mean of vx's and vy's).
-        vx, vy = table[:, VX], table[:, VY]
-        return vx * vx + vy * vy >= np.maximum(self._min_speed2, self._sigmas2 * table[:, VV])
+        vx, vy = f[VX], f[VY]
+        return vx * vx + vy * vy >= np.maximum(self._min_speed2, self._sigmas2 * f[VV])
 
     def update(
         self,
@@ -287,7 +327,7 @@ class Tracker:
         if (
             circles.ndim != 2
             or circles.shape[1] < 3
-            or not (np.isfinite(circles[:, :3].sum()) or np.isfinite(circles[:, :3]).all())
+            or not (math.isfinite(circles[:, :3].sum()) or bool(np.isfinite(circles[:, :3]).all()))
         ):
             raise PerceptionError(f"tracker: circles must be finite (M, 3+), got {circles.shape}")
         if self._t is not None and t < self._t:
@@ -297,145 +337,164 @@ class Tracker:
         clipped = None if partial is None else np.asarray(partial, dtype=bool)
         if clipped is not None and clipped.shape != (m,):
             raise PerceptionError(f"tracker: partial mask {clipped.shape} for {m} circles")
-        if clipped is not None and not clipped.any():
+        if clipped is not None and not np.count_nonzero(clipped):
             clipped = None  # no clipped view: the plain path
         sig = np.full(m, cfg.measurement_sigma_m) if sigma is None else np.asarray(sigma, float)
-        if sig.shape != (m,) or (m and not sig.min() > 0.0):
+        if sig.shape != (m,) or (m and not np.minimum.reduce(sig) > 0.0):
             raise PerceptionError(f"tracker: sigma must be (M,) > 0, got {sig.shape}")
-        table = self._table
-        k = len(table)
+        f = self._fields
+        k = f.shape[1]
         if k and self._t is not None and t > self._t:
-            self._predict(table, t - self._t)
+            self._predict(f, t - self._t)
         self._t = t
-        rows, cols = _associate(table, circles, cfg.gate_m)
+        rows, cols = _associate(f[: Y + 1].T, circles, cfg.gate_m)
+        matched = np.zeros(k, dtype=bool)
+        matched[rows] = True
         if len(rows):
-            self._correct(table, rows, circles[cols], t,
-                          None if clipped is None else clipped[cols], sig[cols])  # fmt: skip
-        moving = self._moving(table)
+            self._correct(f, matched, rows, cols, circles, t, clipped, sig)
+        moving = self._moving(f)
         if len(rows) < k:
-            matched = np.zeros(k, dtype=bool)
-            matched[rows] = True
-            lost = np.flatnonzero(~matched)
-            gone = table[lost]
             if visible is not None:
-                gone[:, MISSES] += np.asarray(visible(gone[:, : RADIUS + 1]), dtype=bool)
-                table[lost, MISSES] = gone[:, MISSES]
-            # Missed too often in view, or a moving track unseen too long (a static one is kept).
-            drop = (gone[:, MISSES] > cfg.max_misses) | (
-                moving[lost] & (t - gone[:, LAST_SEEN] > cfg.max_coast_s)
-            )
-            if drop.any():
-                keep = np.ones(k, dtype=bool)
-                keep[lost[drop]] = False
-                table, moving = table[keep], moving[keep]
-                self.id = self.id[keep]
+                lost = (~matched).nonzero()[0]
+                seen = np.asarray(visible(f[: RADIUS + 1].take(lost, axis=1).T), dtype=bool)
+                f[MISSES, lost] += seen
+            # Missed too often in view, or a moving track unseen too long (a static one is
+            # kept). A matched track has no misses and was seen now: neither.
+            drop = f[MISSES] > cfg.max_misses
+            drop |= moving & (t - f[LAST_SEEN] > cfg.max_coast_s)
+            if np.count_nonzero(drop):
+                keep = ~drop
+                f, moving = f.compress(keep, axis=1), moving.compress(keep)
+                self.id = self.id.compress(keep)
+        # The output velocity: the filtered one where the track moves, else zero.
+        np.multiply(f[VX : VY + 1], moving, out=f[OUT_VX : OUT_VY + 1])
         if len(cols) < m:
             new = np.ones(m, dtype=bool)
             new[cols] = False
-            table = self._add(table, circles[new], t, None if clipped is None else clipped[new],
-                              sig[new])  # fmt: skip
-            # A new track has no velocity: never moving (its speed is 0, its σ > 0).
-            moving = np.concatenate([moving, np.zeros(m - len(cols), dtype=bool)])
-        self._table, self._moving_now = table, moving
-        return self._tracked(moving)
+            f = self._add(f, circles.compress(new, axis=0), t,
+                          None if clipped is None else clipped.compress(new),
+                          sig.compress(new))  # fmt: skip
+        self._fields = f
+        return f[: OUT_VY + 1].T.copy()
 
-    def _predict(self, table: NDArray[np.float64], dt: float) -> None:
+    def _predict(self, f: NDArray[np.float64], dt: float) -> None:
         # In place. P ← F P Fᵀ + Q per axis, F = [[1, dt], [0, 1]], Q = σₐ² g gᵀ with
-        # g = [dt²/2, dt]: on the rows [P_pp, P_pv, P_vv], one product and one sum.
-        q = self._accel2 * dt * dt
-        step = np.array([[1.0, 0.0, 0.0], [2.0 * dt, 1.0, 0.0], [dt * dt, dt, 1.0]])
-        cov = table[:, PP : VV + 1]
-        table[:, PP : VV + 1] = cov @ step + np.array([q * dt * dt / 4.0, q * dt / 2.0, q])
-        # A static obstacle does not creep with the velocity noise: its position stays. The
-        # moving flags are the last update's, on this very state.
-        table[:, X : Y + 1] += table[:, VX : VY + 1] * (self._moving_now * dt)[:, None]
+        # g = [dt²/2, dt]: on the fields [P_pp, P_pv, P_vv], one product and one sum. Frames
+        # come at one rate: the step's matrices are kept for the last dt.
+        if dt != self._step_dt:
+            q = self._accel2 * dt * dt
+            self._step = np.array([[1.0, 2.0 * dt, dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+            self._step_noise = np.array([[q * dt * dt / 4.0], [q * dt / 2.0], [q]])
+            self._step_dt = dt
+        cov = self._step @ f[PP : VV + 1]
+        cov += self._step_noise
+        f[PP : VV + 1] = cov
+        # A static obstacle does not creep with the velocity noise: its position stays (its
+        # output velocity is zero). The moving flags are the last update's, on this very state.
+        f[X : Y + 1] += f[OUT_VX : OUT_VY + 1] * dt
 
     def _correct(
-        self, table: NDArray[np.float64], rows: NDArray[np.int64], circle: NDArray[np.float64],
-        t: float, clipped: NDArray[np.bool_] | None, sigma: NDArray[np.float64],
+        self, f: NDArray[np.float64], matched: NDArray[np.bool_], rows: NDArray[np.int64],
+        cols: NDArray[np.int64], circles: NDArray[np.float64], t: float,
+        clipped: NDArray[np.bool_] | None, sigma: NDArray[np.float64],
     ) -> None:  # fmt: skip
-        # In place, on the matched rows gathered whole and scattered back whole: NumPy is slow
-        # at mixing an index array with slices (`a[r, :2]`), fast at whole rows (`a[r]`).
-        cfg = self.config
-        got = table[rows]
-        whole = got[:, WHOLE] > 0.0
-        s2 = sigma * sigma
+        # In place, on every track at once (no gather and scatter of the matched ones): each
+        # track takes its detection's values (an unmatched one detection 0's, finite and
+        # unused), and the update is written where it applies.
+        detection = np.zeros(f.shape[1], dtype=np.intp)
+        detection[rows] = cols
+        z = circles[:, :3].take(detection, axis=0).T  # (3, K): x, y, r per track
+        s = sigma.take(detection)
+        s2 = s * s
+        whole = f[WHOLE] > 0.0
+        kalman = matched & whole
+        cut = None
         if clipped is not None:
+            cut = clipped.take(detection)
+            cut &= matched
+            kalman &= ~cut
+        n_kalman = np.count_nonzero(kalman)
+        if n_kalman:
+            self._kalman(f, kalman, z, s2)
+        if n_kalman < len(rows):  # clipped views or first whole views among the matches
+            never = matched & ~whole
+            if np.count_nonzero(never):  # (a clipped view of a track seen whole does nothing)
+                self._never_whole(f, never, cut, z, s, s2, t)
+        np.copyto(f[MISSES], 0.0, where=matched)
+        np.copyto(f[LAST_SEEN], t, where=matched)
+
+    def _never_whole(
+        self, f: NDArray[np.float64], never: NDArray[np.bool_], cut: NDArray[np.bool_] | None,
+        z: NDArray[np.float64], s: NDArray[np.float64], s2: NDArray[np.float64], t: float,
+    ) -> None:  # fmt: skip
+        # Matched tracks never seen whole, in place.
+        first = never
+        if cut is not None:
             # A clipped arc fits off-centre and its bias drifts as the view changes: it places
-            # a track never seen whole (the least clipped view, ageing at the coast speed), but
-            # gives no velocity.
-            aged = got[:, CLIPPED_SIGMA] + cfg.clipped_ageing_mps * (t - got[:, LAST_SEEN])
-            place = np.flatnonzero(clipped & ~whole & (sigma <= aged))
-            got[place, X : RADIUS + 1] = circle[place, :3]
-            got[place, CLIPPED_SIGMA] = sigma[place]
-            kalman = ~clipped & whole
-            first = ~clipped & ~whole
-        else:
-            kalman, first = whole, ~whole
-        got[:, MISSES] = 0.0
-        got[:, LAST_SEEN] = t
-        if first.any():
+            # a track never seen whole (the least clipped view, ageing at the coast speed),
+            # but gives no velocity.
+            first = never & ~cut
+            aged = f[CLIPPED_SIGMA] + self.config.clipped_ageing_mps * (t - f[LAST_SEEN])
+            place = never & cut & (s <= aged)
+            np.copyto(f[X : RADIUS + 1], z, where=place)
+            np.copyto(f[CLIPPED_SIGMA], s, where=place)
+        if np.count_nonzero(first):
             # First whole view: restart position and radius, keep the velocity.
-            f = np.flatnonzero(first)
-            got[f, X : RADIUS + 1] = circle[f, :3]
-            got[f, PP], got[f, PV] = s2[f], 0.0  # the position restarts; the velocity's σ stays
-            got[f, RADIUS_WEIGHT] = 1.0 / s2[f]
-            got[f, WHOLE] = 1.0
-            got[f, HITS] += 1.0
-        if kalman.all():
-            self._kalman(got, circle, s2)
-        elif kalman.any():
-            r = np.flatnonzero(kalman)
-            sub = got[r]
-            self._kalman(sub, circle[r], s2[r])
-            got[r] = sub
-        table[rows] = got
+            np.copyto(f[X : RADIUS + 1], z, where=first)
+            np.copyto(f[PP], s2, where=first)  # the position restarts; its velocity σ stays
+            np.copyto(f[PV], 0.0, where=first)
+            np.copyto(f[RADIUS_WEIGHT], 1.0 / s2, where=first)
+            np.copyto(f[WHOLE], 1.0, where=first)
+            f[HITS] += first
 
     @staticmethod
-    def _kalman(got: NDArray[np.float64], z: NDArray[np.float64], s2: NDArray[np.float64]) -> None:
-        # Later whole views, in place: a Kalman update of the position (H picks x, y). Per axis:
-        # S = P_pp + σ², gain = [P_pp, P_pv] / S; the same for x and y.
-        got[:, HITS] += 1.0
-        pp, pv, vv = got[:, PP], got[:, PV], got[:, VV]
-        gain_p, gain_v = pp / (pp + s2), pv / (pp + s2)
-        innovation = z[:, :2] - got[:, X : Y + 1]
-        got[:, X : Y + 1] += gain_p[:, None] * innovation
-        got[:, VX : VY + 1] += gain_v[:, None] * innovation
-        # vv before pv, pv before pp: each reads the others' prior values.
-        got[:, VV] = vv - gain_v * pv
-        got[:, PV] = pv - gain_p * pv
-        got[:, PP] = pp - gain_p * pp
+    def _kalman(
+        f: NDArray[np.float64], kalman: NDArray[np.bool_], z: NDArray[np.float64],
+        s2: NDArray[np.float64],
+    ) -> None:  # fmt: skip
+        # Later whole views (the `kalman` tracks), in place: a Kalman update of the position
+        # (H picks x, y). Per axis: S = P_pp + σ², gain = [P_pp, P_pv] / S; the same for x and
+        # y. Elsewhere σ² = ∞: a zero gain, which leaves state and covariance as they are.
+        f[HITS] += kalman
+        total = f[PP] + np.where(kalman, s2, np.inf)
+        gain = f.take(_GAIN_ROWS, axis=0)  # P_pp, P_pp, P_pv
+        gain /= total  # gain_p, gain_p, gain_v
+        innovation = z[: Y + 1] - f[X : Y + 1]
+        f[VX : VY + 1] += gain[2] * innovation
+        innovation *= gain[0]
+        f[X : Y + 1] += innovation
+        # [P_pp, P_pv, P_vv] −= [gain_p·P_pp, gain_p·P_pv, gain_v·P_pv], all from prior values.
+        gain *= f.take(_COV_ROWS, axis=0)
+        f[PP : VV + 1] -= gain
         weight = 1.0 / s2
-        total = got[:, RADIUS_WEIGHT] + weight
-        got[:, RADIUS] = (got[:, RADIUS] * got[:, RADIUS_WEIGHT] + z[:, 2] * weight) / total
-        got[:, RADIUS_WEIGHT] = total
+        np.add(f[RADIUS_WEIGHT], weight, out=total)
+        np.divide(f[RADIUS] * f[RADIUS_WEIGHT] + z[RADIUS] * weight, total, out=f[RADIUS],
+                  where=kalman)  # fmt: skip
+        np.copyto(f[RADIUS_WEIGHT], total, where=kalman)
 
     def _add(
-        self, table: NDArray[np.float64], circles: NDArray[np.float64], t: float,
+        self, f: NDArray[np.float64], circles: NDArray[np.float64], t: float,
         clipped: NDArray[np.bool_] | None, sigma: NDArray[np.float64],
     ) -> NDArray[np.float64]:  # fmt: skip
-        n = len(circles)
-        rows = np.empty((n, _COLUMNS))
-        rows[:] = self._new_row
-        rows[:, X : RADIUS + 1] = circles[:, :3]
-        rows[:, PP] = sigma * sigma
-        rows[:, LAST_SEEN] = t
-        rows[:, RADIUS_WEIGHT] = sigma**-2.0
+        k, n = f.shape[1], len(circles)
+        out = np.empty((_COLUMNS, k + n))
+        out[:, :k] = f
+        new = out[:, k:]
+        new[:] = self._new_row[:, None]
+        new[X : RADIUS + 1] = circles[:, :3].T
+        new[PP] = sigma * sigma
+        new[LAST_SEEN] = t
+        new[RADIUS_WEIGHT] = sigma**-2.0
         if clipped is not None:
-            rows[clipped, RADIUS_WEIGHT] = 0.0
-            rows[clipped, WHOLE] = 0.0
+            new[RADIUS_WEIGHT, clipped] = 0.0
+            new[WHOLE, clipped] = 0.0
         self.id = np.concatenate([self.id, np.arange(self._next_id, self._next_id + n)])
         self._next_id += n
-        return np.concatenate([table, rows])
+        return out
 
     def tracked(self) -> NDArray[np.float64]:
         """Every remembered obstacle `(K, 5)`: x, y, r, vx, vy (map frame); slow ones at v = 0."""
-        return self._tracked(self.moving())
-
-    def _tracked(self, moving: NDArray[np.bool_]) -> NDArray[np.float64]:
-        out = self._table[:, : VY + 1].copy()
-        np.copyto(out[:, VX:], 0.0, where=~moving[:, None])
-        return out
+        return self._fields[: OUT_VY + 1].T.copy()
 
     def ids(self) -> NDArray[np.int64]:
         """Track ids, in the order of `tracked()`."""
