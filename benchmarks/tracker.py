@@ -36,7 +36,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("OCTONAV_SHARED_DATA", REPO.parent / "shared" / "data"))
 REAL_BAG = SHARED / "velodyne_vlp16_rosbag2" / "1673400471837873222"
-BEFORE = "913dcd3"  # the commit this round started from: the tracker and memory "before"
+BEFORE = "6eb0b16"  # main before the fields × tracks tracker (issue 16 item 3): the "before"
 
 
 def before_modules() -> tuple[Any, Any] | None:

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from perception.config import PerceptionConfig
 from perception.errors import PerceptionError
 from perception.results import Intrinsics
-from perception.tracking import Tracker, TrackerConfig, gate_pairs
+from perception.tracking import Tracker, TrackerConfig, _gate_pairs
 
 _TAU = 2.0 * np.pi
 _DENSE_PAIRS = 4096  # circle × detection pairs up to which the shadow test tries them all
@@ -53,12 +53,19 @@ def polar(
 
 
 def _polar(circles: NDArray[np.float64], sensor_xy: NDArray[np.float64], yaw: float) -> Polar:
-    # `polar` in radians, bearing in [-π, π): the memory's every frame, in few array passes.
+    # `polar` in radians, bearing in [-π, π): the memory's every frame, in few array passes
+    # (in place: with a few hundred circles the calls cost more than the arithmetic).
     dx = circles[:, 0] - sensor_xy[0]
     dy = circles[:, 1] - sensor_xy[1]
     distance = np.hypot(dx, dy)
-    bearing = (np.arctan2(dy, dx) - (yaw - np.pi)) % (2.0 * np.pi) - np.pi
-    half = np.arcsin(np.minimum(circles[:, 2] / np.maximum(distance, 1e-9), 1.0))
+    bearing = np.arctan2(dy, dx)
+    bearing -= yaw - np.pi
+    np.remainder(bearing, _TAU, out=bearing)
+    bearing -= np.pi
+    half = np.maximum(distance, 1e-9, out=dx)
+    np.divide(circles[:, 2], half, out=half)
+    np.minimum(half, 1.0, out=half)
+    np.arcsin(half, out=half)
     return distance, bearing, half
 
 
@@ -75,8 +82,13 @@ def in_view(
     (`seen_polar`: `seen` in polar form, in radians, when already known)."""
     distance, bearing, half = _polar(circles, sensor_xy, yaw)
     radius = circles[:, 2]
-    out = (distance - radius >= view.near_edge_m) & (distance + radius <= view.far_edge_m)
-    out &= np.abs(bearing) + half <= math.radians(view.half_fov_deg)
+    edge = distance - radius
+    out = edge >= view.near_edge_m
+    np.add(distance, radius, out=edge)
+    out &= edge <= view.far_edge_m
+    np.abs(bearing, out=edge)
+    edge += half
+    out &= edge <= math.radians(view.half_fov_deg)
     if not np.count_nonzero(out):
         return out
     seen_d, seen_b, seen_half = _polar(seen, sensor_xy, yaw) if seen_polar is None else seen_polar
@@ -107,10 +119,12 @@ def _shadowed(
     if len(seen_h) <= _WIDEST:
         return _swept(d, b, h, seen_d, seen_b, seen_h)
     wide = seen_h >= np.partition(seen_h, -_WIDEST)[-_WIDEST]
-    out = _shadowed_by_all(d, b, h, seen_d[wide], seen_b[wide], seen_h[wide])
+    out = _shadowed_by_all(d, b, h, seen_d.compress(wide), seen_b.compress(wide),
+                           seen_h.compress(wide))  # fmt: skip
     narrow = ~wide
-    if narrow.any():
-        out |= _swept(d, b, h, seen_d[narrow], seen_b[narrow], seen_h[narrow])
+    if np.count_nonzero(narrow):
+        out |= _swept(d, b, h, seen_d.compress(narrow), seen_b.compress(narrow),
+                      seen_h.compress(narrow))  # fmt: skip
     return out
 
 
@@ -145,17 +159,20 @@ def _swept(
 ) -> NDArray[np.bool_]:  # fmt: skip
     # `_shadowed` by the sweep in bearing.
     order = np.argsort(seen_b, kind="stable")
-    by_bearing = seen_b[order]
+    by_bearing = seen_b.take(order)
     ring = np.concatenate([by_bearing - _TAU, by_bearing, by_bearing + _TAU])
-    reach = h + seen_h.max()
-    lo = np.searchsorted(ring, b - reach, side="left")
-    count = np.searchsorted(ring, b + reach, side="right") - lo
-    rows = np.repeat(np.arange(len(d)), count)
-    before = np.cumsum(count) - count
-    cols = order[(np.arange(len(rows)) - np.repeat(before - lo, count)) % len(order)]
+    reach = h + np.maximum.reduce(seen_h)
+    lo = ring.searchsorted(b - reach, side="left")
+    hi = ring.searchsorted(b + reach, side="right")
+    count = hi - lo
+    rows = np.arange(len(d)).repeat(count)
+    # Candidate k is row i's at ring position k + hi[i] − Σ count[: i + 1] (see `gate_pairs`).
+    at = np.arange(len(rows))
+    at += (hi - count.cumsum()).repeat(count)
+    cols = order.take(at % len(order))
     hit = _overlap(b.take(rows) - seen_b.take(cols), seen_h.take(cols) + h.take(rows))
     hit &= d.take(rows) > seen_d.take(cols)
-    return np.bincount(rows[hit], minlength=len(d)) > 0
+    return np.bincount(rows.compress(hit), minlength=len(d)) > 0
 
 
 @dataclass(frozen=True)
@@ -179,11 +196,11 @@ class StaticConfig:
 def wall_links(circles: NDArray[np.float64], config: StaticConfig) -> NDArray[np.bool_]:
     """Circles that are links of a wall chain: small, with another small one next to them."""
     small = circles[:, 2] <= config.link_radius_m + 1e-6
-    index = np.flatnonzero(small)
+    index = small.nonzero()[0]
     out = np.zeros(len(circles), dtype=bool)
     if len(index) < 2:
         return out
-    xy = circles[index, :2]
+    xy = circles[:, :2].take(index, axis=0)  # (NumPy is slow at `a[index, :2]`)
     # Chains come out of the detector in order along the wall: most links are within reach of
     # the next or the previous small circle, and only the rest are looked for among them all.
     step = xy[1:] - xy[:-1]
@@ -192,11 +209,12 @@ def wall_links(circles: NDArray[np.float64], config: StaticConfig) -> NDArray[np
     link = np.zeros(len(index), dtype=bool)
     link[:-1] = near
     link[1:] |= near
-    rest = np.flatnonzero(~link)
+    rest = (~link).nonzero()[0]
     if len(rest):
-        rows, cols, _ = gate_pairs(xy[rest], xy, config.neighbour_m)
+        rows, cols, _ = _gate_pairs(xy.take(rest, axis=0), xy, config.neighbour_m)
         # Each circle pairs with itself: a link has at least one other.
-        link[rest] = np.bincount(rows[rest[rows] != cols], minlength=len(rest)) > 0
+        other = rows.compress(rest.take(rows) != cols)
+        link[rest] = np.bincount(other, minlength=len(rest)) > 0
     out[index] = link
     return out
 
@@ -225,16 +243,19 @@ class StaticLayer:
         if len(kept) and len(walls):
             # Seen again: the new circle replaces the remembered one (no average: the wall's
             # circles land a little differently frame to frame, which would only thicken it).
-            rows, _, _ = gate_pairs(kept, walls, cfg.replace_m)
+            rows, _, _ = _gate_pairs(kept, walls, cfg.replace_m)
             stay = np.ones(len(kept), dtype=bool)
             stay[rows] = False
-            kept, misses = kept[stay], misses[stay]
+            kept, misses = kept.compress(stay, axis=0), misses.compress(stay)
         if len(kept):
             misses = misses + np.asarray(visible(kept), dtype=bool)
-            offset = kept[:, :2] - sensor_xy
-            near = offset[:, 0] ** 2 + offset[:, 1] ** 2 <= cfg.forget_beyond_m**2
-            stay = (misses <= cfg.max_misses) & near
-            kept, misses = kept[stay], misses[stay]
+            dx, dy = kept[:, 0] - sensor_xy[0], kept[:, 1] - sensor_xy[1]
+            dx *= dx
+            dy *= dy
+            dx += dy
+            stay = dx <= cfg.forget_beyond_m**2
+            stay &= misses <= cfg.max_misses
+            kept, misses = kept.compress(stay, axis=0), misses.compress(stay)
         self.circles = np.concatenate([kept, np.asarray(walls, dtype=np.float64)[:, :3]])
         self.misses = np.concatenate([misses, np.zeros(len(walls), dtype=np.int64)])
 
@@ -294,18 +315,32 @@ def observe(
         wall = wall_links(circles, memory.static.config)
         if tracker._t is not None and t < tracker._t:  # neither layer takes a frame from the past
             raise PerceptionError(f"memory: time went back from {tracker._t} s to {t} s")
-        memory.static.update(circles[wall], visible, sensor_xy)
+        memory.static.update(circles.compress(wall, axis=0), visible, sensor_xy)
         keep = ~wall
-        circles, distance, bearing, half = circles[keep], distance[keep], bearing[keep], half[keep]
-    # How far each circle reaches out of the reliable view (m, and at the side rad → m).
+        circles = circles.compress(keep, axis=0)
+        distance, bearing = distance.compress(keep), bearing.compress(keep)
+        half = half.compress(keep)
+    # How far each circle reaches out of the reliable view: past the near edge, the far edge
+    # and the side (rad → m), as rows of one array (few calls, in place).
     radius = circles[:, 2]
-    near = np.maximum(0.0, view.near_edge_m - (distance - radius))
-    far = np.maximum(0.0, distance + radius - view.far_edge_m)
-    side = np.maximum(0.0, np.abs(bearing) + half - np.radians(view.half_fov_deg)) * distance
-    out_by = near + far + side
+    reach = np.empty((3, len(circles)))
+    near, far, side = reach[0], reach[1], reach[2]
+    np.subtract(distance, radius, out=near)
+    np.subtract(view.near_edge_m, near, out=near)
+    np.add(distance, radius, out=far)
+    far -= view.far_edge_m
+    np.abs(bearing, out=side)
+    side += half
+    side -= math.radians(view.half_fov_deg)
+    np.maximum(reach, 0.0, out=reach)
+    side *= distance
+    out_by = np.add.reduce(reach, axis=0)  # near + far + side, in that order
     partial = out_by > 0.0
     # Clipped views count for less: σ grows with range and with how far they are clipped.
-    sigma = (view.sigma_m + view.sigma_per_m2 * distance * distance) + out_by
+    sigma = view.sigma_per_m2 * distance
+    sigma *= distance
+    sigma += view.sigma_m
+    sigma += out_by
     tracked = tracker.update(circles, t, visible=visible, partial=partial, sigma=sigma)
     if isinstance(memory, ObstacleMemory):
         return np.concatenate([tracked, memory.walls()])

@@ -29,8 +29,9 @@ VX, VY = 5, 6  # the filtered velocity (a static track keeps it, to move on when
 # detection), so the 4 × 4 covariance is the 2 × 2 (position, velocity) one of either axis on
 # both: three numbers per track, P_pp, P_pv, P_vv, and plain vector algebra.
 PP, PV, VV = 7, 8, 9
-LAST_SEEN, RADIUS_WEIGHT, CLIPPED_SIGMA, HITS, MISSES, WHOLE = 10, 11, 12, 13, 14, 15
-_COLUMNS = 16
+ONE = 10  # a constant 1: the predict step, position and covariance noise, is one product
+LAST_SEEN, RADIUS_WEIGHT, CLIPPED_SIGMA, HITS, MISSES, WHOLE = 11, 12, 13, 14, 15, 16
+_COLUMNS = 17
 _NO_ROWS = np.zeros(0, dtype=np.intp)
 _DENSE_PAIRS = 4096  # a × b pairs up to which `gate_pairs` measures them all
 _DENSE_ASSIGNMENT = 2500  # tracks × detections up to which one assignment takes every pair
@@ -72,10 +73,18 @@ def gate_pairs(
     and only those candidates are measured. A handful of array passes, no K × M matrix and no
     tree to build (which cost more than the whole update with a few hundred tracks).
     """
+    rows, cols, squared = _gate_pairs(a, b, gate)
+    return rows, cols, np.sqrt(squared)
+
+
+def _gate_pairs(
+    a: NDArray[np.float64], b: NDArray[np.float64], gate: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    # `gate_pairs` with squared distances (the tracker needs the distance of few pairs).
     if len(a) * len(b) <= _DENSE_PAIRS or len(a) == 0 or len(b) == 0:
         squared = _squared_distances(a, b)
         rows, cols = np.nonzero(squared <= gate * gate)
-        return rows, cols, np.sqrt(squared[rows, cols])
+        return rows, cols, squared[rows, cols]
     # 1-D gathers and arithmetic: NumPy is slow on strided 2-D blocks.
     bx, ax = b[:, 0], a[:, 0]
     order = np.argsort(bx, kind="stable")
@@ -97,7 +106,7 @@ def gate_pairs(
     dy *= dy
     dx += dy
     near = dx <= gate * gate
-    return rows.compress(near), cols.compress(near), np.sqrt(dx.compress(near))
+    return rows.compress(near), cols.compress(near), dx.compress(near)
 
 
 def _squared_distances(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -108,6 +117,13 @@ def _squared_distances(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArra
     dy *= dy
     dx += dy
     return dx
+
+
+def _finite(values: NDArray[np.float64]) -> bool:
+    # One sum is finite exactly when every value is (short of an overflow, checked fully);
+    # summed flat when the values are contiguous (a strided 2-D sum costs more).
+    flat = values.reshape(-1) if values.flags.c_contiguous else values
+    return math.isfinite(np.add.reduce(flat, axis=None)) or bool(np.isfinite(values).all())
 
 
 def associate(
@@ -142,7 +158,7 @@ def _associate(
         pick_r, pick_c = linear_sum_assignment(cost)
         real = cost[pick_r, pick_c] < _GATED_OUT
         return pick_r.compress(real), pick_c.compress(real)
-    rows, cols, distance = gate_pairs(predicted, detected, gate)
+    rows, cols, squared = _gate_pairs(predicted, detected, gate)
     if len(rows) == 0:
         return rows, cols
     per_row, per_col = np.bincount(rows, minlength=k), np.bincount(cols, minlength=m)
@@ -162,7 +178,8 @@ def _associate(
     in_rest[rest_c] = True
     sub_cols = in_rest.nonzero()[0]
     cost = np.full((len(sub_rows), len(sub_cols)), _GATED_OUT)
-    cost[sub_rows.searchsorted(rest_r), sub_cols.searchsorted(rest_c)] = distance.compress(rest)
+    distance = np.sqrt(squared.compress(rest))
+    cost[sub_rows.searchsorted(rest_r), sub_cols.searchsorted(rest_c)] = distance
     pick_r, pick_c = linear_sum_assignment(cost)
     real = cost[pick_r, pick_c] < _GATED_OUT
     picked_r, picked_c = sub_rows.take(pick_r.compress(real)), sub_cols.take(pick_c.compress(real))
@@ -204,12 +221,11 @@ class Tracker:
         # A new track's row before its detection is written in: at rest, never clipped-placed.
         self._new_row = np.zeros(_COLUMNS)
         self._new_row[[VV, CLIPPED_SIGMA]] = cfg.initial_speed_sigma_mps**2, np.inf
-        self._new_row[[HITS, WHOLE]] = 1.0  # one view, whole unless clipped
+        self._new_row[[HITS, WHOLE, ONE]] = 1.0  # one view, whole unless clipped
         self._min_speed2 = cfg.min_speed_mps**2
         self._sigmas2 = cfg.speed_sigmas**2
         self._accel2 = cfg.accel_sigma_mps2**2
-        self._step_dt = math.nan  # the dt `_step` and `_step_noise` are for
-        self._step = self._step_noise = np.zeros(3)
+        self._step = np.eye(ONE + 1)  # `_predict`'s, written for each dt
 
     def __len__(self) -> int:
         return len(self.id)
@@ -323,12 +339,7 @@ class Tracker:
         circles = np.asarray(circles, dtype=np.float64)
         if circles.size == 0:
             circles = np.zeros((0, 3))
-        # One sum is finite exactly when every value is (short of an overflow, checked fully).
-        if (
-            circles.ndim != 2
-            or circles.shape[1] < 3
-            or not (math.isfinite(circles[:, :3].sum()) or bool(np.isfinite(circles[:, :3]).all()))
-        ):
+        if circles.ndim != 2 or circles.shape[1] < 3 or not _finite(circles[:, :3]):
             raise PerceptionError(f"tracker: circles must be finite (M, 3+), got {circles.shape}")
         if self._t is not None and t < self._t:
             raise PerceptionError(f"tracker: time went back from {self._t} s to {t} s")
@@ -357,11 +368,13 @@ class Tracker:
             if visible is not None:
                 lost = (~matched).nonzero()[0]
                 seen = np.asarray(visible(f[: RADIUS + 1].take(lost, axis=1).T), dtype=bool)
-                f[MISSES, lost] += seen
+                misses = f[MISSES]
+                misses[lost] += seen
             # Missed too often in view, or a moving track unseen too long (a static one is
             # kept). A matched track has no misses and was seen now: neither.
             drop = f[MISSES] > cfg.max_misses
-            drop |= moving & (t - f[LAST_SEEN] > cfg.max_coast_s)
+            if t - np.minimum.reduce(f[LAST_SEEN]) > cfg.max_coast_s:  # rare: test them all
+                drop |= moving & (t - f[LAST_SEEN] > cfg.max_coast_s)
             if np.count_nonzero(drop):
                 keep = ~drop
                 f, moving = f.compress(keep, axis=1), moving.compress(keep)
@@ -378,20 +391,17 @@ class Tracker:
         return f[: OUT_VY + 1].T.copy()
 
     def _predict(self, f: NDArray[np.float64], dt: float) -> None:
-        # In place. P ← F P Fᵀ + Q per axis, F = [[1, dt], [0, 1]], Q = σₐ² g gᵀ with
-        # g = [dt²/2, dt]: on the fields [P_pp, P_pv, P_vv], one product and one sum. Frames
-        # come at one rate: the step's matrices are kept for the last dt.
-        if dt != self._step_dt:
-            q = self._accel2 * dt * dt
-            self._step = np.array([[1.0, 2.0 * dt, dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-            self._step_noise = np.array([[q * dt * dt / 4.0], [q * dt / 2.0], [q]])
-            self._step_dt = dt
-        cov = self._step @ f[PP : VV + 1]
-        cov += self._step_noise
-        f[PP : VV + 1] = cov
-        # A static obstacle does not creep with the velocity noise: its position stays (its
-        # output velocity is zero). The moving flags are the last update's, on this very state.
-        f[X : Y + 1] += f[OUT_VX : OUT_VY + 1] * dt
+        # In place, one matrix product on the fields up to ONE: x, y += dt · output velocity
+        # (a static obstacle does not creep with the velocity noise: its output velocity is
+        # zero; the moving flags are the last update's, on this very state), and per axis
+        # P ← F P Fᵀ + Q, F = [[1, dt], [0, 1]], Q = σₐ² g gᵀ with g = [dt²/2, dt], on
+        # [P_pp, P_pv, P_vv]. The other fields keep their values (a unit row, exact).
+        q = self._accel2 * dt * dt
+        step = self._step
+        step[X, OUT_VX] = step[Y, OUT_VY] = step[PV, VV] = dt
+        step[PP, PV], step[PP, VV] = 2.0 * dt, dt * dt
+        step[PP, ONE], step[PV, ONE], step[VV, ONE] = q * dt * dt / 4.0, q * dt / 2.0, q
+        f[: ONE + 1] = step @ f[: ONE + 1]
 
     def _correct(
         self, f: NDArray[np.float64], matched: NDArray[np.bool_], rows: NDArray[np.int64],
@@ -445,7 +455,8 @@ class Tracker:
             np.copyto(f[PV], 0.0, where=first)
             np.copyto(f[RADIUS_WEIGHT], 1.0 / s2, where=first)
             np.copyto(f[WHOLE], 1.0, where=first)
-            f[HITS] += first
+            hits = f[HITS]
+            hits += first
 
     @staticmethod
     def _kalman(
@@ -455,17 +466,19 @@ class Tracker:
         # Later whole views (the `kalman` tracks), in place: a Kalman update of the position
         # (H picks x, y). Per axis: S = P_pp + σ², gain = [P_pp, P_pv] / S; the same for x and
         # y. Elsewhere σ² = ∞: a zero gain, which leaves state and covariance as they are.
-        f[HITS] += kalman
+        # (`a = f[i]; a += b`: `f[i] += b` would also write the view back onto itself.)
+        hits, position, velocity, cov = f[HITS], f[X : Y + 1], f[VX : VY + 1], f[PP : VV + 1]
+        hits += kalman
         total = f[PP] + np.where(kalman, s2, np.inf)
         gain = f.take(_GAIN_ROWS, axis=0)  # P_pp, P_pp, P_pv
         gain /= total  # gain_p, gain_p, gain_v
-        innovation = z[: Y + 1] - f[X : Y + 1]
-        f[VX : VY + 1] += gain[2] * innovation
+        innovation = z[: Y + 1] - position
+        velocity += gain[2] * innovation
         innovation *= gain[0]
-        f[X : Y + 1] += innovation
+        position += innovation
         # [P_pp, P_pv, P_vv] −= [gain_p·P_pp, gain_p·P_pv, gain_v·P_pv], all from prior values.
         gain *= f.take(_COV_ROWS, axis=0)
-        f[PP : VV + 1] -= gain
+        cov -= gain
         weight = 1.0 / s2
         np.add(f[RADIUS_WEIGHT], weight, out=total)
         np.divide(f[RADIUS] * f[RADIUS_WEIGHT] + z[RADIUS] * weight, total, out=f[RADIUS],
