@@ -401,7 +401,7 @@ class Tracker:
         step[X, OUT_VX] = step[Y, OUT_VY] = step[PV, VV] = dt
         step[PP, PV], step[PP, VV] = 2.0 * dt, dt * dt
         step[PP, ONE], step[PV, ONE], step[VV, ONE] = q * dt * dt / 4.0, q * dt / 2.0, q
-        f[: ONE + 1] = step @ f[: ONE + 1]
+        f[: ONE + 1] = np.dot(step, f[: ONE + 1])
 
     def _correct(
         self, f: NDArray[np.float64], matched: NDArray[np.bool_], rows: NDArray[np.int64],

@@ -136,3 +136,53 @@ def test_observed_scenes_match_the_per_track_loop(
         np.testing.assert_allclose(fast.state, want, atol=1e-9)
         got = [(tr.hits, tr.misses, tr.whole) for tr in fast.tracks]
         assert got == [(tr.hits, tr.misses, tr.whole) for tr in slow.tracks]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 40), m=st.integers(0, 40))
+def test_one_assignment_and_the_sweep_pair_alike(seed: int, n: int, m: int) -> None:
+    """A small problem takes one assignment on every pair, a larger one the x sweep, the
+    unambiguous pairs and an assignment on the rest: the same pairs, on clutter dense enough
+    for many ambiguous ones."""
+    from unittest import mock
+
+    from perception import tracking
+    from perception.tracking import associate
+
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(0, 3, (n, 2)), rng.uniform(0, 3, (m, 2))
+    with mock.patch.object(tracking, "_DENSE_ASSIGNMENT", 10**9):
+        one = associate(a, b, 0.6)
+    with (
+        mock.patch.object(tracking, "_DENSE_ASSIGNMENT", -1),
+        mock.patch.object(tracking, "_DENSE_PAIRS", -1),
+    ):
+        swept = associate(a, b, 0.6)
+    assert sorted(map(tuple, one.tolist())) == sorted(map(tuple, swept.tolist()))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 40), frames=st.integers(2, 15))
+def test_uneven_frame_times_match_the_per_track_loop(seed: int, n: int, frames: int) -> None:
+    """Frames at uneven times (the predict step is rebuilt for each dt, repeated stamps
+    included): the same tracks, states, covariances and ids as the per-track loop."""
+    from tests.perception.reference_tracker import Tracker as Loop
+
+    rng = np.random.default_rng(seed)
+    truth = np.c_[rng.uniform(-4, 4, (n, 2)), rng.uniform(0.1, 0.4, n)]
+    speed = np.where(rng.random((n, 1)) < 0.3, rng.normal(0, 0.4, (n, 2)), 0.0)
+    fast, slow = Tracker(), Loop()
+    t = 0.0
+    for _ in range(frames):
+        t += float(rng.choice([0.0, 0.05, 0.1, 0.33, 1.7]))
+        seen = rng.random(n) > 0.15
+        circles = truth[seen] + np.c_[speed[seen] * t + rng.normal(0, 0.02, (seen.sum(), 2)),
+                                      np.zeros(seen.sum())]  # fmt: skip
+        view = lambda c: c[:, 0] > -1.0  # noqa: E731
+        a = fast.update(circles, t, visible=view)
+        b = slow.update(circles, t, visible=view)
+        np.testing.assert_allclose(a, b, atol=1e-9)
+        assert fast.ids().tolist() == slow.ids().tolist()
+        np.testing.assert_allclose(fast.covariance.reshape(-1, 16),
+                                   np.array([tr.covariance for tr in slow.tracks]).reshape(-1, 16),
+                                   atol=1e-12)  # fmt: skip
