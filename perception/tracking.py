@@ -85,7 +85,8 @@ def _gate_pairs(
         squared = _squared_distances(a, b)
         rows, cols = np.nonzero(squared <= gate * gate)
         return rows, cols, squared[rows, cols]
-    # 1-D gathers and arithmetic: NumPy is slow on strided 2-D blocks.
+    # 1-D gathers and arithmetic (NumPy is slow on strided 2-D blocks); x and y as one complex
+    # number, so that each pair's offset is two gathers, not four.
     bx, ax = b[:, 0], a[:, 0]
     order = np.argsort(bx, kind="stable")
     xs = bx.take(order)
@@ -97,16 +98,15 @@ def _gate_pairs(
     # is k + hi[i] − Σ count[: i + 1].
     at = np.arange(len(rows))
     at += (hi - count.cumsum()).repeat(count)
-    cols = order.take(at)
-    dx = ax.take(rows)
-    dx -= xs.take(at)
-    dy = a[:, 1].take(rows)
-    dy -= b[:, 1].take(cols)
-    dx *= dx
-    dy *= dy
-    dx += dy
-    near = dx <= gate * gate
-    return rows.compress(near), cols.compress(near), dx.compress(near)
+    za, zb = np.empty(len(a), dtype=complex), np.empty(len(b), dtype=complex)
+    za.real, za.imag = ax, a[:, 1]
+    zb.real, zb.imag = xs, b[:, 1].take(order)
+    offset = za.take(rows)
+    offset -= zb.take(at)
+    squared = offset.real * offset.real
+    squared += offset.imag * offset.imag
+    near = (squared <= gate * gate).nonzero()[0]  # few: gathered, not compressed
+    return rows.take(near), order.take(at.take(near)), squared.take(near)
 
 
 def _squared_distances(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -314,8 +314,9 @@ class Tracker:
     def _moving(self, f: NDArray[np.float64]) -> NDArray[np.bool_]:
         # Squared: speed ≥ max(min_speed, k·σ) ⇔ speed² ≥ max(min_speed², k²·var), var ≥ 0
         # (var: of each velocity component, the mean of vx's and vy's).
-        vx, vy = f[VX], f[VY]
-        return vx * vx + vy * vy >= np.maximum(self._min_speed2, self._sigmas2 * f[VV])
+        v = f[VX : VY + 1] * f[VX : VY + 1]
+        speed2 = np.add.reduce(v, axis=0)  # vx² + vy²
+        return speed2 >= np.maximum(self._min_speed2, self._sigmas2 * f[VV])
 
     def update(
         self,
