@@ -4,11 +4,12 @@
 
 Static clutter plus a fifth moving, 10 % missed per frame, an all-round LiDAR view; the median
 of many updates after the tracks have settled. Target (issue 16): ≤ 1 ms per update with 200.
-In the same run: the tracker as it was at the start of this round (`BEFORE`, read from git), and
-the per-track loop it replaced (the tests' oracle). Then the memory on the real VLP-16 bag's
-frames (hundreds of wall-chain circles each): every circle a track (before / now) against
-`ObstacleMemory` (chains in the static layer). Also times KISS-ICP
-(`octonav.runs.odometry.LidarOdometry`) per simulated VLP-16 scan, with the live preset.
+In the same run: the tracker and memory as they were before (`BEFORE`, read from git), and
+the per-track loop it replaced (the tests' oracle); wall-clock and this thread's CPU-time
+medians. Then the memory on the real VLP-16 bag's frames (hundreds of wall-chain circles each):
+every circle a track (before / now) against `ObstacleMemory` (chains in the static layer). Also
+times KISS-ICP (`octonav.runs.odometry.LidarOdometry`) per simulated VLP-16 scan, with the live
+preset.
 """
 
 from __future__ import annotations
@@ -190,6 +191,7 @@ def main() -> None:
             row["before_median_ms"] = got["before"]["median_ms"]
             ratio = got["before"]["median_ms"] / got["now"]["median_ms"]
             row["speedup_vs_before"] = round(ratio, 2)
+            row["before_cpu_median_ms"] = got["before"]["cpu_median_ms"]
         row["loop_median_ms"] = got["loop"]["median_ms"]
         rows.append(row)
     circles = real_frames()
@@ -207,7 +209,7 @@ def main() -> None:
     icp = kiss_icp_ms(10 if args.quick else 40)
     table = Table(title="Tracker.update via memory.observe (ms)")
     columns = ("obstacles", "tracks", "median_ms", "p95_ms", "cpu_median_ms", "before_median_ms",
-               "speedup_vs_before", "loop_median_ms")  # fmt: skip
+               "before_cpu_median_ms", "speedup_vs_before", "loop_median_ms")  # fmt: skip
     for col in columns:
         table.add_column(col, justify="right")
     for row in rows:
