@@ -1,7 +1,11 @@
 """Obstacle tracks across frames: ids, constant-velocity Kalman velocities, a map-frame memory.
 
-Tracks live in arrays (one row per track), so an update costs a few NumPy calls whatever the
-number of tracks: well under 1 ms with 200 (benchmarks/tracker.py).
+Tracks live in one array (a row per field, a column per track), so an update is a fixed number
+of NumPy calls whatever the number of tracks. With a few hundred tracks those calls cost more than
+their arithmetic (2–5 µs each on a small machine), so the update is written for few calls: every
+track updated in place at once (no gather and scatter of the matched ones), the cheap forms
+(`take`/`compress`, not fancy indexing; `count_nonzero`, not `any`), the predict step as one
+matrix product (benchmarks/tracker.py: 0.9 ms with 200 obstacles on a busy 2-core machine).
 """
 
 from __future__ import annotations
@@ -19,10 +23,11 @@ from perception.errors import PerceptionError
 _GATED_OUT = 1e6  # cost of a pair beyond the gate (m): never preferred to a real pair
 Visibility = Callable[[NDArray[np.float64]], NDArray[np.bool_]]  # (K, 3) x y r → (K,) in view
 
-# The track table's columns: one float row per track, so that dropping, adding and gathering
-# tracks is one array operation each, not one per field. x, y, r and the velocity as output
-# (zero for a static track) first: `tracked()` is the first five columns as they stand, and the
-# visibility test's circles the first three. Counts and flags are exact in float64.
+# The track table's fields: one float row per field, one column per track, so that dropping,
+# adding and gathering tracks is one array operation each, not one per field, and a field (or
+# two adjacent ones) is contiguous for arithmetic. x, y, r and the velocity as output (zero for
+# a static track) first: `tracked()` is the first five fields as they stand, and the visibility
+# test's circles the first three. Counts and flags are exact in float64.
 X, Y, RADIUS, OUT_VX, OUT_VY = 0, 1, 2, 3, 4
 VX, VY = 5, 6  # the filtered velocity (a static track keeps it, to move on when it is sure)
 # The x and y axes are filtered alike (the same start, dt, noise and an isotropic σ per
@@ -207,8 +212,8 @@ class Track:
 class Tracker:
     """Associates map-frame circles across frames; remembers obstacles out of the sensor's view.
 
-    The tracks are rows of one table (see the column constants); every track's state is at the
-    time of the last update, so one predict step (a scalar dt) serves them all.
+    The tracks are columns of one table (see the field constants); every track's state is at
+    the time of the last update, so one predict step (a scalar dt) serves them all.
     """
 
     def __init__(self, config: TrackerConfig | None = None) -> None:
