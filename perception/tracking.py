@@ -35,7 +35,8 @@ VX, VY = 5, 6  # the filtered velocity (a static track keeps it, to move on when
 # both: three numbers per track, P_pp, P_pv, P_vv, and plain vector algebra.
 PP, PV, VV = 7, 8, 9
 ONE = 10  # a constant 1: the predict step, position and covariance noise, is one product
-LAST_SEEN, RADIUS_WEIGHT, CLIPPED_SIGMA, HITS, MISSES, WHOLE = 11, 12, 13, 14, 15, 16
+RADIUS_WEIGHT, CLIPPED_SIGMA, HITS, WHOLE = 11, 12, 13, 14
+LAST_SEEN, MISSES = 15, 16  # adjacent: a detection sets both in one call
 _COLUMNS = 17
 _NO_ROWS = np.zeros(0, dtype=np.intp)
 _DENSE_PAIRS = 4096  # a × b pairs up to which `gate_pairs` measures them all
@@ -103,9 +104,10 @@ def _gate_pairs(
     # is k + hi[i] − Σ count[: i + 1].
     at = np.arange(len(rows))
     at += (hi - count.cumsum()).repeat(count)
-    za, zb = np.empty(len(a), dtype=complex), np.empty(len(b), dtype=complex)
-    za.real, za.imag = ax, a[:, 1]
-    zb.real, zb.imag = xs, b[:, 1].take(order)
+    za = 1j * a[:, 1]  # (exact: 0 + 1j·y, then x + that)
+    za += ax
+    zb = 1j * b[:, 1].take(order)
+    zb += xs
     offset = za.take(rows)
     offset -= zb.take(at)
     squared = offset.real * offset.real
@@ -169,8 +171,7 @@ def _associate(
     per_row, per_col = np.bincount(rows, minlength=k), np.bincount(cols, minlength=m)
     if np.maximum.reduce(per_row) == 1 and np.maximum.reduce(per_col) == 1:  # all alone
         return rows, cols
-    alone = per_row.take(rows) == 1
-    alone &= per_col.take(cols) == 1
+    alone = per_row.take(rows) + per_col.take(cols) == 2  # (each count is ≥ 1)
     rest = ~alone
     rest_r, rest_c = rows.compress(rest), cols.compress(rest)
     # The ambiguous rows and columns in order, from masks: `np.unique` sorts, and cost more
@@ -182,7 +183,8 @@ def _associate(
     in_rest = np.zeros(m, dtype=bool)
     in_rest[rest_c] = True
     sub_cols = in_rest.nonzero()[0]
-    cost = np.full((len(sub_rows), len(sub_cols)), _GATED_OUT)
+    cost = np.empty((len(sub_rows), len(sub_cols)))
+    cost.fill(_GATED_OUT)
     distance = np.sqrt(squared.compress(rest))
     cost[sub_rows.searchsorted(rest_r), sub_cols.searchsorted(rest_c)] = distance
     pick_r, pick_c = linear_sum_assignment(cost)
@@ -231,6 +233,7 @@ class Tracker:
         self._sigmas2 = cfg.speed_sigmas**2
         self._accel2 = cfg.accel_sigma_mps2**2
         self._step = np.eye(ONE + 1)  # `_predict`'s, written for each dt
+        self._seen_now = np.zeros((2, 1))  # `_correct`'s [LAST_SEEN, MISSES] of a detected track
 
     def __len__(self) -> int:
         return len(self.id)
@@ -434,26 +437,34 @@ class Tracker:
             self._kalman(f, kalman, z, s2)
         if n_kalman < len(rows):  # clipped views or first whole views among the matches
             never = matched & ~whole
-            if np.count_nonzero(never):  # (a clipped view of a track seen whole does nothing)
-                self._never_whole(f, never, cut, z, s, s2, t)
-        np.copyto(f[MISSES], 0.0, where=matched)
-        np.copyto(f[LAST_SEEN], t, where=matched)
+            n_never = np.count_nonzero(never)
+            if n_never:  # (a clipped view of a track seen whole does nothing)
+                self._never_whole(f, never, n_never, cut, z, s, s2, t)
+        seen_now = self._seen_now
+        seen_now[0, 0] = t  # last seen now, no misses
+        np.copyto(f[LAST_SEEN : MISSES + 1], seen_now, where=matched)
 
     def _never_whole(
-        self, f: NDArray[np.float64], never: NDArray[np.bool_], cut: NDArray[np.bool_] | None,
-        z: NDArray[np.float64], s: NDArray[np.float64], s2: NDArray[np.float64], t: float,
+        self, f: NDArray[np.float64], never: NDArray[np.bool_], n_never: int,
+        cut: NDArray[np.bool_] | None, z: NDArray[np.float64], s: NDArray[np.float64],
+        s2: NDArray[np.float64], t: float,
     ) -> None:  # fmt: skip
-        # Matched tracks never seen whole, in place.
+        # Matched tracks never seen whole (`n_never` of them), in place.
         first = never
         if cut is not None:
             # A clipped arc fits off-centre and its bias drifts as the view changes: it places
             # a track never seen whole (the least clipped view, ageing at the coast speed),
             # but gives no velocity.
+            clipped = never & cut
+            n_clipped = np.count_nonzero(clipped)
+            if n_clipped:
+                aged = f[CLIPPED_SIGMA] + self.config.clipped_ageing_mps * (t - f[LAST_SEEN])
+                place = clipped & (s <= aged)
+                np.copyto(f[X : RADIUS + 1], z, where=place)
+                np.copyto(f[CLIPPED_SIGMA], s, where=place)
+            if n_clipped == n_never:
+                return
             first = never & ~cut
-            aged = f[CLIPPED_SIGMA] + self.config.clipped_ageing_mps * (t - f[LAST_SEEN])
-            place = never & cut & (s <= aged)
-            np.copyto(f[X : RADIUS + 1], z, where=place)
-            np.copyto(f[CLIPPED_SIGMA], s, where=place)
         if np.count_nonzero(first):
             # First whole view: restart position and radius, keep the velocity.
             np.copyto(f[X : RADIUS + 1], z, where=first)
