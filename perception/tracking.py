@@ -437,7 +437,7 @@ class Tracker:
             self._kalman(f, kalman, z, s2)
         if n_kalman < len(rows):  # clipped views or first whole views among the matches
             never = matched & ~whole
-            n_never = np.count_nonzero(never)
+            n_never = int(np.count_nonzero(never))
             if n_never:  # (a clipped view of a track seen whole does nothing)
                 self._never_whole(f, never, n_never, cut, z, s, s2, t)
         seen_now = self._seen_now
