@@ -230,16 +230,9 @@ class Pipeline:
         # No registration yet (the worker has the first scans): no plan, the robot waits.
         due = due and not (estimate is not None and estimate.waiting)
         navigator = self.navigator if due else None
-        search_ms = 0.0
-        if not due and self.navigator is not None and self.navigator.searching:
-            t_search = clock()  # a pending route search goes on, one bounded share a frame
-            self.navigator.advance_search()
-            search_ms = (clock() - t_search) * 1e3
         plan = motion = None
         error = ""
         timing = {"perception": (t1 - t_odo) * 1e3}
-        if search_ms:
-            timing["route_search"] = search_ms
         transform_s = clock() - t1
         decided_at = 0.0
         if navigator is not None and failure is not None:
@@ -302,7 +295,14 @@ class Pipeline:
             self.next_plan = (
                 None if failure else frame.stamp + cycle_duration(plan, motion, self.robot.planner)
             )
-        if self.odometry is not None:  # after the decision: the scan to the odometry worker
+        # After this frame's decision (a frame that plans nothing decides once its obstacles
+        # are known): a pending route search goes on, one bounded share a frame, and the scan
+        # goes to the odometry worker. Neither delays what the frame decided.
+        if not due and self.navigator is not None and self.navigator.searching:
+            t_search = clock()
+            self.navigator.advance_search()
+            timing["route_search"] = (clock() - t_search) * 1e3
+        if self.odometry is not None:
             t_hand = clock()
             self.odometry.hand_over()
             if estimate is not None:
