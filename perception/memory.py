@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from perception.config import PerceptionConfig
 from perception.errors import PerceptionError
 from perception.results import Intrinsics
-from perception.tracking import Tracker, TrackerConfig, _gate_pairs
+from perception.tracking import Tracker, TrackerConfig, _gate_pairs, sweep_window
 
 _TAU = 2.0 * np.pi
 _DENSE_PAIRS = 4096  # circle × detection pairs up to which the shadow test tries them all
@@ -162,13 +162,7 @@ def _swept(
     by_bearing = seen_b.take(order)
     ring = np.concatenate([by_bearing - _TAU, by_bearing, by_bearing + _TAU])
     reach = h + np.maximum.reduce(seen_h)
-    lo = ring.searchsorted(b - reach, side="left")
-    hi = ring.searchsorted(b + reach, side="right")
-    count = hi - lo
-    rows = np.arange(len(d)).repeat(count)
-    # Candidate k is row i's at ring position k + hi[i] − Σ count[: i + 1] (see `gate_pairs`).
-    at = np.arange(len(rows))
-    at += (hi - count.cumsum()).repeat(count)
+    rows, at = sweep_window(ring, b - reach, b + reach)
     cols = order.take(at % len(order))
     hit = _overlap(b.take(rows) - seen_b.take(cols), seen_h.take(cols) + h.take(rows))
     hit &= d.take(rows) > seen_d.take(cols)

@@ -96,14 +96,7 @@ def _gate_pairs(
     bx, ax = b[:, 0], a[:, 0]
     order = np.argsort(bx, kind="stable")
     xs = bx.take(order)
-    lo = xs.searchsorted(ax - gate, side="left")
-    hi = xs.searchsorted(ax + gate, side="right")
-    count = hi - lo
-    rows = np.arange(len(a)).repeat(count)
-    # Candidate k (of all) is row i's, at b's sorted position lo[i] + k − (its first's k), that
-    # is k + hi[i] − Σ count[: i + 1].
-    at = np.arange(len(rows))
-    at += (hi - count.cumsum()).repeat(count)
+    rows, at = sweep_window(xs, ax - gate, ax + gate)
     za = 1j * a[:, 1]  # (exact: 0 + 1j·y, then x + that)
     za += ax
     zb = 1j * b[:, 1].take(order)
@@ -114,6 +107,23 @@ def _gate_pairs(
     squared += offset.imag * offset.imag
     near = (squared <= gate * gate).nonzero()[0]  # few: gathered, not compressed
     return rows.take(near), order.take(at.take(near)), squared.take(near)
+
+
+def sweep_window(
+    keys: NDArray[np.float64], low: NDArray[np.float64], high: NDArray[np.float64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every pair (i, k) with `low[i] ≤ keys[k] ≤ high[i]`, `keys` sorted: rows i and positions k.
+
+    Row i's candidates are the run lo[i] … hi[i] − 1 of `keys`; laid end to end, candidate j (of
+    all) is row i's at position lo[i] + j − (its first's j), that is j + hi[i] − Σ count[: i + 1].
+    """
+    lo = keys.searchsorted(low, side="left")
+    hi = keys.searchsorted(high, side="right")
+    count = hi - lo
+    rows = np.arange(len(low)).repeat(count)
+    at = np.arange(len(rows))
+    at += (hi - count.cumsum()).repeat(count)
+    return rows, at
 
 
 def _squared_distances(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -531,4 +541,12 @@ class Tracker:
         return self.id.copy()
 
 
-__all__ = ["Track", "Tracker", "TrackerConfig", "Visibility", "associate", "gate_pairs"]
+__all__ = [
+    "Track",
+    "Tracker",
+    "TrackerConfig",
+    "Visibility",
+    "associate",
+    "gate_pairs",
+    "sweep_window",
+]
