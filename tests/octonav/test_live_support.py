@@ -19,7 +19,7 @@ REAL_BAG = "velodyne_vlp16_rosbag2/1673400471837873222"
 LIVE_KEYS = {"scans_processed", "scans_skipped", "malformed_datagrams", "watchdog_stops",
              "latency_ms", "plans", "perception_stops", "commands", "state", "stopped_by",
              "error", "pose", "distance_to_target_m", "status", "odometry",
-             "scheduling"}  # fmt: skip
+             "scheduling", "collector"}  # fmt: skip
 Packets = list[tuple[float, bytes]]
 
 
@@ -144,6 +144,8 @@ def check_accounting(summary: LiveSummary, outputs: dict[str, Any]) -> None:
     live = outputs[SUMMARY]
     assert set(live) == LIVE_KEYS
     assert set(live["latency_ms"]) == {"p50", "p95", "p99"}
+    collector = live["collector"]  # start-up's objects frozen for the run, pauses counted
+    assert collector["frozen_objects"] > 1000 and len(collector["collections"]) == 3
     assert summary.scans_processed + summary.scans_skipped == summary.scans_assembled
     assert live["scans_processed"] == summary.scans_processed == len(outputs[OBSTACLES])
     assert live["scans_skipped"] == summary.scans_skipped

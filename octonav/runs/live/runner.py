@@ -12,6 +12,7 @@ from typing import Any, Protocol
 import numpy as np
 from rich.console import Console
 
+from octonav.runs.live.collector import CollectorPauses, frozen_collector
 from octonav.runs.live.endpoint import Endpoint, bound_port, bound_socket
 from octonav.runs.live.errors import LiveError
 from octonav.runs.live.handoff import LatestSlot
@@ -99,6 +100,7 @@ class LiveSummary:
     status: str = "waiting"  # walking | reached | stopped | blocked (waiting before a plan)
     odometry: dict[str, Any] = field(default_factory=dict)  # source, scans registered, failures
     scheduling: dict[str, Any] = field(default_factory=dict)  # the priority the run obtained
+    collector: CollectorPauses | None = None  # the garbage collector's pauses during the loop
 
     def live_json(self) -> dict[str, Any]:
         """The `live.json` fields."""
@@ -111,6 +113,7 @@ class LiveSummary:
             "error": self.error, "pose": self.pose,
             "distance_to_target_m": self.distance_to_target_m, "status": self.status,
             "odometry": self.odometry, "scheduling": self.scheduling,
+            "collector": None if self.collector is None else self.collector.report(),
         }  # fmt: skip
 
 
@@ -229,7 +232,9 @@ class LiveRun:
                 LiveOutputs(options.out) as outputs,
                 StatusLine(self.console, enabled=options.status) as status,
                 stop_on_signals(self.request_stop),
-            ):
+                frozen_collector() as collector,  # before the first scan: start-up's objects
+            ):  # are never traversed again by a collection (`collector.py`)
+                self.summary.collector = collector
                 receiver.start()
                 self.ready.set()
                 failure: BaseException | None = None
