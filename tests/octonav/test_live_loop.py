@@ -67,7 +67,10 @@ def test_live_walks_the_pillar_yard_to_its_target(tmp_path: Path) -> None:
     assert abs(live["pose"]["yaw"]) < math.radians(1.0)
     assert live["distance_to_target_m"] <= 0.1
     assert len(result.cycle_errors_m) == len(result.plan_statuses)
-    assert result.cycle_errors_m[0] == 0.0  # odom starts at the first scan
+    # The first plan cycle comes before any walk: odom is the first scan registered, and the
+    # pose is the newest registration of the standing robot (that scan's, or a later one when
+    # the worker got two in before the first plan): the origin up to registration noise.
+    assert result.cycle_errors_m[0] <= 0.02
     # The last plan cycle came after the robot had stood a plan cycle: its pose is fresh.
     assert result.cycle_errors_m[-1] <= bound
     assert result.time_to_reach_s is not None and 10.0 < result.time_to_reach_s < 90.0
