@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import velodyne_decoder as vd
@@ -25,7 +26,7 @@ def config_of(model: str) -> vd.Config:
     return vd.Config(model=getattr(vd.Model, model), calibration=ideal_calibration(model))
 
 
-def revolutions(decoder: object, packets: Iterable[tuple[float, bytes]]) -> list[tuple]:
+def revolutions(decoder: Any, packets: Iterable[tuple[float, bytes]]) -> list[tuple]:
     out = [r for stamp, data in packets if (r := decoder.decode(stamp, data)) is not None]
     last = decoder.finish()
     return out + ([last] if last is not None else [])
@@ -46,7 +47,7 @@ def synthetic_stream(model: str, dual: bool, start_deg: float, turns: float, see
     step = 0.2 if spec.lasers == 16 else 0.1  # a VLP-16 block is two firings
     blocks = int(turns * 360.0 / step) // per_packet * per_packet
     rng = np.random.default_rng(seed)
-    azimuth = (start_deg + np.arange(blocks) * step) % 360.0
+    azimuth = np.asarray((start_deg + np.arange(blocks) * step) % 360.0, dtype=np.float64)
     ranges = np.round(rng.uniform(0.5, 40.0, (blocks, 32)) / 0.002) * 0.002
     ranges[rng.random((blocks, 32)) < 0.3] = 0.0  # no return
     ranges[rng.random(blocks) < 0.1] = 0.0  # whole firings without a return (sky, the body)
@@ -96,3 +97,26 @@ def test_an_overlong_revolution_closes_as_stream_decoder() -> None:
     got = revolutions(ChunkedStreamDecoder(config_of("VLP16"), chunk_packets=5), slow)
     check_same(expected, got)
     assert len(expected) >= 3
+
+
+def test_a_piece_that_does_not_decode_is_dropped_and_the_stream_goes_on() -> None:
+    """A packet the decoder refuses (another model's, past the receiver's checks) raises once,
+    for its piece; the revolutions after it decode as before (the decoder is never stuck)."""
+    good = synthetic_stream("VLP16", False, 10.0, 3.2, 5)
+    foreign = good[9][1][:-1] + bytes([ENCODABLE["VLP32C"].product])  # same azimuth, wrong model
+    decoder = ChunkedStreamDecoder(config_of("VLP16"), chunk_packets=4)
+    stream = good[:10] + [(good[9][0] + 1e-4, foreign)] + good[10:]
+    raised, got = 0, []
+    for stamp, data in stream:
+        try:
+            result = decoder.decode(stamp, data)
+        except RuntimeError:
+            raised += 1
+            continue
+        if result is not None:
+            got.append(result)
+    assert raised == 1
+    reference = vd.StreamDecoder(config_of("VLP16"))
+    expected = [r for stamp, data in good if (r := reference.decode(stamp, data)) is not None]
+    assert len(got) == len(expected) >= 2
+    check_same(expected[1:], got[1:])  # the revolutions after the one that lost a piece

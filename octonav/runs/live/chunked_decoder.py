@@ -91,8 +91,8 @@ class ChunkedStreamDecoder:
             self._decode_pending()
 
     def _decode_pending(self) -> None:
-        pair, points = self._scan_decoder.decode(vd.PacketVector(self._pending))
-        self._pending = []
+        pending, self._pending = self._pending, []  # a piece that raises is dropped, not retried
+        pair, points = self._scan_decoder.decode(vd.PacketVector(pending))
         self._last_pair = pair
         if self._base is None:
             self._base = _seconds(pair)
